@@ -1,0 +1,23 @@
+//! Build script: derive the kernels of every model in `model/` and write them to `OUT_DIR`.
+//! All the work lives in the `shoal-codegen` crate; this file only wires it to cargo.
+use std::path::Path;
+
+fn main() {
+    println!("cargo:rerun-if-changed=model");
+    let out_dir = std::env::var("OUT_DIR").expect("cargo sets OUT_DIR");
+    match shoal_codegen::generate_dir(Path::new("model"), Path::new(&out_dir)) {
+        Ok(report) => {
+            for file in &report.inputs {
+                println!("cargo:rerun-if-changed={}", file.display());
+            }
+        }
+        Err(err) => {
+            // cargo shows `cargo:warning` lines even on failure; the error names file, line and cause.
+            for line in err.to_string().lines() {
+                println!("cargo:warning={line}");
+            }
+            eprintln!("error: {err}");
+            std::process::exit(1);
+        }
+    }
+}

@@ -1,0 +1,956 @@
+//! Model files: TOML holding expression strings. Loading validates everything a user can get
+//! wrong and reports it as a [`ModelError`] naming the file, line, key and cause.
+//!
+//! See `model/README.md` for the format.
+
+use std::collections::{BTreeMap, HashMap, HashSet};
+use std::fmt;
+use std::path::Path;
+
+use serde::Deserialize;
+use symbolica::atom::{Atom, AtomCore, Symbol};
+use symbolica::symbol;
+use toml::Spanned;
+
+use crate::expr::{self, Expr};
+
+/// An error in a model file, with its location.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModelError {
+    pub file: String,
+    pub line: usize,
+    pub column: usize,
+    /// The TOML key (dotted path) that holds the problem, or "" for the file as a whole.
+    pub key: String,
+    pub message: String,
+}
+
+impl fmt::Display for ModelError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.key.is_empty() {
+            write!(f, "{}:{}:{}: {}", self.file, self.line, self.column, self.message)
+        } else {
+            write!(
+                f,
+                "{}:{}:{}: in `{}`: {}",
+                self.file, self.line, self.column, self.key, self.message
+            )
+        }
+    }
+}
+
+impl std::error::Error for ModelError {}
+
+// ---------------------------------------------------------------- raw TOML shape
+
+type SExpr = Spanned<String>;
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawModel {
+    name: Option<Spanned<String>>,
+    doc: Option<String>,
+    coordinates: Option<Spanned<Vec<Spanned<String>>>>,
+    parameters: Option<BTreeMap<Spanned<String>, RawParam>>,
+    inputs: Option<BTreeMap<Spanned<String>, RawInput>>,
+    definitions: Option<BTreeMap<Spanned<String>, SExpr>>,
+    lagrangian: Option<Spanned<RawEnergy>>,
+    appellian: Option<Spanned<RawEnergy>>,
+    constraints: Option<BTreeMap<Spanned<String>, Spanned<Vec<SExpr>>>>,
+    charts: Option<BTreeMap<Spanned<String>, Spanned<RawChart>>>,
+    kernels: Option<Vec<Spanned<RawKernel>>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawParam {
+    doc: Option<String>,
+    unit: Option<String>,
+    typical: Option<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawInput {
+    doc: Option<String>,
+    unit: Option<String>,
+    derivative: Option<Spanned<String>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawEnergy {
+    expression: SExpr,
+    #[serde(default)]
+    forces: BTreeMap<Spanned<String>, SExpr>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawChart {
+    velocities: Vec<Spanned<String>>,
+    forms: Spanned<Vec<Spanned<Vec<SExpr>>>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawKernel {
+    name: Spanned<String>,
+    kind: Spanned<String>,
+    doc: Option<String>,
+    chart: Option<Spanned<String>>,
+    route: Option<Spanned<String>>,
+    field: Option<Spanned<String>>,
+    momentum: Option<Spanned<String>>,
+    #[serde(default)]
+    prescribed: Vec<Spanned<String>>,
+    target: Option<Spanned<String>>,
+    #[serde(default)]
+    affine_in: Vec<Spanned<String>>,
+    #[serde(default)]
+    momentum_of: Vec<Spanned<String>>,
+    #[serde(default)]
+    outputs: Vec<Spanned<String>>,
+    #[serde(default)]
+    expressions: BTreeMap<Spanned<String>, SExpr>,
+    #[serde(default)]
+    set: BTreeMap<Spanned<String>, SExpr>,
+}
+
+// ---------------------------------------------------------------- validated model
+
+/// What a name in a model file stands for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum NameKind {
+    Coordinate(usize),
+    Velocity(usize),
+    Acceleration(usize),
+    Parameter(usize),
+    Input(usize),
+    Definition,
+}
+
+#[derive(Debug, Clone)]
+pub struct Param {
+    pub name: String,
+    pub doc: String,
+    pub unit: String,
+    pub typical: f64,
+}
+
+#[derive(Debug, Clone)]
+pub struct Input {
+    pub name: String,
+    pub doc: String,
+    pub unit: String,
+    /// Index into `inputs` of this input's time derivative, if declared.
+    pub derivative: Option<usize>,
+}
+
+#[derive(Debug, Clone)]
+pub struct Chart {
+    pub name: String,
+    /// Names of the chart's independent velocities (quasi-velocities).
+    pub velocities: Vec<String>,
+    /// One one-form per velocity: `u_k = forms[k] . qdot`.
+    pub forms: Vec<Vec<Atom>>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Route {
+    Lagrange,
+    Appell,
+}
+
+#[derive(Debug, Clone)]
+pub enum KernelKind {
+    /// `p = <dL/dqdot, field>` from coordinates and coordinate velocities.
+    Momentum { chart: usize, field: usize },
+    /// `pdot` and the reconstruction `qdot`, from the chart's other velocities and `p`.
+    MomentumEquation { chart: usize, field: usize, momentum: String },
+    /// Chart accelerations and the reconstruction.
+    Accelerations { chart: usize, route: Route, prescribed: Vec<usize> },
+    /// `target_ddot = drift + sum_j c_j affine_in_j`.
+    ControlAffine { chart: usize, route: Route, target: usize, affine_in: Vec<usize> },
+    /// Linear momentum `dL/d(momentum_of)` and its rate, both affine in `affine_in`.
+    Coupling {
+        chart: usize,
+        route: Route,
+        prescribed: Vec<usize>,
+        momentum_of: Vec<usize>,
+        affine_in: Vec<usize>,
+    },
+    /// Named expressions of coordinates, velocities and inputs.
+    Expressions { exprs: Vec<(String, Atom)> },
+    /// The constraint one-forms applied to the velocities (the residuals).
+    Constraints,
+}
+
+#[derive(Debug, Clone)]
+pub struct KernelSpec {
+    pub name: String,
+    pub doc: String,
+    pub kind: KernelKind,
+    /// Inputs fixed to expressions (for example a stationary platform).
+    pub set: Vec<(usize, Atom)>,
+    /// Output names chosen by the model, where the kind allows it.
+    pub outputs: Vec<String>,
+    /// Line of the kernel's table in the model file, for errors.
+    pub line: usize,
+}
+
+/// A loaded, validated model.
+#[derive(Debug, Clone)]
+pub struct Model {
+    pub name: String,
+    pub doc: String,
+    /// The file it came from, as given.
+    pub path: String,
+    pub coordinates: Vec<String>,
+    pub parameters: Vec<Param>,
+    pub inputs: Vec<Input>,
+    pub lagrangian: Atom,
+    /// Non-conservative generalized forces for the Lagrange route, one per coordinate.
+    pub forces: Vec<Atom>,
+    /// The Appellian and its generalized forces, one per coordinate.
+    pub appellian: Option<(Atom, Vec<Atom>)>,
+    pub constraints: Vec<(String, Vec<Atom>)>,
+    pub charts: Vec<Chart>,
+    pub kernels: Vec<KernelSpec>,
+}
+
+/// Naming conventions: `q` has velocity `qdot` and acceleration `qddot`; a chart velocity `u`
+/// has derivative `udot`, except that `qdot` becomes `qddot`.
+pub fn velocity_name(q: &str) -> String {
+    format!("{q}dot")
+}
+pub fn acceleration_name(q: &str) -> String {
+    format!("{q}ddot")
+}
+pub fn derivative_name(u: &str) -> String {
+    match u.strip_suffix("dot") {
+        Some(stem) => format!("{stem}ddot"),
+        None => format!("{u}dot"),
+    }
+}
+
+/// The symbolica symbol for a model name. All model symbols live in shoal's namespace.
+pub fn sym(name: &str) -> Symbol {
+    symbol!(name)
+}
+pub fn var(name: &str) -> Atom {
+    Atom::var(sym(name))
+}
+
+impl Model {
+    pub fn velocity_names(&self) -> Vec<String> {
+        self.coordinates.iter().map(|q| velocity_name(q)).collect()
+    }
+    pub fn acceleration_names(&self) -> Vec<String> {
+        self.coordinates.iter().map(|q| acceleration_name(q)).collect()
+    }
+    pub fn input_index(&self, name: &str) -> Option<usize> {
+        self.inputs.iter().position(|i| i.name == name)
+    }
+}
+
+// ---------------------------------------------------------------- loading
+
+struct Loader<'a> {
+    file: String,
+    src: &'a str,
+}
+
+impl Loader<'_> {
+    fn loc(&self, offset: usize) -> (usize, usize) {
+        let offset = offset.min(self.src.len());
+        let before = &self.src[..offset];
+        let line = before.matches('\n').count() + 1;
+        let col = offset - before.rfind('\n').map(|i| i + 1).unwrap_or(0) + 1;
+        (line, col)
+    }
+    fn err(&self, offset: usize, key: &str, message: impl Into<String>) -> ModelError {
+        let (line, column) = self.loc(offset);
+        ModelError {
+            file: self.file.clone(),
+            line,
+            column,
+            key: key.to_string(),
+            message: message.into(),
+        }
+    }
+    /// Offset of the first character inside a spanned string value (after its quote).
+    fn inner(&self, s: &SExpr) -> usize {
+        let start = s.span().start;
+        match self.src.as_bytes().get(start) {
+            Some(b'"') | Some(b'\'') => {
+                if self.src[start..].starts_with("\"\"\"") || self.src[start..].starts_with("'''") {
+                    start + 3
+                } else {
+                    start + 1
+                }
+            }
+            _ => start,
+        }
+    }
+}
+
+/// Symbol context: what each name means, and lowering of expressions to symbolica atoms.
+pub struct Scope<'m> {
+    pub kinds: HashMap<String, NameKind>,
+    pub coordinates: &'m [String],
+    pub inputs: &'m [Input],
+    raw_defs: HashMap<String, (Expr, SExprLoc)>,
+    defs: HashMap<String, Atom>,
+}
+
+#[derive(Clone)]
+struct SExprLoc {
+    key: String,
+    base: usize,
+}
+
+impl Scope<'_> {
+    pub fn dt(&self, e: &Atom) -> Result<Atom, String> {
+        dt(e, self.coordinates, self.inputs)
+    }
+}
+
+/// Total time derivative: chain rule through coordinates, their velocities and the inputs
+/// that declare a derivative. Accelerations and inputs without one may not be differentiated.
+pub fn dt(e: &Atom, coordinates: &[String], inputs: &[Input]) -> Result<Atom, String> {
+    let mut out = Atom::num(0);
+    for q in coordinates {
+        let dq = e.derivative(sym(q));
+        if !dq.is_zero() {
+            out = out + dq * var(&velocity_name(q));
+        }
+        let dv = e.derivative(sym(&velocity_name(q)));
+        if !dv.is_zero() {
+            out = out + dv * var(&acceleration_name(q));
+        }
+        if !e.derivative(sym(&acceleration_name(q))).is_zero() {
+            return Err(format!(
+                "dt() of an expression holding the acceleration `{}`: third derivatives are not supported",
+                acceleration_name(q)
+            ));
+        }
+    }
+    for inp in inputs {
+        let d = e.derivative(sym(&inp.name));
+        if d.is_zero() {
+            continue;
+        }
+        match inp.derivative {
+            Some(j) => out = out + d * var(&inputs[j].name),
+            None => {
+                return Err(format!(
+                    "dt() of an expression holding input `{}`, which declares no `derivative`",
+                    inp.name
+                ))
+            }
+        }
+    }
+    Ok(out)
+}
+
+fn lower(
+    ld: &Loader,
+    scope: &mut Scope,
+    e: &Expr,
+    at: &SExprLoc,
+    stack: &mut Vec<String>,
+) -> Result<Atom, ModelError> {
+    Ok(match e {
+        Expr::Num(v, text) => number(*v, text),
+        Expr::Name(n, off) => match scope.kinds.get(n) {
+            None => {
+                return Err(ld.err(
+                    at.base + off,
+                    &at.key,
+                    format!("undeclared symbol `{n}` (declare it under [parameters], [inputs], [definitions] or coordinates)"),
+                ))
+            }
+            Some(NameKind::Definition) => {
+                if let Some(a) = scope.defs.get(n) {
+                    a.clone()
+                } else {
+                    if stack.contains(n) {
+                        return Err(ld.err(
+                            at.base + off,
+                            &at.key,
+                            format!("definition cycle: {} -> {n}", stack.join(" -> ")),
+                        ));
+                    }
+                    let (ex, loc) = scope.raw_defs.get(n).cloned().expect("declared definition");
+                    stack.push(n.clone());
+                    let a = lower(ld, scope, &ex, &loc, stack)?;
+                    stack.pop();
+                    scope.defs.insert(n.clone(), a.clone());
+                    a
+                }
+            }
+            Some(_) => var(n),
+        },
+        Expr::Neg(a) => -lower(ld, scope, a, at, stack)?,
+        Expr::Add(a, b) => lower(ld, scope, a, at, stack)? + lower(ld, scope, b, at, stack)?,
+        Expr::Sub(a, b) => lower(ld, scope, a, at, stack)? - lower(ld, scope, b, at, stack)?,
+        Expr::Mul(a, b) => lower(ld, scope, a, at, stack)? * lower(ld, scope, b, at, stack)?,
+        Expr::Div(a, b) => lower(ld, scope, a, at, stack)? / lower(ld, scope, b, at, stack)?,
+        Expr::Pow(a, b) => {
+            let base = lower(ld, scope, a, at, stack)?;
+            let exp = lower(ld, scope, b, at, stack)?;
+            base.pow(exp)
+        }
+        Expr::Call(f, a, off) => {
+            let x = lower(ld, scope, a, at, stack)?;
+            match f.as_str() {
+                "sin" => x.sin(),
+                "cos" => x.cos(),
+                "sqrt" => x.sqrt(),
+                "exp" => x.exp(),
+                "log" => x.log(),
+                "dt" => scope.dt(&x).map_err(|m| ld.err(at.base + off, &at.key, m))?,
+                _ => unreachable!("parser admits only known functions"),
+            }
+        }
+    })
+}
+
+/// An exact rational for a decimal literal, so that `0.5` stays exact in the algebra.
+fn number(v: f64, text: &str) -> Atom {
+    if v.fract() == 0.0 && v.abs() < 1e15 {
+        return Atom::num(v as i64);
+    }
+    // decimal mantissa / 10^k, when the literal is a plain decimal
+    if !text.contains(['e', 'E']) {
+        if let Some((int, frac)) = text.split_once('.') {
+            let digits = format!("{int}{frac}");
+            if let Ok(n) = digits.parse::<i64>() {
+                let den = 10i64.pow(frac.len() as u32);
+                return Atom::num(n) / Atom::num(den);
+            }
+        }
+    }
+    Atom::num(v)
+}
+
+impl Loader<'_> {
+    fn expr_in(&self, scope: &mut Scope, s: &SExpr, key: &str) -> Result<Atom, ModelError> {
+        let base = self.inner(s);
+        let parsed = expr::parse(s.get_ref())
+            .map_err(|e| self.err(base + e.offset, key, format!("syntax error: {}", e.message)))?;
+        let loc = SExprLoc {
+            key: key.to_string(),
+            base,
+        };
+        lower(self, scope, &parsed, &loc, &mut Vec::new())
+    }
+}
+
+/// Load and validate a model file.
+pub fn load(path: &Path) -> Result<Model, ModelError> {
+    let file = path.display().to_string();
+    let src = std::fs::read_to_string(path).map_err(|e| ModelError {
+        file: file.clone(),
+        line: 0,
+        column: 0,
+        key: String::new(),
+        message: format!("cannot read model file: {e}"),
+    })?;
+    load_str(&file, &src)
+}
+
+/// Load and validate a model from text; `file` names it in errors.
+pub fn load_str(file: &str, src: &str) -> Result<Model, ModelError> {
+    let ld = Loader {
+        file: file.to_string(),
+        src,
+    };
+    if src.trim().is_empty() {
+        return Err(ld.err(0, "", "the model file is empty; see model/README.md for the format"));
+    }
+    let raw: RawModel = toml::from_str(src).map_err(|e| {
+        let off = e.span().map(|s| s.start).unwrap_or(0);
+        ld.err(off, "", format!("TOML: {}", e.message()))
+    })?;
+    let missing = |what: &str| ld.err(0, what, format!("missing section `{what}`; every model needs it"));
+
+    let name = raw.name.ok_or_else(|| missing("name"))?;
+    let name_str = name.get_ref().clone();
+    if !is_ident(&name_str) {
+        return Err(ld.err(name.span().start, "name", "model name must be a Rust identifier"));
+    }
+
+    // --- names and duplicates
+    let mut kinds: HashMap<String, NameKind> = HashMap::new();
+    let mut declare = |n: &Spanned<String>, kind: NameKind, key: &str| -> Result<(), ModelError> {
+        let s = n.get_ref();
+        if !is_ident(s) {
+            return Err(ld.err(n.span().start, key, format!("`{s}` is not a valid name")));
+        }
+        if crate::expr::FUNCTIONS.contains(&s.as_str()) {
+            return Err(ld.err(n.span().start, key, format!("`{s}` is a function name")));
+        }
+        if kinds.insert(s.clone(), kind).is_some() {
+            return Err(ld.err(n.span().start, key, format!("duplicate name `{s}`")));
+        }
+        Ok(())
+    };
+    let coords_raw = raw.coordinates.ok_or_else(|| missing("coordinates"))?;
+    if coords_raw.get_ref().is_empty() {
+        return Err(ld.err(coords_raw.span().start, "coordinates", "no coordinates declared"));
+    }
+    let mut coordinates = Vec::new();
+    for (i, c) in coords_raw.get_ref().iter().enumerate() {
+        declare(c, NameKind::Coordinate(i), "coordinates")?;
+        let sc = |s: String| Spanned::new(c.span(), s);
+        declare(&sc(velocity_name(c.get_ref())), NameKind::Velocity(i), "coordinates")?;
+        declare(&sc(acceleration_name(c.get_ref())), NameKind::Acceleration(i), "coordinates")?;
+        coordinates.push(c.get_ref().clone());
+    }
+    let mut parameters = Vec::new();
+    for (i, (n, p)) in raw.parameters.unwrap_or_default().into_iter().enumerate() {
+        declare(&n, NameKind::Parameter(i), &format!("parameters.{}", n.get_ref()))?;
+        parameters.push(Param {
+            name: n.get_ref().clone(),
+            doc: p.doc.unwrap_or_default(),
+            unit: p.unit.unwrap_or_default(),
+            typical: p.typical.unwrap_or(1.0),
+        });
+    }
+    let raw_inputs: Vec<_> = raw.inputs.unwrap_or_default().into_iter().collect();
+    for (i, (n, _)) in raw_inputs.iter().enumerate() {
+        declare(n, NameKind::Input(i), &format!("inputs.{}", n.get_ref()))?;
+    }
+    let mut inputs = Vec::new();
+    for (n, r) in &raw_inputs {
+        let derivative = match &r.derivative {
+            None => None,
+            Some(d) => Some(
+                raw_inputs
+                    .iter()
+                    .position(|(m, _)| m.get_ref() == d.get_ref())
+                    .ok_or_else(|| {
+                        ld.err(
+                            d.span().start,
+                            &format!("inputs.{}.derivative", n.get_ref()),
+                            format!("`{}` is not a declared input", d.get_ref()),
+                        )
+                    })?,
+            ),
+        };
+        inputs.push(Input {
+            name: n.get_ref().clone(),
+            doc: r.doc.clone().unwrap_or_default(),
+            unit: r.unit.clone().unwrap_or_default(),
+            derivative,
+        });
+    }
+    let mut raw_defs = HashMap::new();
+    for (n, e) in raw.definitions.unwrap_or_default() {
+        let key = format!("definitions.{}", n.get_ref());
+        declare(&n, NameKind::Definition, &key)?;
+        let base = ld.inner(&e);
+        let parsed = expr::parse(e.get_ref())
+            .map_err(|er| ld.err(base + er.offset, &key, format!("syntax error: {}", er.message)))?;
+        raw_defs.insert(n.get_ref().clone(), (parsed, SExprLoc { key, base }));
+    }
+    // Definitions are checked eagerly so that errors in unused ones are reported too.
+    let mut scope = Scope {
+        kinds,
+        coordinates: &coordinates,
+        inputs: &inputs,
+        raw_defs: raw_defs.clone(),
+        defs: HashMap::new(),
+    };
+    let mut def_names: Vec<_> = raw_defs.keys().cloned().collect();
+    def_names.sort();
+    for n in def_names {
+        let (ex, loc) = raw_defs[&n].clone();
+        if !scope.defs.contains_key(&n) {
+            let a = lower(&ld, &mut scope, &ex, &loc, &mut vec![n.clone()])?;
+            scope.defs.insert(n, a);
+        }
+    }
+
+    let n = coordinates.len();
+    let forces_of = |ld: &Loader,
+                     scope: &mut Scope,
+                     raw: &BTreeMap<Spanned<String>, SExpr>,
+                     sect: &str|
+     -> Result<Vec<Atom>, ModelError> {
+        let mut f = vec![Atom::num(0); n];
+        for (q, e) in raw {
+            let key = format!("{sect}.forces.{}", q.get_ref());
+            let i = coordinates.iter().position(|c| c == q.get_ref()).ok_or_else(|| {
+                ld.err(q.span().start, &key, format!("`{}` is not a coordinate", q.get_ref()))
+            })?;
+            f[i] = ld.expr_in(scope, e, &key)?;
+        }
+        Ok(f)
+    };
+
+    // --- Lagrangian
+    let lag = raw.lagrangian.ok_or_else(|| missing("lagrangian"))?;
+    let lagrangian = ld.expr_in(&mut scope, &lag.get_ref().expression, "lagrangian.expression")?;
+    let forces = forces_of(&ld, &mut scope, &lag.get_ref().forces, "lagrangian")?;
+    for a in scope_accels(&coordinates) {
+        if !lagrangian.derivative(sym(&a)).is_zero() {
+            return Err(ld.err(
+                ld.inner(&lag.get_ref().expression),
+                "lagrangian.expression",
+                format!("the Lagrangian depends on the acceleration `{a}`"),
+            ));
+        }
+    }
+    check_quadratic(&ld, &lagrangian, &coordinates, &inputs, &lag.get_ref().expression)?;
+
+    let appellian = match raw.appellian {
+        None => None,
+        Some(app) => {
+            let s = ld.expr_in(&mut scope, &app.get_ref().expression, "appellian.expression")?;
+            let f = forces_of(&ld, &mut scope, &app.get_ref().forces, "appellian")?;
+            Some((s, f))
+        }
+    };
+
+    // --- constraints
+    let cons_raw = raw.constraints.ok_or_else(|| missing("constraints"))?;
+    let mut constraints = Vec::new();
+    for (cn, form) in cons_raw {
+        let key = format!("constraints.{}", cn.get_ref());
+        if form.get_ref().len() != n {
+            return Err(ld.err(
+                form.span().start,
+                &key,
+                format!(
+                    "one-form has {} coefficients but there are {n} coordinates ({})",
+                    form.get_ref().len(),
+                    coordinates.join(", ")
+                ),
+            ));
+        }
+        let mut row = Vec::new();
+        for (j, c) in form.get_ref().iter().enumerate() {
+            let a = ld.expr_in(&mut scope, c, &format!("{key}[{j}]"))?;
+            only_configuration(&ld, &a, &coordinates, c, &format!("{key}[{j}]"))?;
+            row.push(a);
+        }
+        constraints.push((cn.get_ref().clone(), row));
+    }
+
+    // --- charts
+    let charts_raw = raw.charts.ok_or_else(|| missing("charts"))?;
+    let mut charts = Vec::new();
+    let mut chart_spans = Vec::new();
+    for (cn, ch) in charts_raw {
+        let key = format!("charts.{}", cn.get_ref());
+        let c = ch.get_ref();
+        let m = n - constraints.len();
+        if c.velocities.len() != m || c.forms.get_ref().len() != m {
+            return Err(ld.err(
+                ch.span().start,
+                &key,
+                format!(
+                    "a chart needs {m} velocities and {m} forms ({n} coordinates minus {} constraints); it has {} and {}",
+                    constraints.len(),
+                    c.velocities.len(),
+                    c.forms.get_ref().len()
+                ),
+            ));
+        }
+        let mut velocities = Vec::new();
+        for (k, v) in c.velocities.iter().enumerate() {
+            let is_coord_vel = matches!(scope.kinds.get(v.get_ref()), Some(NameKind::Velocity(_)));
+            if !is_ident(v.get_ref()) {
+                return Err(ld.err(v.span().start, &key, format!("`{}` is not a valid name", v.get_ref())));
+            }
+            if !is_coord_vel && scope.kinds.contains_key(v.get_ref()) {
+                return Err(ld.err(
+                    v.span().start,
+                    &format!("{key}.velocities[{k}]"),
+                    format!("duplicate name `{}`: chart velocities must be new names or coordinate velocities", v.get_ref()),
+                ));
+            }
+            velocities.push(v.get_ref().clone());
+        }
+        let mut forms = Vec::new();
+        for (k, f) in c.forms.get_ref().iter().enumerate() {
+            let fkey = format!("{key}.forms[{k}]");
+            if f.get_ref().len() != n {
+                return Err(ld.err(
+                    f.span().start,
+                    &fkey,
+                    format!("one-form has {} coefficients but there are {n} coordinates", f.get_ref().len()),
+                ));
+            }
+            let mut row = Vec::new();
+            for (j, e) in f.get_ref().iter().enumerate() {
+                let a = ld.expr_in(&mut scope, e, &format!("{fkey}[{j}]"))?;
+                only_configuration(&ld, &a, &coordinates, e, &format!("{fkey}[{j}]"))?;
+                row.push(a);
+            }
+            forms.push(row);
+        }
+        chart_spans.push((ch.span().start, key.clone()));
+        charts.push(Chart {
+            name: cn.get_ref().clone(),
+            velocities,
+            forms,
+        });
+    }
+
+    // --- kernels
+    let kernels_raw = raw.kernels.ok_or_else(|| missing("kernels"))?;
+    let mut kernels = Vec::new();
+    let mut kernel_names = HashSet::new();
+    for (ki, k) in kernels_raw.iter().enumerate() {
+        let kr = k.get_ref();
+        let key = format!("kernels[{ki}]");
+        let at = k.span().start;
+        if !is_ident(kr.name.get_ref()) {
+            return Err(ld.err(kr.name.span().start, &key, "kernel name must be a Rust identifier"));
+        }
+        if !kernel_names.insert(kr.name.get_ref().clone()) {
+            return Err(ld.err(kr.name.span().start, &key, format!("duplicate kernel name `{}`", kr.name.get_ref())));
+        }
+        let chart_of = |ld: &Loader| -> Result<usize, ModelError> {
+            let c = kr.chart.as_ref().ok_or_else(|| ld.err(at, &key, "this kind needs `chart`"))?;
+            charts.iter().position(|ch| &ch.name == c.get_ref()).ok_or_else(|| {
+                ld.err(c.span().start, &format!("{key}.chart"), format!("no chart named `{}`", c.get_ref()))
+            })
+        };
+        let route_of = |ld: &Loader| -> Result<Route, ModelError> {
+            match kr.route.as_ref().map(|r| r.get_ref().as_str()) {
+                None | Some("lagrange") => Ok(Route::Lagrange),
+                Some("appell") => {
+                    if appellian.is_none() {
+                        return Err(ld.err(at, &key, "route `appell` needs an [appellian] section"));
+                    }
+                    Ok(Route::Appell)
+                }
+                Some(other) => Err(ld.err(
+                    kr.route.as_ref().unwrap().span().start,
+                    &format!("{key}.route"),
+                    format!("unknown route `{other}` (use \"lagrange\" or \"appell\")"),
+                )),
+            }
+        };
+        let chart_vel = |ld: &Loader, c: usize, v: &Spanned<String>, what: &str| -> Result<usize, ModelError> {
+            charts[c].velocities.iter().position(|u| u == v.get_ref()).ok_or_else(|| {
+                ld.err(
+                    v.span().start,
+                    &format!("{key}.{what}"),
+                    format!("`{}` is not a velocity of chart `{}`", v.get_ref(), charts[c].name),
+                )
+            })
+        };
+        let input_list = |ld: &Loader, list: &[Spanned<String>], what: &str| -> Result<Vec<usize>, ModelError> {
+            list.iter()
+                .map(|s| {
+                    inputs.iter().position(|i| &i.name == s.get_ref()).ok_or_else(|| {
+                        ld.err(s.span().start, &format!("{key}.{what}"), format!("`{}` is not a declared input", s.get_ref()))
+                    })
+                })
+                .collect()
+        };
+        let kind = match kr.kind.get_ref().as_str() {
+            "momentum" | "momentum_equation" => {
+                let c = chart_of(&ld)?;
+                let f = kr.field.as_ref().ok_or_else(|| ld.err(at, &key, "this kind needs `field`"))?;
+                let field = chart_vel(&ld, c, f, "field")?;
+                if kr.kind.get_ref() == "momentum" {
+                    KernelKind::Momentum { chart: c, field }
+                } else {
+                    let momentum = kr.momentum.as_ref().map(|m| m.get_ref().clone()).unwrap_or_else(|| "p".into());
+                    if scope.kinds.contains_key(&momentum) || charts[c].velocities.contains(&momentum) {
+                        return Err(ld.err(at, &format!("{key}.momentum"), format!("duplicate name `{momentum}`")));
+                    }
+                    KernelKind::MomentumEquation { chart: c, field, momentum }
+                }
+            }
+            "accelerations" | "coupling" => {
+                let c = chart_of(&ld)?;
+                let route = route_of(&ld)?;
+                let mut prescribed = Vec::new();
+                for p in &kr.prescribed {
+                    let k = chart_vel(&ld, c, p, "prescribed")?;
+                    if !is_coordinate_form(&charts[c].forms[k], &charts[c].velocities[k], &coordinates) {
+                        return Err(ld.err(
+                            p.span().start,
+                            &format!("{key}.prescribed"),
+                            format!("`{}` can be prescribed only if it is a coordinate velocity whose form is that coordinate's d()", p.get_ref()),
+                        ));
+                    }
+                    prescribed.push(k);
+                }
+                if kr.kind.get_ref() == "accelerations" {
+                    KernelKind::Accelerations { chart: c, route, prescribed }
+                } else {
+                    let momentum_of = input_list(&ld, &kr.momentum_of, "momentum_of")?;
+                    let affine_in = input_list(&ld, &kr.affine_in, "affine_in")?;
+                    if momentum_of.is_empty() || affine_in.len() != momentum_of.len() {
+                        return Err(ld.err(at, &key, "`coupling` needs `momentum_of` and `affine_in` of equal, non-zero length"));
+                    }
+                    KernelKind::Coupling { chart: c, route, prescribed, momentum_of, affine_in }
+                }
+            }
+            "control_affine" => {
+                let c = chart_of(&ld)?;
+                let route = route_of(&ld)?;
+                let t = kr.target.as_ref().ok_or_else(|| ld.err(at, &key, "this kind needs `target`"))?;
+                let target = coordinates.iter().position(|q| q == t.get_ref()).ok_or_else(|| {
+                    ld.err(t.span().start, &format!("{key}.target"), format!("`{}` is not a coordinate", t.get_ref()))
+                })?;
+                let affine_in = input_list(&ld, &kr.affine_in, "affine_in")?;
+                if kr.outputs.len() != affine_in.len() + 1 {
+                    return Err(ld.err(at, &format!("{key}.outputs"), format!(
+                        "`outputs` must name the drift and one coefficient per `affine_in` entry ({} names)",
+                        affine_in.len() + 1
+                    )));
+                }
+                KernelKind::ControlAffine { chart: c, route, target, affine_in }
+            }
+            "expressions" => {
+                let mut exprs = Vec::new();
+                for (n, e) in &kr.expressions {
+                    let ekey = format!("{key}.expressions.{}", n.get_ref());
+                    if !is_ident(n.get_ref()) {
+                        return Err(ld.err(n.span().start, &ekey, "output name must be an identifier"));
+                    }
+                    exprs.push((n.get_ref().clone(), ld.expr_in(&mut scope, e, &ekey)?));
+                }
+                if exprs.is_empty() {
+                    return Err(ld.err(at, &key, "`expressions` kernel has no expressions"));
+                }
+                KernelKind::Expressions { exprs }
+            }
+            "constraints" => KernelKind::Constraints,
+            other => {
+                return Err(ld.err(
+                    kr.kind.span().start,
+                    &format!("{key}.kind"),
+                    format!("unknown kernel kind `{other}` (momentum, momentum_equation, accelerations, control_affine, coupling, expressions, constraints)"),
+                ))
+            }
+        };
+        let mut set = Vec::new();
+        for (inp, e) in &kr.set {
+            let skey = format!("{key}.set.{}", inp.get_ref());
+            let i = inputs.iter().position(|x| &x.name == inp.get_ref()).ok_or_else(|| {
+                ld.err(inp.span().start, &skey, format!("`{}` is not a declared input", inp.get_ref()))
+            })?;
+            set.push((i, ld.expr_in(&mut scope, e, &skey)?));
+        }
+        kernels.push(KernelSpec {
+            name: kr.name.get_ref().clone(),
+            doc: kr.doc.clone().unwrap_or_default(),
+            kind,
+            set,
+            outputs: kr.outputs.iter().map(|o| o.get_ref().clone()).collect(),
+            line: ld.loc(at).0,
+        });
+    }
+    if kernels.is_empty() {
+        return Err(ld.err(0, "kernels", "no kernels requested"));
+    }
+
+    let model = Model {
+        name: name_str,
+        doc: raw.doc.unwrap_or_default(),
+        path: file.to_string(),
+        coordinates,
+        parameters,
+        inputs,
+        lagrangian,
+        forces,
+        appellian,
+        constraints,
+        charts,
+        kernels,
+    };
+    // Charts must span the constraint distribution: [A; C] must be invertible.
+    for (ci, (off, key)) in chart_spans.iter().enumerate() {
+        if !crate::derive::chart_is_regular_somewhere(&model, ci) {
+            return Err(ld.err(
+                *off,
+                key,
+                "this chart does not span the constraint distribution: the matrix [constraints; chart forms] is singular at every sampled configuration",
+            ));
+        }
+    }
+    Ok(model)
+}
+
+fn scope_accels(coords: &[String]) -> Vec<String> {
+    coords.iter().map(|q| acceleration_name(q)).collect()
+}
+
+fn is_ident(s: &str) -> bool {
+    let mut c = s.chars();
+    matches!(c.next(), Some(ch) if ch.is_ascii_alphabetic() || ch == '_')
+        && c.all(|ch| ch.is_ascii_alphanumeric() || ch == '_')
+}
+
+fn is_coordinate_form(form: &[Atom], velocity: &str, coords: &[String]) -> bool {
+    let Some(i) = coords.iter().position(|q| velocity_name(q) == velocity) else {
+        return false;
+    };
+    form.iter()
+        .enumerate()
+        .all(|(j, a)| if j == i { a.is_one() } else { a.is_zero() })
+}
+
+/// One-form coefficients may depend on the configuration and parameters only.
+fn only_configuration(
+    ld: &Loader,
+    a: &Atom,
+    coords: &[String],
+    s: &SExpr,
+    key: &str,
+) -> Result<(), ModelError> {
+    for q in coords {
+        for v in [velocity_name(q), acceleration_name(q)] {
+            if !a.derivative(sym(&v)).is_zero() {
+                return Err(ld.err(ld.inner(s), key, format!("a one-form coefficient may not depend on the velocity `{v}`")));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The Lagrangian must be at most quadratic in the velocities (coordinate velocities and
+/// inputs that are the derivative of nothing else are treated alike here: coordinate ones).
+fn check_quadratic(
+    ld: &Loader,
+    l: &Atom,
+    coords: &[String],
+    _inputs: &[Input],
+    s: &SExpr,
+) -> Result<(), ModelError> {
+    let vels: Vec<String> = coords.iter().map(|q| velocity_name(q)).collect();
+    for a in &vels {
+        let da = l.derivative(sym(a));
+        if da.is_zero() {
+            continue;
+        }
+        for b in &vels {
+            let dab = da.derivative(sym(b));
+            if dab.is_zero() {
+                continue;
+            }
+            for c in &vels {
+                let dabc = dab.derivative(sym(c)).expand();
+                if !dabc.is_zero() {
+                    return Err(ld.err(
+                        ld.inner(s),
+                        "lagrangian.expression",
+                        format!("the Lagrangian is not quadratic in the velocities: d3L/d{a} d{b} d{c} = {dabc} is not zero"),
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,4 @@
+//! shoal runtime.
+pub mod generated {
+    include!(concat!(env!("OUT_DIR"), "/models.rs"));
+}
