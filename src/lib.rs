@@ -1,4 +1,12 @@
-//! shoal runtime.
+//! shoal: fast, checked dynamics of jointed robots rolling on a moving platform.
+//!
+//! The kernels in [`generated`] are derived at build time from the model files in `model/`
+//! (see `build.rs` and the `shoal-codegen` crate); this crate integrates and controls them and
+//! does not depend on symbolica.
+
 pub mod generated {
+    //! Kernels generated from `model/*.toml`: one module per model.
     include!(concat!(env!("OUT_DIR"), "/models.rs"));
 }
+pub mod integrator;
+pub mod system;

@@ -544,6 +544,10 @@ pub fn derive_kernel(model: &Model, spec: &KernelSpec) -> Result<KernelIr, Strin
                     outputs.push((format!("dp_{mname}_{a}"), format!("d rate / d `{a}`")));
                 }
             }
+            for (i, q) in model.coordinates.iter().enumerate() {
+                outputs.push((velocity_name(q), format!("reconstructed velocity of `{q}`")));
+                ex.push(cs.qdot[i].clone());
+            }
             formula.push(route_formula(*route));
             formula.push("p = dL/d(platform velocity); rate and accelerations are affine in the platform acceleration".into());
             exprs = ex;
@@ -569,8 +573,14 @@ pub fn derive_kernel(model: &Model, spec: &KernelSpec) -> Result<KernelIr, Strin
             exprs = ex;
         }
     }
-    args.extend(input_args(model, spec));
     let exprs = apply_set(spec, model, exprs);
+    // Inputs enter a kernel's signature only if its expressions use them.
+    let used: std::collections::HashSet<String> = exprs
+        .iter()
+        .flat_map(|e| e.get_all_symbols(false))
+        .map(|s| s.get_stripped_name().to_string())
+        .collect();
+    args.extend(input_args(model, spec).into_iter().filter(|a| used.contains(&a.name)));
     for (i, v) in &spec.set {
         formula.push(format!("with {} = {}", model.inputs[*i].name, v));
     }

@@ -1,0 +1,344 @@
+//! Adaptive Dormand-Prince 5(4) integrator with dense output (Hairer, Norsett & Wanner,
+//! *Solving ODEs I*, II.4 and II.6).
+//!
+//! Why not an ODE crate: the driver needs to act between accepted steps (the waypoint
+//! supervisor switches targets there), to stop on the first non-finite value with the time and
+//! the state, and to count right-hand-side evaluations exactly; the crates we looked at
+//! (`ode_solvers`, `diffsol`) either hide the step loop or bring a much larger dependency for a
+//! 6-stage explicit method. This file is the whole method, checked in `tests/integrator.rs`
+//! against closed-form solutions.
+
+/// Integration tolerances and limits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tolerances {
+    /// Relative tolerance (typical 1e-10).
+    pub rtol: f64,
+    /// Absolute tolerance (typical 1e-12).
+    pub atol: f64,
+    /// Largest step [s].
+    pub h_max: f64,
+    /// Smallest step [s] before the run stops with [`IntegrationError::StepSizeUnderflow`].
+    pub h_min: f64,
+}
+
+impl Default for Tolerances {
+    fn default() -> Self {
+        Tolerances {
+            rtol: 1e-10,
+            atol: 1e-12,
+            h_max: f64::INFINITY,
+            h_min: 1e-14,
+        }
+    }
+}
+
+/// Why a step could not be taken.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum IntegrationError {
+    /// The right-hand side or the state held NaN or infinity.
+    #[error("non-finite value at t = {t}: component {index} = {value}")]
+    NonFinite {
+        t: f64,
+        index: usize,
+        value: f64,
+        state: Vec<f64>,
+    },
+    /// The step size fell below `h_min`.
+    #[error("step size underflow at t = {t} (h = {h:e})")]
+    StepSizeUnderflow { t: f64, h: f64, state: Vec<f64> },
+    /// The right-hand side itself reported an error.
+    #[error("right-hand side failed at t = {t}: {message}")]
+    Rhs { t: f64, message: String, state: Vec<f64> },
+}
+
+/// Step statistics.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Stats {
+    pub steps: usize,
+    pub rejected_steps: usize,
+    pub rhs_evaluations: usize,
+}
+
+const C2: f64 = 1.0 / 5.0;
+const C3: f64 = 3.0 / 10.0;
+const C4: f64 = 4.0 / 5.0;
+const C5: f64 = 8.0 / 9.0;
+const A21: f64 = 1.0 / 5.0;
+const A31: f64 = 3.0 / 40.0;
+const A32: f64 = 9.0 / 40.0;
+const A41: f64 = 44.0 / 45.0;
+const A42: f64 = -56.0 / 15.0;
+const A43: f64 = 32.0 / 9.0;
+const A51: f64 = 19372.0 / 6561.0;
+const A52: f64 = -25360.0 / 2187.0;
+const A53: f64 = 64448.0 / 6561.0;
+const A54: f64 = -212.0 / 729.0;
+const A61: f64 = 9017.0 / 3168.0;
+const A62: f64 = -355.0 / 33.0;
+const A63: f64 = 46732.0 / 5247.0;
+const A64: f64 = 49.0 / 176.0;
+const A65: f64 = -5103.0 / 18656.0;
+const A71: f64 = 35.0 / 384.0;
+const A73: f64 = 500.0 / 1113.0;
+const A74: f64 = 125.0 / 192.0;
+const A75: f64 = -2187.0 / 6784.0;
+const A76: f64 = 11.0 / 84.0;
+const E1: f64 = 71.0 / 57600.0;
+const E3: f64 = -71.0 / 16695.0;
+const E4: f64 = 71.0 / 1920.0;
+const E5: f64 = -17253.0 / 339200.0;
+const E6: f64 = 22.0 / 525.0;
+const E7: f64 = -1.0 / 40.0;
+const D1: f64 = -12715105075.0 / 11282082432.0;
+const D3: f64 = 87487479700.0 / 32700410799.0;
+const D4: f64 = -10690763975.0 / 1880347072.0;
+const D5: f64 = 701980252875.0 / 199316789632.0;
+const D6: f64 = -1453857185.0 / 822651844.0;
+const D7: f64 = 69997945.0 / 29380423.0;
+
+/// The right-hand side `dy = f(t, y)`; an `Err` stops the run.
+pub trait Rhs {
+    fn eval(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), String>;
+}
+
+impl<F: FnMut(f64, &[f64], &mut [f64]) -> Result<(), String>> Rhs for F {
+    fn eval(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), String> {
+        self(t, y, dy)
+    }
+}
+
+/// Integrator state: the current point, the last step's dense output and statistics.
+pub struct Dopri5 {
+    pub tol: Tolerances,
+    pub t: f64,
+    pub y: Vec<f64>,
+    h: f64,
+    k: [Vec<f64>; 7],
+    fsal_valid: bool,
+    ytmp: Vec<f64>,
+    ynew: Vec<f64>,
+    err: Vec<f64>,
+    cont: [Vec<f64>; 5],
+    t_prev: f64,
+    h_prev: f64,
+    pub stats: Stats,
+}
+
+fn check_finite(t: f64, v: &[f64], state: &[f64]) -> Result<(), IntegrationError> {
+    if let Some((index, &value)) = v.iter().enumerate().find(|(_, x)| !x.is_finite()) {
+        return Err(IntegrationError::NonFinite {
+            t,
+            index,
+            value,
+            state: state.to_vec(),
+        });
+    }
+    Ok(())
+}
+
+impl Dopri5 {
+    pub fn new(t0: f64, y0: Vec<f64>, tol: Tolerances) -> Self {
+        let n = y0.len();
+        let z = || vec![0.0; n];
+        Dopri5 {
+            tol,
+            t: t0,
+            y: y0,
+            h: 0.0,
+            k: [z(), z(), z(), z(), z(), z(), z()],
+            fsal_valid: false,
+            ytmp: z(),
+            ynew: z(),
+            err: z(),
+            cont: [z(), z(), z(), z(), z()],
+            t_prev: t0,
+            h_prev: 0.0,
+            stats: Stats::default(),
+        }
+    }
+
+    /// Forget the stored derivative; call after the right-hand side changed discontinuously.
+    pub fn reset_derivative(&mut self) {
+        self.fsal_valid = false;
+    }
+
+    fn rhs<R: Rhs>(&mut self, f: &mut R, t: f64, which: usize, from_tmp: bool) -> Result<(), IntegrationError> {
+        self.stats.rhs_evaluations += 1;
+        let y = if from_tmp { &self.ytmp } else { &self.y };
+        f.eval(t, y, &mut self.k[which]).map_err(|message| IntegrationError::Rhs {
+            t,
+            message,
+            state: y.clone(),
+        })?;
+        check_finite(t, &self.k[which], if from_tmp { &self.ytmp } else { &self.y })
+    }
+
+    fn norm(&self, y0: &[f64], y1: &[f64], e: &[f64]) -> f64 {
+        let n = y0.len().max(1) as f64;
+        let s: f64 = y0
+            .iter()
+            .zip(y1)
+            .zip(e)
+            .map(|((a, b), e)| {
+                let sc = self.tol.atol + self.tol.rtol * a.abs().max(b.abs());
+                (e / sc).powi(2)
+            })
+            .sum();
+        (s / n).sqrt()
+    }
+
+    fn initial_step<R: Rhs>(&mut self, f: &mut R, t_end: f64) -> Result<f64, IntegrationError> {
+        // Hairer's starting step heuristic.
+        let n = self.y.len();
+        let sc: Vec<f64> = self.y.iter().map(|y| self.tol.atol + self.tol.rtol * y.abs()).collect();
+        let d0 = (self.y.iter().zip(&sc).map(|(y, s)| (y / s).powi(2)).sum::<f64>() / n as f64).sqrt();
+        let d1 = (self.k[0].iter().zip(&sc).map(|(k, s)| (k / s).powi(2)).sum::<f64>() / n as f64).sqrt();
+        let mut h0 = if d0 < 1e-5 || d1 < 1e-5 { 1e-6 } else { 0.01 * d0 / d1 };
+        h0 = h0.min((t_end - self.t).abs()).min(self.tol.h_max);
+        for i in 0..n {
+            self.ytmp[i] = self.y[i] + h0 * self.k[0][i];
+        }
+        self.rhs(f, self.t + h0, 1, true)?;
+        let d2 = (self.k[1]
+            .iter()
+            .zip(&self.k[0])
+            .zip(&sc)
+            .map(|((a, b), s)| ((a - b) / s).powi(2))
+            .sum::<f64>()
+            / n as f64)
+            .sqrt()
+            / h0;
+        let h1 = if d1.max(d2) <= 1e-15 {
+            (h0 * 1e-3).max(1e-6)
+        } else {
+            (0.01 / d1.max(d2)).powf(1.0 / 5.0)
+        };
+        Ok((100.0 * h0).min(h1).min(self.tol.h_max).min((t_end - self.t).abs()))
+    }
+
+    /// Take one accepted step towards `t_end` (never past it). Returns the new time.
+    pub fn step<R: Rhs>(&mut self, f: &mut R, t_end: f64) -> Result<f64, IntegrationError> {
+        let n = self.y.len();
+        check_finite(self.t, &self.y, &self.y)?;
+        if !self.fsal_valid {
+            self.rhs(f, self.t, 0, false)?;
+            self.fsal_valid = true;
+        }
+        if self.h == 0.0 {
+            self.h = self.initial_step(f, t_end)?;
+        }
+        loop {
+            let mut h = self.h.min(self.tol.h_max);
+            let last = self.t + h >= t_end || (t_end - self.t - h) < 1e-12 * t_end.abs().max(1.0);
+            if last {
+                h = t_end - self.t;
+            }
+            if h < self.tol.h_min && !last {
+                return Err(IntegrationError::StepSizeUnderflow {
+                    t: self.t,
+                    h,
+                    state: self.y.clone(),
+                });
+            }
+            let t = self.t;
+            let stage = |this: &mut Self, coeffs: &[(usize, f64)]| {
+                for i in 0..n {
+                    let mut acc = this.y[i];
+                    for &(j, a) in coeffs {
+                        acc += h * a * this.k[j][i];
+                    }
+                    this.ytmp[i] = acc;
+                }
+            };
+            stage(self, &[(0, A21)]);
+            self.rhs(f, t + C2 * h, 1, true)?;
+            stage(self, &[(0, A31), (1, A32)]);
+            self.rhs(f, t + C3 * h, 2, true)?;
+            stage(self, &[(0, A41), (1, A42), (2, A43)]);
+            self.rhs(f, t + C4 * h, 3, true)?;
+            stage(self, &[(0, A51), (1, A52), (2, A53), (3, A54)]);
+            self.rhs(f, t + C5 * h, 4, true)?;
+            stage(self, &[(0, A61), (1, A62), (2, A63), (3, A64), (4, A65)]);
+            self.rhs(f, t + h, 5, true)?;
+            stage(self, &[(0, A71), (2, A73), (3, A74), (4, A75), (5, A76)]);
+            // ytmp now holds the 5th-order solution; k7 = f(t + h, y_new) (first-same-as-last)
+            self.rhs(f, t + h, 6, true)?;
+            std::mem::swap(&mut self.ynew, &mut self.ytmp);
+            for i in 0..n {
+                self.err[i] = h
+                    * (E1 * self.k[0][i]
+                        + E3 * self.k[2][i]
+                        + E4 * self.k[3][i]
+                        + E5 * self.k[4][i]
+                        + E6 * self.k[5][i]
+                        + E7 * self.k[6][i]);
+            }
+            let err = self.norm(&self.y, &self.ynew, &self.err);
+            if !err.is_finite() {
+                return Err(IntegrationError::NonFinite {
+                    t,
+                    index: 0,
+                    value: err,
+                    state: self.ynew.clone(),
+                });
+            }
+            if err <= 1.0 {
+                // dense output coefficients
+                for i in 0..n {
+                    let dy = self.ynew[i] - self.y[i];
+                    let bspl = h * self.k[0][i] - dy;
+                    self.cont[0][i] = self.y[i];
+                    self.cont[1][i] = dy;
+                    self.cont[2][i] = bspl;
+                    self.cont[3][i] = dy - h * self.k[6][i] - bspl;
+                    self.cont[4][i] = h
+                        * (D1 * self.k[0][i]
+                            + D3 * self.k[2][i]
+                            + D4 * self.k[3][i]
+                            + D5 * self.k[4][i]
+                            + D6 * self.k[5][i]
+                            + D7 * self.k[6][i]);
+                }
+                self.t_prev = t;
+                self.h_prev = h;
+                self.t = if last { t_end } else { t + h };
+                std::mem::swap(&mut self.y, &mut self.ynew);
+                let (a, b) = self.k.split_at_mut(6);
+                a[0].copy_from_slice(&b[0]);
+                self.stats.steps += 1;
+                let fac = (0.9 * err.max(1e-10).powf(-0.2)).clamp(0.2, 5.0);
+                self.h = h * fac;
+                return Ok(self.t);
+            }
+            self.stats.rejected_steps += 1;
+            let fac = (0.9 * err.powf(-0.2)).clamp(0.2, 1.0);
+            self.h = h * fac;
+            if self.h < self.tol.h_min {
+                return Err(IntegrationError::StepSizeUnderflow {
+                    t,
+                    h: self.h,
+                    state: self.y.clone(),
+                });
+            }
+        }
+    }
+
+    /// Dense output inside the last accepted step, `t` in `[t_prev, t]`.
+    pub fn dense(&self, t: f64, out: &mut [f64]) {
+        if self.h_prev == 0.0 {
+            out.copy_from_slice(&self.y);
+            return;
+        }
+        let s = (t - self.t_prev) / self.h_prev;
+        let s1 = 1.0 - s;
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = self.cont[0][i]
+                + s * (self.cont[1][i] + s1 * (self.cont[2][i] + s * (self.cont[3][i] + s1 * self.cont[4][i])));
+        }
+    }
+
+    /// Start of the last accepted step.
+    pub fn t_prev(&self) -> f64 {
+        self.t_prev
+    }
+}
