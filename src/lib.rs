@@ -10,3 +10,5 @@ pub mod generated {
 }
 pub mod integrator;
 pub mod system;
+pub mod control;
+pub mod sim;

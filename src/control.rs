@@ -1,0 +1,196 @@
+//! Heading control of a passive robot through the platform's acceleration (paper Section IV).
+//!
+//! The generated `heading` kernel gives `thetaddot = Phi_theta + c . a` with `a` the platform
+//! acceleration. Feedback linearization asks for
+//! `thetaddot_cmd = thetaddot_des - d1 (thetadot - thetadot_des) - d2 (theta - theta_des)`.
+//!
+//! * [`Law::Paper`]: the paper's min-norm choice `a = (thetaddot_cmd - Phi) c / (|c|^2 + eps)`.
+//! * [`Law::TaskPriority`]: the same primary task, plus a secondary task in the direction
+//!   orthogonal to `c` (which leaves `thetaddot` untouched): hold the joint angle at a reference
+//!   `alpha_ref` on the side of 0 that the commanded turn needs, so that the robot never
+//!   straightens, where `|c|` vanishes and the primary task loses authority.
+
+use crate::generated::two_link as tl;
+use crate::system::{RobotState, System};
+
+/// When the waypoint supervisor moves on to the next target.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Advance {
+    /// As in the paper: once the heading error is below `tolerance`.
+    Heading,
+    /// Once the robot is within `radius` of the target.
+    Reach,
+}
+
+/// What the heading should follow.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Target {
+    /// `theta_des = offset + rate t`.
+    Ramp { rate: f64, offset: f64 },
+    /// `theta_des = offset + amplitude sin(frequency t)`.
+    Sinusoid { amplitude: f64, frequency: f64, offset: f64 },
+    /// Bearing to the current target point, plus an optional undulation
+    /// `undulation_amplitude sin(undulation_frequency t)`.
+    Waypoints {
+        points: Vec<[f64; 2]>,
+        advance: Advance,
+        tolerance: f64,
+        radius: f64,
+        undulation_amplitude: f64,
+        undulation_frequency: f64,
+    },
+}
+
+/// The control law.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Law {
+    /// The paper's regularized min-norm law.
+    Paper,
+    /// Min-norm primary task plus a joint-angle task in the null direction of `c`.
+    TaskPriority {
+        /// Largest |alpha_ref| [rad].
+        alpha_max: f64,
+        /// Smallest |alpha_ref| [rad]: keeps the joint away from 0.
+        alpha_min: f64,
+        /// Joint task gains (stiffness, damping) [1/s^2, 1/s].
+        k_alpha: f64,
+        d_alpha: f64,
+    },
+}
+
+/// Heading controller with its supervisor state.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HeadingController {
+    pub law: Law,
+    /// Damping gain on the rate error [1/s].
+    pub d1: f64,
+    /// Stiffness gain on the heading error [1/s^2].
+    pub d2: f64,
+    /// Regularization of `|c|^2` [(rad/s^2 per m/s^2)^2].
+    pub epsilon: f64,
+    pub target: Target,
+    /// Index of the current waypoint.
+    pub waypoint: usize,
+    /// Times at which each waypoint was reached (or advanced past).
+    pub reached: Vec<Option<f64>>,
+}
+
+/// The controller's command at one instant.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Command {
+    /// Platform acceleration [m/s^2].
+    pub accel: [f64; 2],
+    pub theta_des: f64,
+    pub thetadot_des: f64,
+}
+
+fn wrap(a: f64) -> f64 {
+    let two_pi = std::f64::consts::TAU;
+    a - two_pi * ((a + std::f64::consts::PI) / two_pi).floor()
+}
+
+impl HeadingController {
+    pub fn new(law: Law, d1: f64, d2: f64, epsilon: f64, target: Target) -> Self {
+        let n = match &target {
+            Target::Waypoints { points, .. } => points.len(),
+            _ => 0,
+        };
+        HeadingController { law, d1, d2, epsilon, target, waypoint: 0, reached: vec![None; n] }
+    }
+
+    /// `(theta_des, thetadot_des, thetaddot_des)` at time `t` for the robot in state `s`.
+    pub fn desired(&self, t: f64, s: &RobotState) -> (f64, f64, f64) {
+        match &self.target {
+            Target::Ramp { rate, offset } => (offset + rate * t, *rate, 0.0),
+            Target::Sinusoid { amplitude, frequency, offset } => {
+                let w = frequency;
+                (offset + amplitude * (w * t).sin(), amplitude * w * (w * t).cos(), -amplitude * w * w * (w * t).sin())
+            }
+            Target::Waypoints { points, undulation_amplitude: a, undulation_frequency: w, .. } => {
+                let p = points[self.waypoint.min(points.len() - 1)];
+                let bearing = (p[1] - s.y).atan2(p[0] - s.x);
+                let base = s.theta + wrap(bearing - s.theta);
+                (base + a * (w * t).sin(), a * w * (w * t).cos(), -a * w * w * (w * t).sin())
+            }
+        }
+    }
+
+    /// The platform acceleration for robot 0 of `sys` at state `y`.
+    pub fn command(&self, t: f64, sys: &System, y: &[f64]) -> Command {
+        let s = sys.robot_state(t, y, 0);
+        let vel = sys.platform_velocity(y);
+        let p = sys.params(0);
+        let h = tl::heading(
+            p,
+            &tl::HeadingIn { x: s.x, y: s.y, theta: s.theta, alpha: s.alpha, alphadot: s.alphadot, v: s.v },
+        );
+        let thetadot = sys.robot_qdot(t, y, 0)[2];
+        let (th_d, thd_d, thdd_d) = self.desired(t, &s);
+        let cmd = thdd_d - self.d1 * (thetadot - thd_d) - self.d2 * (s.theta - th_d);
+        let u = cmd - h.Phi_theta;
+        let c2 = h.c_x * h.c_x + h.c_y * h.c_y;
+        let mut a = [u * h.c_x / (c2 + self.epsilon), u * h.c_y / (c2 + self.epsilon)];
+        if let Law::TaskPriority { alpha_max, alpha_min, k_alpha, d_alpha } = self.law {
+            let alpha_ref = alpha_reference(p, s.v, thd_d, alpha_min, alpha_max);
+            // alphaddot = g0 + g . a (generated coupling kernel, same dynamics as `heading`)
+            let cp = sys.coupling(t, &s, 0, vel);
+            let g = [cp.alphaddot[1], cp.alphaddot[2]];
+            let g0 = cp.alphaddot[0];
+            let cn = c2.sqrt().max(1e-12);
+            let n = [-h.c_y / cn, h.c_x / cn];
+            let gn = g[0] * n[0] + g[1] * n[1];
+            let want = -d_alpha * s.alphadot - k_alpha * (s.alpha - alpha_ref);
+            let resid = want - (g0 + g[0] * a[0] + g[1] * a[1]);
+            let sgain = gn * resid / (gn * gn + self.epsilon);
+            a[0] += sgain * n[0];
+            a[1] += sgain * n[1];
+        }
+        Command { accel: a, theta_des: th_d, thetadot_des: thd_d }
+    }
+
+    /// Supervisor update after an accepted step. Returns true when the target changed.
+    pub fn after_step(&mut self, t: f64, sys: &System, y: &[f64]) -> bool {
+        let Target::Waypoints { points, advance, tolerance, radius, .. } = &self.target else {
+            return false;
+        };
+        if self.waypoint >= points.len() {
+            return false;
+        }
+        let s = sys.robot_state(t, y, 0);
+        let p = points[self.waypoint];
+        let done = match advance {
+            Advance::Heading => {
+                let (th_d, _, _) = self.desired(t, &s);
+                (s.theta - th_d).abs() < *tolerance
+            }
+            Advance::Reach => ((p[0] - s.x).powi(2) + (p[1] - s.y).powi(2)).sqrt() < *radius,
+        };
+        if done {
+            self.reached[self.waypoint] = Some(t);
+            if self.waypoint + 1 < points.len() {
+                self.waypoint += 1;
+                return true;
+            }
+            self.waypoint = points.len();
+        }
+        false
+    }
+}
+
+/// The joint angle that turns the robot at `omega` [rad/s] in steady rolling at forward speed
+/// `v` [m/s]: from the reconstruction `thetadot = (2 v sin(alpha) - lambda_h alphadot) /
+/// (lambda_h + lambda_t cos(alpha))` with `alphadot = 0`, i.e.
+/// `2 v sin(alpha) - lambda_t omega cos(alpha) = lambda_h omega`. Its sign is that of
+/// `omega v`; it is clamped to `[alpha_min, alpha_max]` in magnitude.
+pub fn alpha_reference(p: &tl::Params, v: f64, omega: f64, alpha_min: f64, alpha_max: f64) -> f64 {
+    let sign = if omega * v.signum() >= 0.0 { 1.0 } else { -1.0 };
+    let (v, om) = (v.abs(), omega.abs());
+    let r = (4.0 * v * v + (p.lambda_t * om).powi(2)).sqrt();
+    let mag = if r <= 1e-12 || p.lambda_h * om >= r {
+        alpha_max
+    } else {
+        let phi = (p.lambda_t * om).atan2(2.0 * v);
+        phi + (p.lambda_h * om / r).asin()
+    };
+    sign * mag.clamp(alpha_min, alpha_max)
+}

@@ -1,0 +1,211 @@
+//! The driver: integrates a [`System`] (with an optional [`HeadingController`]), samples it on
+//! a fixed output grid by dense output, and collects diagnostics.
+
+use crate::control::{Command, HeadingController};
+use crate::integrator::{Dopri5, IntegrationError, Stats, Tolerances};
+use crate::system::{Joint, Platform, System, PLATFORM_DOF, ROBOT_DOF};
+
+/// Run settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RunOptions {
+    /// Simulated time [s].
+    pub duration: f64,
+    /// Time between output samples [s].
+    pub output_interval: f64,
+    pub tol: Tolerances,
+    /// Heading errors are measured from this time on [s] (after the transient).
+    pub transient: f64,
+}
+
+/// One output sample.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sample {
+    pub t: f64,
+    /// The state vector (prescribed joints hold their exact values).
+    pub y: Vec<f64>,
+    /// The controller's command, if one runs.
+    pub command: Option<Command>,
+}
+
+/// Diagnostics over the run; `None` where one does not apply.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Diagnostics {
+    /// Largest deviation of total linear momentum from its initial value [kg m/s] (free platform).
+    pub max_momentum_error: Option<f64>,
+    /// Largest |E - E0| / |E0| (passive joints, platform not driven).
+    pub max_energy_drift_rel: Option<f64>,
+    /// Largest lateral wheel velocity [m/s].
+    pub max_constraint_residual: f64,
+    /// RMS heading error after the transient [rad] (controlled runs).
+    pub heading_rms_error: Option<f64>,
+    /// Largest heading error after the transient [rad].
+    pub heading_max_error: Option<f64>,
+    /// Time each waypoint was reached, in order.
+    pub waypoints_reached: Option<Vec<Option<f64>>>,
+    /// Largest platform speed [m/s].
+    pub max_platform_speed: f64,
+}
+
+/// A finished run.
+#[derive(Debug, Clone)]
+pub struct RunResult {
+    pub samples: Vec<Sample>,
+    pub stats: Stats,
+    pub diagnostics: Diagnostics,
+    pub wall_seconds: f64,
+}
+
+/// A run that had to stop.
+#[derive(Debug, Clone, thiserror::Error)]
+pub enum SimError {
+    #[error("integration stopped at t = {t}: {cause}\nstate: {}", fmt_state(state))]
+    Integration { t: f64, cause: String, state: Vec<(String, f64)> },
+    #[error("invalid setup: {0}")]
+    Setup(String),
+}
+
+fn fmt_state(s: &[(String, f64)]) -> String {
+    s.iter().map(|(n, v)| format!("{n}={v}")).collect::<Vec<_>>().join(", ")
+}
+
+/// Names of the state entries, as in `trajectory.csv`.
+pub fn state_names(n_robots: usize) -> Vec<String> {
+    let mut v: Vec<String> = ["platform_x", "platform_y", "platform_vx", "platform_vy"].iter().map(|s| s.to_string()).collect();
+    for i in 0..n_robots {
+        for f in ["x", "y", "theta", "alpha", "alphadot", "v"] {
+            v.push(format!("r{i}_{f}"));
+        }
+    }
+    v
+}
+
+/// Run a simulation. `progress` is called with the simulated time after each accepted step.
+pub fn run(
+    sys: &System,
+    mut controller: Option<HeadingController>,
+    opts: &RunOptions,
+    mut progress: impl FnMut(f64),
+) -> Result<RunResult, SimError> {
+    if sys.robots.is_empty() {
+        return Err(SimError::Setup("no robots".into()));
+    }
+    if !(opts.duration > 0.0 && opts.output_interval > 0.0) {
+        return Err(SimError::Setup("duration and output_interval must be positive".into()));
+    }
+    if (sys.platform == Platform::Driven) != controller.is_some() {
+        return Err(SimError::Setup("a driven platform needs a controller, and a controller needs a driven platform".into()));
+    }
+    let start = std::time::Instant::now();
+    let names = state_names(sys.robots.len());
+    let y0 = sys.initial_state();
+    let mut integ = Dopri5::new(0.0, y0.clone(), opts.tol);
+    let mut samples = Vec::new();
+    let n_out = (opts.duration / opts.output_interval + 1e-9).floor() as usize;
+    let mut next_out = 0usize;
+    let mut buf = vec![0.0; sys.dim()];
+
+    let passive = sys.robots.iter().all(|r| matches!(r.joint, Joint::Spring { damping, .. } if damping == 0.0))
+        && sys.platform != Platform::Driven;
+    let free = matches!(sys.platform, Platform::Free { .. });
+    let p0 = sys.momentum(0.0, &y0);
+    let e0 = sys.energy(0.0, &y0);
+    let mut diag = Diagnostics {
+        max_momentum_error: free.then_some(0.0),
+        max_energy_drift_rel: passive.then_some(0.0),
+        ..Diagnostics::default()
+    };
+    let mut herr: Vec<f64> = Vec::new();
+
+    let to_err = |e: IntegrationError| {
+        let (t, state) = match &e {
+            IntegrationError::NonFinite { t, state, .. } => (*t, state.clone()),
+            IntegrationError::StepSizeUnderflow { t, state, .. } => (*t, state.clone()),
+            IntegrationError::Rhs { t, state, .. } => (*t, state.clone()),
+        };
+        SimError::Integration {
+            t,
+            cause: e.to_string(),
+            state: names.iter().cloned().zip(state).collect(),
+        }
+    };
+
+    loop {
+        // emit every sample that the last accepted step covers
+        while next_out <= n_out {
+            let t_out = next_out as f64 * opts.output_interval;
+            if t_out > integ.t + 1e-12 {
+                break;
+            }
+            if next_out == 0 {
+                buf.copy_from_slice(&integ.y);
+            } else {
+                integ.dense(t_out, &mut buf);
+            }
+            let mut y = buf.clone();
+            for (i, r) in sys.robots.iter().enumerate() {
+                if let Some((a, ad, _)) = r.joint.prescribed(t_out) {
+                    let o = PLATFORM_DOF + ROBOT_DOF * i;
+                    y[o + 3] = a;
+                    y[o + 4] = ad;
+                }
+            }
+            let command = controller.as_ref().map(|c| c.command(t_out, sys, &y));
+            // diagnostics at the sample
+            if free {
+                let p = sys.momentum(t_out, &y);
+                let e = ((p[0] - p0[0]).powi(2) + (p[1] - p0[1]).powi(2)).sqrt();
+                diag.max_momentum_error = Some(diag.max_momentum_error.unwrap_or(0.0).max(e));
+            }
+            if passive {
+                let e = (sys.energy(t_out, &y) - e0).abs() / e0.abs().max(1e-300);
+                diag.max_energy_drift_rel = Some(diag.max_energy_drift_rel.unwrap_or(0.0).max(e));
+            }
+            diag.max_constraint_residual = diag.max_constraint_residual.max(sys.constraint_residual(t_out, &y));
+            diag.max_platform_speed = diag.max_platform_speed.max((y[2] * y[2] + y[3] * y[3]).sqrt());
+            if let Some(c) = &command {
+                if t_out >= opts.transient {
+                    herr.push(y[PLATFORM_DOF + 2] - c.theta_des);
+                }
+            }
+            for (i, v) in y.iter().enumerate() {
+                if !v.is_finite() {
+                    return Err(SimError::Integration {
+                        t: t_out,
+                        cause: format!("non-finite state entry `{}`", names[i]),
+                        state: names.iter().cloned().zip(y.iter().copied()).collect(),
+                    });
+                }
+            }
+            samples.push(Sample { t: t_out, y, command });
+            next_out += 1;
+        }
+        if integ.t >= opts.duration || next_out > n_out {
+            break;
+        }
+        let t_end = opts.duration;
+        let ctrl = controller.as_ref();
+        let mut rhs = |t: f64, y: &[f64], dy: &mut [f64]| -> Result<(), String> {
+            let a = ctrl.map(|c| c.command(t, sys, y).accel).unwrap_or([0.0; 2]);
+            sys.rhs(t, y, dy, a);
+            Ok(())
+        };
+        integ.step(&mut rhs, t_end).map_err(to_err)?;
+        progress(integ.t);
+        if let Some(c) = controller.as_mut() {
+            if c.after_step(integ.t, sys, &integ.y) {
+                integ.reset_derivative();
+            }
+        }
+    }
+    if controller.is_some() && !herr.is_empty() {
+        let rms = (herr.iter().map(|e| e * e).sum::<f64>() / herr.len() as f64).sqrt();
+        diag.heading_rms_error = Some(rms);
+        diag.heading_max_error = Some(herr.iter().fold(0.0, |m: f64, e| m.max(e.abs())));
+    }
+    if let Some(c) = &controller {
+        if !c.reached.is_empty() {
+            diag.waypoints_reached = Some(c.reached.clone());
+        }
+    }
+    Ok(RunResult { samples, stats: integ.stats, diagnostics: diag, wall_seconds: start.elapsed().as_secs_f64() })
+}

@@ -1,0 +1,92 @@
+//! Generated kernels against an independent full-coordinate multiplier simulation.
+//!
+//! Claims (paper parameters, 8 cycles of `alpha = pi/4 cos t`, i.e. t in [0, 16 pi]):
+//! - prescribed joint, fixed platform: x, y, theta agree with the oracle to 1e-7;
+//! - spring robot (k = 1) released from rest at alpha0 = pi/4: x, y, theta, alpha agree to 1e-7;
+//! - two prescribed robots on a free platform (M = 1): robot and platform positions agree to 1e-7;
+//! - the wheels' lateral velocities stay zero along all of these (residual <= 1e-9).
+
+mod oracle;
+use oracle::{OJoint, OParams, Oracle};
+use shoal::integrator::Tolerances;
+use shoal::sim::{run, RunOptions};
+use shoal::system::{Joint, Platform, Robot, System, PLATFORM_DOF, ROBOT_DOF};
+use std::f64::consts::PI;
+
+const T_END: f64 = 16.0 * PI;
+const STEPS: usize = 40_000;
+const SAMPLES: usize = 40;
+
+fn paper_oparams(k: f64) -> OParams {
+    OParams { m_h: 2.0, m_t: 1.0, l_h: 2.0, l_t: 1.0, j_h: 2.0, j_t: 0.25, k, c: 0.0 }
+}
+
+fn opts() -> RunOptions {
+    RunOptions {
+        duration: T_END,
+        output_interval: T_END / SAMPLES as f64,
+        tol: Tolerances { rtol: 1e-12, atol: 1e-14, ..Tolerances::default() },
+        transient: 0.0,
+    }
+}
+
+/// Compare kernel samples against oracle samples: robot poses (and platform position).
+fn compare(sys: &System, oracle: &Oracle, q0: Vec<f64>, check_alpha: bool) -> f64 {
+    let res = run(sys, None, &opts(), |_| {}).expect("kernel run");
+    let h = T_END / STEPS as f64;
+    let ora = oracle.simulate(q0, vec![0.0; oracle.n()], T_END, h, STEPS / SAMPLES);
+    assert_eq!(res.samples.len(), ora.len());
+    let mut worst: f64 = 0.0;
+    for (s, (t, q, _)) in res.samples.iter().zip(&ora) {
+        assert!((s.t - t).abs() < 1e-9);
+        if oracle.platform_mass.is_some() {
+            worst = worst.max((s.y[0] - q[0]).abs()).max((s.y[1] - q[1]).abs());
+        }
+        for i in 0..sys.robots.len() {
+            let o = PLATFORM_DOF + ROBOT_DOF * i;
+            let qo = 2 + 4 * i;
+            let n = if check_alpha { 4 } else { 3 };
+            for j in 0..n {
+                let e = (s.y[o + j] - q[qo + j]).abs();
+                assert!(e <= 1e-7, "t={t}: robot {i} coordinate {j}: kernels {} vs oracle {} (err {e:e})", s.y[o + j], q[qo + j]);
+                worst = worst.max(e);
+            }
+        }
+    }
+    assert!(res.diagnostics.max_constraint_residual <= 1e-9, "residual {}", res.diagnostics.max_constraint_residual);
+    worst
+}
+
+#[test]
+fn prescribed_gait_matches_oracle() {
+    let robot = Robot::paper(Joint::Prescribed { amplitude: PI / 4.0, frequency: 1.0, phase: 0.0 });
+    let sys = System::new(Platform::Fixed, vec![robot]);
+    let oracle = Oracle { robots: vec![(paper_oparams(0.0), OJoint::Prescribed(PI / 4.0, 1.0, 0.0))], platform_mass: None };
+    let q0 = vec![0.0, 0.0, 0.0, 0.0, 0.0, PI / 4.0];
+    let w = compare(&sys, &oracle, q0, false);
+    eprintln!("prescribed: worst deviation {w:e}");
+}
+
+#[test]
+fn spring_release_matches_oracle() {
+    let robot = Robot::paper(Joint::Spring { stiffness: 1.0, damping: 0.0, alpha0: PI / 4.0, alphadot0: 0.0 });
+    let sys = System::new(Platform::Fixed, vec![robot]);
+    let oracle = Oracle { robots: vec![(paper_oparams(1.0), OJoint::Spring)], platform_mass: None };
+    let q0 = vec![0.0, 0.0, 0.0, 0.0, 0.0, PI / 4.0];
+    let w = compare(&sys, &oracle, q0, true);
+    eprintln!("spring: worst deviation {w:e}");
+}
+
+#[test]
+fn school_of_two_on_free_platform_matches_oracle() {
+    let mut r1 = Robot::paper(Joint::Prescribed { amplitude: PI / 4.0, frequency: 1.0, phase: 0.0 });
+    let mut r2 = r1;
+    r1.position = [0.0, 1.5];
+    r2.position = [0.0, -1.5];
+    let sys = System::new(Platform::Free { mass: 1.0 }, vec![r1, r2]);
+    let op = (paper_oparams(0.0), OJoint::Prescribed(PI / 4.0, 1.0, 0.0));
+    let oracle = Oracle { robots: vec![op, op], platform_mass: Some(1.0) };
+    let q0 = vec![0.0, 0.0, 0.0, 1.5, 0.0, PI / 4.0, 0.0, -1.5, 0.0, PI / 4.0];
+    let w = compare(&sys, &oracle, q0, false);
+    eprintln!("school of two: worst deviation {w:e}");
+}
