@@ -12,3 +12,6 @@ pub mod integrator;
 pub mod system;
 pub mod control;
 pub mod sim;
+pub mod output;
+pub mod scenario;
+pub mod report;

@@ -1,1 +1,100 @@
-fn main() {}
+//! The `shoal` command-line tool.
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+
+use shoal::scenario::Scenario;
+use shoal::{output, sim};
+
+#[derive(Parser)]
+#[command(name = "shoal", version, about = "Simulate jointed robots rolling on a moving platform")]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Run one scenario file; writes DIR/trajectory.csv and DIR/summary.json.
+    Run {
+        file: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Run every paper scenario into DIR/<name>/.
+    Paper {
+        #[arg(long)]
+        out: PathBuf,
+        /// Folder of scenario files.
+        #[arg(long, default_value = "scenarios/paper")]
+        scenarios: PathBuf,
+    },
+}
+
+fn progress(duration: f64, label: &str) -> ProgressBar {
+    let pb = ProgressBar::new((duration * 1000.0).ceil() as u64);
+    pb.set_style(
+        ProgressStyle::with_template("{prefix:>24} [{bar:40}] {pos:>7}/{len:7} ms sim  {elapsed_precise}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    pb.set_prefix(label.to_string());
+    pb
+}
+
+/// Run one scenario file into `out`; returns the summary.
+fn run_file(file: &Path, out: &Path) -> Result<serde_json::Value, String> {
+    let sc = Scenario::load(file).map_err(|e| e.to_string())?;
+    let setup = sc.setup(&file.display().to_string()).map_err(|e| e.to_string())?;
+    let pb = progress(setup.options.duration, &sc.name);
+    let res = sim::run(&setup.system, setup.controller.clone(), &setup.options, |t| pb.set_position((t * 1000.0) as u64))
+        .map_err(|e| format!("{}: {e}", file.display()))?;
+    pb.finish_and_clear();
+    let n = setup.system.robots.len();
+    output::write(out, &sc.name, &res, n).map_err(|e| format!("{}: {e}", out.display()))?;
+    Ok(output::summary(&sc.name, &res, n))
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.cmd {
+        Cmd::Run { file, out } => run_file(&file, &out).map(|s| {
+            println!("{}", serde_json::to_string_pretty(&s["diagnostics"]).unwrap_or_default());
+        }),
+        Cmd::Paper { out, scenarios } => paper(&scenarios, &out),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn paper(dir: &Path, out: &Path) -> Result<(), String> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map_err(|e| format!("{}: {e}", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    files.sort();
+    if files.is_empty() {
+        return Err(format!("{}: no scenario files", dir.display()));
+    }
+    let mut all = Vec::new();
+    for f in &files {
+        let sc = Scenario::load(f).map_err(|e| e.to_string())?;
+        let s = run_file(f, &out.join(&sc.name))?;
+        eprintln!("{:>24}: done ({} steps)", sc.name, s["stats"]["steps"]);
+        all.push(s);
+    }
+    let table = shoal::report::results_table(&all);
+    std::fs::create_dir_all(out).map_err(|e| e.to_string())?;
+    std::fs::write(out.join("results.md"), &table).map_err(|e| e.to_string())?;
+    std::fs::write(out.join("summary.json"), serde_json::to_string_pretty(&all).unwrap_or_default() + "\n").map_err(|e| e.to_string())?;
+    println!("{table}");
+    Ok(())
+}

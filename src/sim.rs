@@ -100,7 +100,11 @@ pub fn run(
     let y0 = sys.initial_state();
     let mut integ = Dopri5::new(0.0, y0.clone(), opts.tol);
     let mut samples = Vec::new();
-    let n_out = (opts.duration / opts.output_interval + 1e-9).floor() as usize;
+    // the output grid k * output_interval, plus the final time if it is off the grid
+    let n_grid = (opts.duration / opts.output_interval + 1e-9).floor() as usize;
+    let off_grid = opts.duration - n_grid as f64 * opts.output_interval > 1e-9 * opts.duration;
+    let n_out = if off_grid { n_grid + 1 } else { n_grid };
+    let out_time = |k: usize| if k > n_grid { opts.duration } else { k as f64 * opts.output_interval };
     let mut next_out = 0usize;
     let mut buf = vec![0.0; sys.dim()];
 
@@ -132,7 +136,7 @@ pub fn run(
     loop {
         // emit every sample that the last accepted step covers
         while next_out <= n_out {
-            let t_out = next_out as f64 * opts.output_interval;
+            let t_out = out_time(next_out);
             if t_out > integ.t + 1e-12 {
                 break;
             }

@@ -1,0 +1,94 @@
+//! Result files: `trajectory.csv` and `summary.json`.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use serde_json::{json, Map, Value};
+
+use crate::sim::{state_names, RunResult};
+
+/// CSV header names for a run with `n_robots` robots.
+pub fn columns(n_robots: usize, controlled: bool) -> Vec<String> {
+    let mut c = vec!["t".to_string()];
+    c.extend(state_names(n_robots));
+    if controlled {
+        c.extend(["u_x", "u_y", "theta_des"].iter().map(|s| s.to_string()));
+    }
+    c
+}
+
+/// The rows of a run, one per sample, in column order.
+pub fn rows(res: &RunResult) -> Vec<Vec<f64>> {
+    res.samples
+        .iter()
+        .map(|s| {
+            let mut r = vec![s.t];
+            r.extend_from_slice(&s.y);
+            if let Some(c) = &s.command {
+                r.extend_from_slice(&[c.accel[0], c.accel[1], c.theta_des]);
+            }
+            r
+        })
+        .collect()
+}
+
+/// `trajectory.csv` text. Numbers use Rust's shortest round-trip formatting, so the same run
+/// gives the same bytes.
+pub fn trajectory_csv(res: &RunResult, n_robots: usize) -> String {
+    let controlled = res.samples.first().is_some_and(|s| s.command.is_some());
+    let mut out = columns(n_robots, controlled).join(",");
+    out.push('\n');
+    for r in rows(res) {
+        let line: Vec<String> = r.iter().map(|v| format!("{v}")).collect();
+        let _ = writeln!(out, "{}", line.join(","));
+    }
+    out
+}
+
+fn opt(v: Option<f64>) -> Value {
+    v.map(Value::from).unwrap_or(Value::Null)
+}
+
+/// `summary.json` value.
+pub fn summary(name: &str, res: &RunResult, n_robots: usize) -> Value {
+    let controlled = res.samples.first().is_some_and(|s| s.command.is_some());
+    let cols = columns(n_robots, controlled);
+    let mut fin = Map::new();
+    if let Some(last) = rows(res).last() {
+        for (c, v) in cols.iter().zip(last) {
+            fin.insert(c.clone(), json!(v));
+        }
+    }
+    let d = &res.diagnostics;
+    let reached = match &d.waypoints_reached {
+        None => Value::Null,
+        Some(v) => Value::Array(v.iter().map(|x| opt(*x)).collect()),
+    };
+    json!({
+        "name": name,
+        "final": Value::Object(fin),
+        "diagnostics": {
+            "max_momentum_error": opt(d.max_momentum_error),
+            "max_energy_drift_rel": opt(d.max_energy_drift_rel),
+            "max_constraint_residual": d.max_constraint_residual,
+            "heading_rms_error": opt(d.heading_rms_error),
+            "heading_max_error": opt(d.heading_max_error),
+            "waypoints_reached": reached,
+            "max_platform_speed": d.max_platform_speed,
+        },
+        "stats": {
+            "steps": res.stats.steps,
+            "rejected_steps": res.stats.rejected_steps,
+            "rhs_evaluations": res.stats.rhs_evaluations,
+            "wall_seconds": res.wall_seconds,
+        }
+    })
+}
+
+/// Write both files into `dir`.
+pub fn write(dir: &Path, name: &str, res: &RunResult, n_robots: usize) -> std::io::Result<()> {
+    std::fs::create_dir_all(dir)?;
+    std::fs::write(dir.join("trajectory.csv"), trajectory_csv(res, n_robots))?;
+    let s = serde_json::to_string_pretty(&summary(name, res, n_robots)).expect("json");
+    std::fs::write(dir.join("summary.json"), s + "\n")
+}
