@@ -1,0 +1,131 @@
+//! Structural invariants of the generated two-link kernels.
+//!
+//! Claims:
+//! - two routes, one answer: Lagrange-d'Alembert (`regular_spring`) and Gibbs-Appell
+//!   (`appell_spring`) give the same accelerations at random states, to 1e-10 relative;
+//! - `Venus = 0` for a front-to-back symmetric robot: its `pdot` vanishes at `p = 0`;
+//! - SE(2) symmetry: the reduced equations do not depend on `x`, `y`, `theta` once the
+//!   platform acceleration is written in the body frame;
+//! - the heading kernel's `Phi_theta + c . a` equals `d/dt thetadot` along the dynamics.
+
+mod common;
+use common::*;
+use rand::Rng;
+use shoal::generated::two_link as tl;
+
+fn random_state(r: &mut rand::rngs::SmallRng) -> tl::RegularSpringIn {
+    tl::RegularSpringIn {
+        x: r.gen_range(-5.0..5.0),
+        y: r.gen_range(-5.0..5.0),
+        theta: r.gen_range(-3.2..3.2),
+        alpha: r.gen_range(-2.0..2.0),
+        alphadot: r.gen_range(-2.0..2.0),
+        v: r.gen_range(-2.0..2.0),
+        Xdot: r.gen_range(-3.0..3.0),
+        Ydot: r.gen_range(-3.0..3.0),
+        Xddot: r.gen_range(-3.0..3.0),
+        Yddot: r.gen_range(-3.0..3.0),
+    }
+}
+
+#[test]
+fn lagrange_and_appell_agree() {
+    let mut r = rng(11);
+    for _ in 0..2000 {
+        let mut p = random_params(&mut r);
+        p.c = r.gen_range(0.0..1.0);
+        let s = random_state(&mut r);
+        let l = tl::regular_spring(&p, &s);
+        let a = tl::appell_spring(
+            &p,
+            &tl::AppellSpringIn { x: s.x, y: s.y, theta: s.theta, alpha: s.alpha, alphadot: s.alphadot, v: s.v, Xddot: s.Xddot, Yddot: s.Yddot },
+        );
+        for (g, w, n) in [(l.alphaddot, a.alphaddot, "alphaddot"), (l.vdot, a.vdot, "vdot")] {
+            let sc = l.alphaddot.abs().max(l.vdot.abs()).max(1.0);
+            assert!(rel(g, w, sc) < 1e-10, "{n}: lagrange {g} vs appell {w} at {s:?}");
+        }
+    }
+}
+
+#[test]
+fn symmetric_robot_has_no_venus_term() {
+    let mut r = rng(12);
+    for _ in 0..500 {
+        let (m, l) = (r.gen_range(0.3..3.0), r.gen_range(0.3..3.0));
+        let j = m * l * l * r.gen_range(0.05..0.5);
+        let p = tl::Params { m_h: m, m_t: m, lambda_h: l, lambda_t: l, J_h: j, J_t: j, k: 0.0, c: 0.0 };
+        let a: f64 = r.gen_range(-2.5..2.5);
+        // The paper chart is singular at alpha = 0: its terms grow like 1/sin^3(alpha) and cancel,
+        // so roundoff is measured against that size, and the neighbourhood of 0 is skipped.
+        if a.sin().abs() < 1e-2 {
+            continue;
+        }
+        assert!(venus(&p, a).abs() < 1e-12 * (m * l * l * j + m * m * l.powi(4)));
+        let ad = r.gen_range(-2.0..2.0);
+        let out = tl::paper_pdot(&p, &tl::PaperPdotIn { x: 0.0, y: 0.0, theta: 0.3, alpha: a, alphadot: ad, p: 0.0 });
+        let scale = (m * l * l + j) * ad * ad / a.sin().abs().powi(3);
+        assert!(out.pdot.abs() < 1e-10 * scale.max(1.0), "pdot at p = 0 for a symmetric robot: {} (alpha {a}, m {m}, l {l}, j {j}, ad {ad})", out.pdot);
+        // and the asymmetric paper robot does roll from rest
+        let asym = tl::paper_pdot(&paper_params(), &tl::PaperPdotIn { x: 0.0, y: 0.0, theta: 0.3, alpha: a, alphadot: 1.0, p: 0.0 });
+        assert!(asym.pdot.abs() > 1e-6);
+    }
+}
+
+#[test]
+fn reduced_equations_are_se2_invariant() {
+    let mut r = rng(13);
+    for _ in 0..1000 {
+        let p = random_params(&mut r);
+        let s = random_state(&mut r);
+        let base = tl::regular_spring(&p, &s);
+        let d: f64 = r.gen_range(-3.0..3.0);
+        let (sd, cd) = d.sin_cos();
+        let rot = |x: f64, y: f64| (cd * x - sd * y, sd * x + cd * y);
+        let (ax, ay) = rot(s.Xddot, s.Yddot);
+        let (vx, vy) = rot(s.Xdot, s.Ydot);
+        let moved = tl::RegularSpringIn {
+            x: s.x + r.gen_range(-9.0..9.0),
+            y: s.y + r.gen_range(-9.0..9.0),
+            theta: s.theta + d,
+            Xddot: ax,
+            Yddot: ay,
+            Xdot: vx,
+            Ydot: vy,
+            ..s
+        };
+        let o = tl::regular_spring(&p, &moved);
+        let sc = base.alphaddot.abs().max(base.vdot.abs()).max(1.0);
+        assert!(rel(o.alphaddot, base.alphaddot, sc) < 1e-10);
+        assert!(rel(o.vdot, base.vdot, sc) < 1e-10);
+        assert!(rel(o.thetadot, base.thetadot, sc) < 1e-10);
+        // the platform velocity itself does not matter (Galilean invariance)
+        let o2 = tl::regular_spring(&p, &tl::RegularSpringIn { Xdot: 0.0, Ydot: 0.0, ..s });
+        assert!(rel(o2.vdot, base.vdot, sc) < 1e-10);
+    }
+}
+
+#[test]
+fn heading_kernel_is_the_derivative_of_thetadot() {
+    let mut r = rng(14);
+    for _ in 0..300 {
+        let p = random_params(&mut r);
+        let s = random_state(&mut r);
+        let h = tl::heading(&p, &tl::HeadingIn { x: s.x, y: s.y, theta: s.theta, alpha: s.alpha, alphadot: s.alphadot, v: s.v });
+        let thdd = h.Phi_theta + h.c_x * s.Xddot + h.c_y * s.Yddot;
+        // finite difference of thetadot along the flow (central, step 1e-5)
+        let f = |s: &tl::RegularSpringIn| tl::regular_spring(&p, s);
+        let o = f(&s);
+        let eps = 1e-5;
+        let step = |sg: f64| tl::RegularSpringIn {
+            x: s.x + sg * eps * o.xdot,
+            y: s.y + sg * eps * o.ydot,
+            theta: s.theta + sg * eps * o.thetadot,
+            alpha: s.alpha + sg * eps * o.alphadot,
+            alphadot: s.alphadot + sg * eps * o.alphaddot,
+            v: s.v + sg * eps * o.vdot,
+            ..s
+        };
+        let fd = (f(&step(1.0)).thetadot - f(&step(-1.0)).thetadot) / (2.0 * eps);
+        assert!(rel(thdd, fd, thdd.abs().max(1.0)) < 1e-6, "heading {thdd} vs finite difference {fd}");
+    }
+}
