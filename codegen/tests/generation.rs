@@ -56,7 +56,8 @@ fn generated_header_and_docs() {
     assert_eq!(kernels, 10);
     assert_eq!(src.matches("Operation count after CSE").count(), kernels);
     // straight-line: no branches or loops in the kernels
-    for kw in [" if ", " for ", " while ", " loop ", " match "] {
-        assert!(!src.contains(kw), "generated code contains `{kw}`");
+    let code: String = src.lines().filter(|l| !l.trim_start().starts_with("//")).collect::<Vec<_>>().join("\n");
+    for kw in [" if ", " for ", " while ", " loop ", " match ", "Vec", "Box"] {
+        assert!(!code.contains(kw), "generated code contains `{kw}`");
     }
 }
