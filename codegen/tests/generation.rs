@@ -57,6 +57,7 @@ fn generated_header_and_docs() {
     assert_eq!(src.matches("Operation count after CSE").count(), kernels);
     // straight-line: no branches or loops in the kernels
     let code: String = src.lines().filter(|l| !l.trim_start().starts_with("//")).collect::<Vec<_>>().join("\n");
+    let code = code.replace("impl Default for Params", "");
     for kw in [" if ", " for ", " while ", " loop ", " match ", "Vec", "Box"] {
         assert!(!code.contains(kw), "generated code contains `{kw}`");
     }
