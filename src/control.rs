@@ -28,7 +28,11 @@ pub enum Target {
     /// `theta_des = offset + rate t`.
     Ramp { rate: f64, offset: f64 },
     /// `theta_des = offset + amplitude sin(frequency t)`.
-    Sinusoid { amplitude: f64, frequency: f64, offset: f64 },
+    Sinusoid {
+        amplitude: f64,
+        frequency: f64,
+        offset: f64,
+    },
     /// Bearing to the current target point, plus an optional undulation
     /// `undulation_amplitude sin(undulation_frequency t)`.
     Waypoints {
@@ -95,22 +99,47 @@ impl HeadingController {
             Target::Waypoints { points, .. } => points.len(),
             _ => 0,
         };
-        HeadingController { law, d1, d2, epsilon, target, waypoint: 0, reached: vec![None; n] }
+        HeadingController {
+            law,
+            d1,
+            d2,
+            epsilon,
+            target,
+            waypoint: 0,
+            reached: vec![None; n],
+        }
     }
 
     /// `(theta_des, thetadot_des, thetaddot_des)` at time `t` for the robot in state `s`.
     pub fn desired(&self, t: f64, s: &RobotState) -> (f64, f64, f64) {
         match &self.target {
             Target::Ramp { rate, offset } => (offset + rate * t, *rate, 0.0),
-            Target::Sinusoid { amplitude, frequency, offset } => {
+            Target::Sinusoid {
+                amplitude,
+                frequency,
+                offset,
+            } => {
                 let w = frequency;
-                (offset + amplitude * (w * t).sin(), amplitude * w * (w * t).cos(), -amplitude * w * w * (w * t).sin())
+                (
+                    offset + amplitude * (w * t).sin(),
+                    amplitude * w * (w * t).cos(),
+                    -amplitude * w * w * (w * t).sin(),
+                )
             }
-            Target::Waypoints { points, undulation_amplitude: a, undulation_frequency: w, .. } => {
+            Target::Waypoints {
+                points,
+                undulation_amplitude: a,
+                undulation_frequency: w,
+                ..
+            } => {
                 let p = points[self.waypoint.min(points.len() - 1)];
                 let bearing = (p[1] - s.y).atan2(p[0] - s.x);
                 let base = s.theta + wrap(bearing - s.theta);
-                (base + a * (w * t).sin(), a * w * (w * t).cos(), -a * w * w * (w * t).sin())
+                (
+                    base + a * (w * t).sin(),
+                    a * w * (w * t).cos(),
+                    -a * w * w * (w * t).sin(),
+                )
             }
         }
     }
@@ -122,15 +151,31 @@ impl HeadingController {
         let p = sys.params(0);
         let h = tl::heading(
             p,
-            &tl::HeadingIn { x: s.x, y: s.y, theta: s.theta, alpha: s.alpha, alphadot: s.alphadot, v: s.v },
+            &tl::HeadingIn {
+                x: s.x,
+                y: s.y,
+                theta: s.theta,
+                alpha: s.alpha,
+                alphadot: s.alphadot,
+                v: s.v,
+            },
         );
         let thetadot = sys.robot_qdot(t, y, 0)[2];
         let (th_d, thd_d, thdd_d) = self.desired(t, &s);
         let cmd = thdd_d - self.d1 * (thetadot - thd_d) - self.d2 * (s.theta - th_d);
         let u = cmd - h.Phi_theta;
         let c2 = h.c_x * h.c_x + h.c_y * h.c_y;
-        let mut a = [u * h.c_x / (c2 + self.epsilon), u * h.c_y / (c2 + self.epsilon)];
-        if let Law::TaskPriority { alpha_max, alpha_min, k_alpha, d_alpha } = self.law {
+        let mut a = [
+            u * h.c_x / (c2 + self.epsilon),
+            u * h.c_y / (c2 + self.epsilon),
+        ];
+        if let Law::TaskPriority {
+            alpha_max,
+            alpha_min,
+            k_alpha,
+            d_alpha,
+        } = self.law
+        {
             let alpha_ref = alpha_reference(p, s.v, thd_d, alpha_min, alpha_max);
             // alphaddot = g0 + g . a (generated coupling kernel, same dynamics as `heading`)
             let cp = sys.coupling(t, &s, 0, vel);
@@ -145,12 +190,23 @@ impl HeadingController {
             a[0] += sgain * n[0];
             a[1] += sgain * n[1];
         }
-        Command { accel: a, theta_des: th_d, thetadot_des: thd_d }
+        Command {
+            accel: a,
+            theta_des: th_d,
+            thetadot_des: thd_d,
+        }
     }
 
     /// Supervisor update after an accepted step. Returns true when the target changed.
     pub fn after_step(&mut self, t: f64, sys: &System, y: &[f64]) -> bool {
-        let Target::Waypoints { points, advance, tolerance, radius, .. } = &self.target else {
+        let Target::Waypoints {
+            points,
+            advance,
+            tolerance,
+            radius,
+            ..
+        } = &self.target
+        else {
             return false;
         };
         if self.waypoint >= points.len() {

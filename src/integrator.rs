@@ -48,7 +48,11 @@ pub enum IntegrationError {
     StepSizeUnderflow { t: f64, h: f64, state: Vec<f64> },
     /// The right-hand side itself reported an error.
     #[error("right-hand side failed at t = {t}: {message}")]
-    Rhs { t: f64, message: String, state: Vec<f64> },
+    Rhs {
+        t: f64,
+        message: String,
+        state: Vec<f64>,
+    },
 }
 
 /// Step statistics.
@@ -162,15 +166,26 @@ impl Dopri5 {
         self.fsal_valid = false;
     }
 
-    fn rhs<R: Rhs>(&mut self, f: &mut R, t: f64, which: usize, from_tmp: bool) -> Result<(), IntegrationError> {
+    fn rhs<R: Rhs>(
+        &mut self,
+        f: &mut R,
+        t: f64,
+        which: usize,
+        from_tmp: bool,
+    ) -> Result<(), IntegrationError> {
         self.stats.rhs_evaluations += 1;
         let y = if from_tmp { &self.ytmp } else { &self.y };
-        f.eval(t, y, &mut self.k[which]).map_err(|message| IntegrationError::Rhs {
+        f.eval(t, y, &mut self.k[which])
+            .map_err(|message| IntegrationError::Rhs {
+                t,
+                message,
+                state: y.clone(),
+            })?;
+        check_finite(
             t,
-            message,
-            state: y.clone(),
-        })?;
-        check_finite(t, &self.k[which], if from_tmp { &self.ytmp } else { &self.y })
+            &self.k[which],
+            if from_tmp { &self.ytmp } else { &self.y },
+        )
     }
 
     fn norm(&self, y0: &[f64], y1: &[f64], e: &[f64]) -> f64 {
@@ -190,10 +205,31 @@ impl Dopri5 {
     fn initial_step<R: Rhs>(&mut self, f: &mut R, t_end: f64) -> Result<f64, IntegrationError> {
         // Hairer's starting step heuristic.
         let n = self.y.len();
-        let sc: Vec<f64> = self.y.iter().map(|y| self.tol.atol + self.tol.rtol * y.abs()).collect();
-        let d0 = (self.y.iter().zip(&sc).map(|(y, s)| (y / s).powi(2)).sum::<f64>() / n as f64).sqrt();
-        let d1 = (self.k[0].iter().zip(&sc).map(|(k, s)| (k / s).powi(2)).sum::<f64>() / n as f64).sqrt();
-        let mut h0 = if d0 < 1e-5 || d1 < 1e-5 { 1e-6 } else { 0.01 * d0 / d1 };
+        let sc: Vec<f64> = self
+            .y
+            .iter()
+            .map(|y| self.tol.atol + self.tol.rtol * y.abs())
+            .collect();
+        let d0 = (self
+            .y
+            .iter()
+            .zip(&sc)
+            .map(|(y, s)| (y / s).powi(2))
+            .sum::<f64>()
+            / n as f64)
+            .sqrt();
+        let d1 = (self.k[0]
+            .iter()
+            .zip(&sc)
+            .map(|(k, s)| (k / s).powi(2))
+            .sum::<f64>()
+            / n as f64)
+            .sqrt();
+        let mut h0 = if d0 < 1e-5 || d1 < 1e-5 {
+            1e-6
+        } else {
+            0.01 * d0 / d1
+        };
         h0 = h0.min((t_end - self.t).abs()).min(self.tol.h_max);
         for i in 0..n {
             self.ytmp[i] = self.y[i] + h0 * self.k[0][i];
@@ -213,7 +249,10 @@ impl Dopri5 {
         } else {
             (0.01 / d1.max(d2)).powf(1.0 / 5.0)
         };
-        Ok((100.0 * h0).min(h1).min(self.tol.h_max).min((t_end - self.t).abs()))
+        Ok((100.0 * h0)
+            .min(h1)
+            .min(self.tol.h_max)
+            .min((t_end - self.t).abs()))
     }
 
     /// Take one accepted step towards `t_end` (never past it). Returns the new time.
@@ -333,7 +372,8 @@ impl Dopri5 {
         let s1 = 1.0 - s;
         for (i, o) in out.iter_mut().enumerate() {
             *o = self.cont[0][i]
-                + s * (self.cont[1][i] + s1 * (self.cont[2][i] + s * (self.cont[3][i] + s1 * self.cont[4][i])));
+                + s * (self.cont[1][i]
+                    + s1 * (self.cont[2][i] + s * (self.cont[3][i] + s1 * self.cont[4][i])));
         }
     }
 

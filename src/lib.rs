@@ -8,10 +8,10 @@ pub mod generated {
     //! Kernels generated from `model/*.toml`: one module per model.
     include!(concat!(env!("OUT_DIR"), "/models.rs"));
 }
-pub mod integrator;
-pub mod system;
 pub mod control;
-pub mod sim;
+pub mod integrator;
 pub mod output;
-pub mod scenario;
 pub mod report;
+pub mod scenario;
+pub mod sim;
+pub mod system;

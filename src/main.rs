@@ -9,7 +9,11 @@ use shoal::scenario::Scenario;
 use shoal::{output, sim};
 
 #[derive(Parser)]
-#[command(name = "shoal", version, about = "Simulate jointed robots rolling on a moving platform")]
+#[command(
+    name = "shoal",
+    version,
+    about = "Simulate jointed robots rolling on a moving platform"
+)]
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,
@@ -36,9 +40,11 @@ enum Cmd {
 fn progress(duration: f64, label: &str) -> ProgressBar {
     let pb = ProgressBar::new((duration * 1000.0).ceil() as u64);
     pb.set_style(
-        ProgressStyle::with_template("{prefix:>24} [{bar:40}] {pos:>7}/{len:7} ms sim  {elapsed_precise}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar())
-            .progress_chars("=> "),
+        ProgressStyle::with_template(
+            "{prefix:>24} [{bar:40}] {pos:>7}/{len:7} ms sim  {elapsed_precise}",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar())
+        .progress_chars("=> "),
     );
     pb.set_prefix(label.to_string());
     pb
@@ -47,10 +53,17 @@ fn progress(duration: f64, label: &str) -> ProgressBar {
 /// Run one scenario file into `out`; returns the summary.
 fn run_file(file: &Path, out: &Path) -> Result<serde_json::Value, String> {
     let sc = Scenario::load(file).map_err(|e| e.to_string())?;
-    let setup = sc.setup(&file.display().to_string()).map_err(|e| e.to_string())?;
+    let setup = sc
+        .setup(&file.display().to_string())
+        .map_err(|e| e.to_string())?;
     let pb = progress(setup.options.duration, &sc.name);
-    let res = sim::run(&setup.system, setup.controller.clone(), &setup.options, |t| pb.set_position((t * 1000.0) as u64))
-        .map_err(|e| format!("{}: {e}", file.display()))?;
+    let res = sim::run(
+        &setup.system,
+        setup.controller.clone(),
+        &setup.options,
+        |t| pb.set_position((t * 1000.0) as u64),
+    )
+    .map_err(|e| format!("{}: {e}", file.display()))?;
     pb.finish_and_clear();
     let n = setup.system.robots.len();
     output::write(out, &sc.name, &res, n).map_err(|e| format!("{}: {e}", out.display()))?;
@@ -61,7 +74,10 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.cmd {
         Cmd::Run { file, out } => run_file(&file, &out).map(|s| {
-            println!("{}", serde_json::to_string_pretty(&s["diagnostics"]).unwrap_or_default());
+            println!(
+                "{}",
+                serde_json::to_string_pretty(&s["diagnostics"]).unwrap_or_default()
+            );
         }),
         Cmd::Paper { out, scenarios } => paper(&scenarios, &out),
     };
@@ -94,7 +110,11 @@ fn paper(dir: &Path, out: &Path) -> Result<(), String> {
     let table = shoal::report::results_table(&all);
     std::fs::create_dir_all(out).map_err(|e| e.to_string())?;
     std::fs::write(out.join("results.md"), &table).map_err(|e| e.to_string())?;
-    std::fs::write(out.join("summary.json"), serde_json::to_string_pretty(&all).unwrap_or_default() + "\n").map_err(|e| e.to_string())?;
+    std::fs::write(
+        out.join("summary.json"),
+        serde_json::to_string_pretty(&all).unwrap_or_default() + "\n",
+    )
+    .map_err(|e| e.to_string())?;
     println!("{table}");
     Ok(())
 }

@@ -19,7 +19,11 @@ pub fn results_table(summaries: &[Value]) -> String {
         let d = &v["diagnostics"];
         let wp = match d["waypoints_reached"].as_array() {
             None => "n/a".to_string(),
-            Some(a) => a.iter().map(|x| x.as_f64().map(|t| format!("{t:.1}")).unwrap_or("-".into())).collect::<Vec<_>>().join(", "),
+            Some(a) => a
+                .iter()
+                .map(|x| x.as_f64().map(|t| format!("{t:.1}")).unwrap_or("-".into()))
+                .collect::<Vec<_>>()
+                .join(", "),
         };
         s.push_str(&format!(
             "| {} | {:.2} | ({:.3}, {:.3}) | ({:.3}, {:.3}) | {} | {} | {} | {} | {} | {} | {} |\n",

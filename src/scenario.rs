@@ -177,7 +177,12 @@ pub enum ScenarioError {
         source: std::io::Error,
     },
     #[error("{path}:{line}:{column}: {message}")]
-    Parse { path: String, line: usize, column: usize, message: String },
+    Parse {
+        path: String,
+        line: usize,
+        column: usize,
+        message: String,
+    },
     #[error("{path}: {message}")]
     Invalid { path: String, message: String },
 }
@@ -193,7 +198,10 @@ pub struct Setup {
 impl Scenario {
     pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
         let p = path.display().to_string();
-        let src = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io { path: p.clone(), source })?;
+        let src = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
+            path: p.clone(),
+            source,
+        })?;
         Self::parse(&p, &src)
     }
 
@@ -212,12 +220,21 @@ impl Scenario {
 
     /// Validate and build the system, controller and run options.
     pub fn setup(&self, path: &str) -> Result<Setup, ScenarioError> {
-        let bad = |m: String| ScenarioError::Invalid { path: path.to_string(), message: m };
+        let bad = |m: String| ScenarioError::Invalid {
+            path: path.to_string(),
+            message: m,
+        };
         if !(self.duration > 0.0 && self.duration.is_finite()) {
-            return Err(bad(format!("duration must be positive, got {}", self.duration)));
+            return Err(bad(format!(
+                "duration must be positive, got {}",
+                self.duration
+            )));
         }
-        if !(self.output_interval > 0.0) {
-            return Err(bad(format!("output_interval must be positive, got {}", self.output_interval)));
+        if self.output_interval.is_nan() || self.output_interval <= 0.0 {
+            return Err(bad(format!(
+                "output_interval must be positive, got {}",
+                self.output_interval
+            )));
         }
         if !(self.rtol > 0.0 && self.atol > 0.0) {
             return Err(bad("rtol and atol must be positive".into()));
@@ -228,14 +245,18 @@ impl Scenario {
         let platform = match self.platform {
             PlatformSpec::Fixed => Platform::Fixed,
             PlatformSpec::Free { mass } if mass > 0.0 => Platform::Free { mass },
-            PlatformSpec::Free { mass } => return Err(bad(format!("platform mass must be positive, got {mass}"))),
+            PlatformSpec::Free { mass } => {
+                return Err(bad(format!("platform mass must be positive, got {mass}")))
+            }
             PlatformSpec::Driven => Platform::Driven,
         };
         let mut robots = Vec::new();
         for (i, r) in self.robots.iter().enumerate() {
             for (n, l) in [("head", r.head), ("tail", r.tail)] {
                 if !(l.mass > 0.0 && l.length > 0.0 && l.inertia > 0.0) {
-                    return Err(bad(format!("robots[{i}].{n}: mass, length and inertia must be positive")));
+                    return Err(bad(format!(
+                        "robots[{i}].{n}: mass, length and inertia must be positive"
+                    )));
                 }
             }
             if r.head.length <= r.tail.length {
@@ -244,24 +265,60 @@ impl Scenario {
                 )));
             }
             let joint = match r.joint {
-                JointSpec::Prescribed { amplitude, frequency, phase } => Joint::Prescribed { amplitude, frequency, phase },
-                JointSpec::Spring { stiffness, damping, alpha0, alphadot0 } => Joint::Spring { stiffness, damping, alpha0, alphadot0 },
+                JointSpec::Prescribed {
+                    amplitude,
+                    frequency,
+                    phase,
+                } => Joint::Prescribed {
+                    amplitude,
+                    frequency,
+                    phase,
+                },
+                JointSpec::Spring {
+                    stiffness,
+                    damping,
+                    alpha0,
+                    alphadot0,
+                } => Joint::Spring {
+                    stiffness,
+                    damping,
+                    alpha0,
+                    alphadot0,
+                },
             };
-            let link = |l: LinkSpec| Link { mass: l.mass, length: l.length, inertia: l.inertia };
-            robots.push(Robot { position: r.position, heading: r.heading, head: link(r.head), tail: link(r.tail), joint });
+            let link = |l: LinkSpec| Link {
+                mass: l.mass,
+                length: l.length,
+                inertia: l.inertia,
+            };
+            robots.push(Robot {
+                position: r.position,
+                heading: r.heading,
+                head: link(r.head),
+                tail: link(r.tail),
+                joint,
+            });
         }
         let mut transient = 0.0;
         let controller = match &self.controller {
             None => None,
             Some(c) => {
                 if c.kind != "heading" {
-                    return Err(bad(format!("controller.kind `{}` is unknown (use \"heading\")", c.kind)));
+                    return Err(bad(format!(
+                        "controller.kind `{}` is unknown (use \"heading\")",
+                        c.kind
+                    )));
                 }
                 if platform != Platform::Driven {
                     return Err(bad("a [controller] needs platform.kind = \"driven\"".into()));
                 }
-                if self.robots.len() != 1 || !matches!(self.robots[0].joint, JointSpec::Spring { .. }) {
-                    return Err(bad("the heading controller drives exactly one robot with a spring joint".into()));
+                if self.robots.len() != 1
+                    || !matches!(self.robots[0].joint, JointSpec::Spring { .. })
+                {
+                    return Err(bad(
+                        "the heading controller drives exactly one robot with a spring joint"
+                            .into(),
+                    ));
                 }
                 let law = match c.law.as_str() {
                     "paper" => Law::Paper,
@@ -271,14 +328,34 @@ impl Scenario {
                         k_alpha: c.k_alpha,
                         d_alpha: c.d_alpha,
                     },
-                    other => return Err(bad(format!("controller.law `{other}` is unknown (use \"paper\" or \"task_priority\")"))),
+                    other => {
+                        return Err(bad(format!(
+                        "controller.law `{other}` is unknown (use \"paper\" or \"task_priority\")"
+                    )))
+                    }
                 };
                 let target = match &c.target {
-                    TargetSpec::Ramp { rate, offset } => Target::Ramp { rate: *rate, offset: *offset },
-                    TargetSpec::Sinusoid { amplitude, frequency, offset } => {
-                        Target::Sinusoid { amplitude: *amplitude, frequency: *frequency, offset: *offset }
-                    }
-                    TargetSpec::Waypoints { points, advance, tolerance, radius, undulation_amplitude, undulation_frequency } => {
+                    TargetSpec::Ramp { rate, offset } => Target::Ramp {
+                        rate: *rate,
+                        offset: *offset,
+                    },
+                    TargetSpec::Sinusoid {
+                        amplitude,
+                        frequency,
+                        offset,
+                    } => Target::Sinusoid {
+                        amplitude: *amplitude,
+                        frequency: *frequency,
+                        offset: *offset,
+                    },
+                    TargetSpec::Waypoints {
+                        points,
+                        advance,
+                        tolerance,
+                        radius,
+                        undulation_amplitude,
+                        undulation_frequency,
+                    } => {
                         if points.is_empty() {
                             return Err(bad("waypoints target needs at least one point".into()));
                         }
@@ -310,7 +387,11 @@ impl Scenario {
             options: RunOptions {
                 duration: self.duration,
                 output_interval: self.output_interval,
-                tol: Tolerances { rtol: self.rtol, atol: self.atol, ..Tolerances::default() },
+                tol: Tolerances {
+                    rtol: self.rtol,
+                    atol: self.atol,
+                    ..Tolerances::default()
+                },
                 transient,
             },
         })

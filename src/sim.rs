@@ -59,18 +59,28 @@ pub struct RunResult {
 #[derive(Debug, Clone, thiserror::Error)]
 pub enum SimError {
     #[error("integration stopped at t = {t}: {cause}\nstate: {}", fmt_state(state))]
-    Integration { t: f64, cause: String, state: Vec<(String, f64)> },
+    Integration {
+        t: f64,
+        cause: String,
+        state: Vec<(String, f64)>,
+    },
     #[error("invalid setup: {0}")]
     Setup(String),
 }
 
 fn fmt_state(s: &[(String, f64)]) -> String {
-    s.iter().map(|(n, v)| format!("{n}={v}")).collect::<Vec<_>>().join(", ")
+    s.iter()
+        .map(|(n, v)| format!("{n}={v}"))
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// Names of the state entries, as in `trajectory.csv`.
 pub fn state_names(n_robots: usize) -> Vec<String> {
-    let mut v: Vec<String> = ["platform_x", "platform_y", "platform_vx", "platform_vy"].iter().map(|s| s.to_string()).collect();
+    let mut v: Vec<String> = ["platform_x", "platform_y", "platform_vx", "platform_vy"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
     for i in 0..n_robots {
         for f in ["x", "y", "theta", "alpha", "alphadot", "v"] {
             v.push(format!("r{i}_{f}"));
@@ -90,10 +100,14 @@ pub fn run(
         return Err(SimError::Setup("no robots".into()));
     }
     if !(opts.duration > 0.0 && opts.output_interval > 0.0) {
-        return Err(SimError::Setup("duration and output_interval must be positive".into()));
+        return Err(SimError::Setup(
+            "duration and output_interval must be positive".into(),
+        ));
     }
     if (sys.platform == Platform::Driven) != controller.is_some() {
-        return Err(SimError::Setup("a driven platform needs a controller, and a controller needs a driven platform".into()));
+        return Err(SimError::Setup(
+            "a driven platform needs a controller, and a controller needs a driven platform".into(),
+        ));
     }
     let start = std::time::Instant::now();
     let names = state_names(sys.robots.len());
@@ -104,11 +118,20 @@ pub fn run(
     let n_grid = (opts.duration / opts.output_interval + 1e-9).floor() as usize;
     let off_grid = opts.duration - n_grid as f64 * opts.output_interval > 1e-9 * opts.duration;
     let n_out = if off_grid { n_grid + 1 } else { n_grid };
-    let out_time = |k: usize| if k > n_grid { opts.duration } else { k as f64 * opts.output_interval };
+    let out_time = |k: usize| {
+        if k > n_grid {
+            opts.duration
+        } else {
+            k as f64 * opts.output_interval
+        }
+    };
     let mut next_out = 0usize;
     let mut buf = vec![0.0; sys.dim()];
 
-    let passive = sys.robots.iter().all(|r| matches!(r.joint, Joint::Spring { damping, .. } if damping == 0.0))
+    let passive = sys
+        .robots
+        .iter()
+        .all(|r| matches!(r.joint, Joint::Spring { damping, .. } if damping == 0.0))
         && sys.platform != Platform::Driven;
     let free = matches!(sys.platform, Platform::Free { .. });
     let p0 = sys.momentum(0.0, &y0);
@@ -164,8 +187,12 @@ pub fn run(
                 let e = (sys.energy(t_out, &y) - e0).abs() / e0.abs().max(1e-300);
                 diag.max_energy_drift_rel = Some(diag.max_energy_drift_rel.unwrap_or(0.0).max(e));
             }
-            diag.max_constraint_residual = diag.max_constraint_residual.max(sys.constraint_residual(t_out, &y));
-            diag.max_platform_speed = diag.max_platform_speed.max((y[2] * y[2] + y[3] * y[3]).sqrt());
+            diag.max_constraint_residual = diag
+                .max_constraint_residual
+                .max(sys.constraint_residual(t_out, &y));
+            diag.max_platform_speed = diag
+                .max_platform_speed
+                .max((y[2] * y[2] + y[3] * y[3]).sqrt());
             if let Some(c) = &command {
                 if t_out >= opts.transient {
                     herr.push(y[PLATFORM_DOF + 2] - c.theta_des);
@@ -180,7 +207,11 @@ pub fn run(
                     });
                 }
             }
-            samples.push(Sample { t: t_out, y, command });
+            samples.push(Sample {
+                t: t_out,
+                y,
+                command,
+            });
             next_out += 1;
         }
         if integ.t >= opts.duration || next_out > n_out {
@@ -211,5 +242,10 @@ pub fn run(
             diag.waypoints_reached = Some(c.reached.clone());
         }
     }
-    Ok(RunResult { samples, stats: integ.stats, diagnostics: diag, wall_seconds: start.elapsed().as_secs_f64() })
+    Ok(RunResult {
+        samples,
+        stats: integ.stats,
+        diagnostics: diag,
+        wall_seconds: start.elapsed().as_secs_f64(),
+    })
 }

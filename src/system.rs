@@ -27,16 +27,29 @@ pub struct Link {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Joint {
     /// `alpha = amplitude cos(frequency t + phase)` [rad, rad/s, rad].
-    Prescribed { amplitude: f64, frequency: f64, phase: f64 },
+    Prescribed {
+        amplitude: f64,
+        frequency: f64,
+        phase: f64,
+    },
     /// Passive torsional spring `k` [N m/rad] with damping `c` [N m s/rad].
-    Spring { stiffness: f64, damping: f64, alpha0: f64, alphadot0: f64 },
+    Spring {
+        stiffness: f64,
+        damping: f64,
+        alpha0: f64,
+        alphadot0: f64,
+    },
 }
 
 impl Joint {
     /// `(alpha, alphadot, alphaddot)` of a prescribed joint at time `t`.
     pub fn prescribed(&self, t: f64) -> Option<(f64, f64, f64)> {
         match *self {
-            Joint::Prescribed { amplitude, frequency, phase } => {
+            Joint::Prescribed {
+                amplitude,
+                frequency,
+                phase,
+            } => {
                 let s = frequency * t + phase;
                 Some((
                     amplitude * s.cos(),
@@ -67,8 +80,16 @@ impl Robot {
         Robot {
             position: [0.0, 0.0],
             heading: 0.0,
-            head: Link { mass: 2.0, length: 2.0, inertia: 2.0 },
-            tail: Link { mass: 1.0, length: 1.0, inertia: 0.25 },
+            head: Link {
+                mass: 2.0,
+                length: 2.0,
+                inertia: 2.0,
+            },
+            tail: Link {
+                mass: 1.0,
+                length: 1.0,
+                inertia: 0.25,
+            },
             joint,
         }
     }
@@ -76,7 +97,9 @@ impl Robot {
     /// Kernel parameters for this robot.
     pub fn params(&self) -> tl::Params {
         let (k, c) = match self.joint {
-            Joint::Spring { stiffness, damping, .. } => (stiffness, damping),
+            Joint::Spring {
+                stiffness, damping, ..
+            } => (stiffness, damping),
             Joint::Prescribed { .. } => (0.0, 0.0),
         };
         tl::Params {
@@ -98,7 +121,9 @@ impl Robot {
                 let (a, ad, _) = self.joint.prescribed(0.0).expect("prescribed");
                 (a, ad)
             }
-            Joint::Spring { alpha0, alphadot0, .. } => (alpha0, alphadot0),
+            Joint::Spring {
+                alpha0, alphadot0, ..
+            } => (alpha0, alphadot0),
         }
     }
 }
@@ -154,7 +179,11 @@ pub struct PlatformMotion {
 impl System {
     pub fn new(platform: Platform, robots: Vec<Robot>) -> System {
         let params = robots.iter().map(Robot::params).collect();
-        System { platform, robots, params }
+        System {
+            platform,
+            robots,
+            params,
+        }
     }
 
     pub fn dim(&self) -> usize {
@@ -172,7 +201,14 @@ impl System {
         for (i, r) in self.robots.iter().enumerate() {
             let (a, ad) = r.initial_joint();
             let o = PLATFORM_DOF + ROBOT_DOF * i;
-            y[o..o + ROBOT_DOF].copy_from_slice(&[r.position[0], r.position[1], r.heading, a, ad, 0.0]);
+            y[o..o + ROBOT_DOF].copy_from_slice(&[
+                r.position[0],
+                r.position[1],
+                r.heading,
+                a,
+                ad,
+                0.0,
+            ]);
         }
         y
     }
@@ -196,7 +232,14 @@ impl System {
     }
 
     /// Rates of robot `i` on a platform with given velocity and acceleration (fixed or driven).
-    pub fn robot_rates_given(&self, t: f64, s: &RobotState, i: usize, vel: [f64; 2], acc: [f64; 2]) -> RobotRates {
+    pub fn robot_rates_given(
+        &self,
+        t: f64,
+        s: &RobotState,
+        i: usize,
+        vel: [f64; 2],
+        acc: [f64; 2],
+    ) -> RobotRates {
         let p = &self.params[i];
         match self.robots[i].joint.prescribed(t) {
             Some((_, ad, add)) => {
@@ -276,7 +319,10 @@ impl System {
                 Coupling {
                     momentum: [o.p_Xdot, o.p_Ydot],
                     dp0: [o.dp_Xdot_0, o.dp_Ydot_0],
-                    dp_da: [[o.dp_Xdot_Xddot, o.dp_Xdot_Yddot], [o.dp_Ydot_Xddot, o.dp_Ydot_Yddot]],
+                    dp_da: [
+                        [o.dp_Xdot_Xddot, o.dp_Xdot_Yddot],
+                        [o.dp_Ydot_Xddot, o.dp_Ydot_Yddot],
+                    ],
                     alphaddot: [add, 0.0, 0.0],
                     vdot: [o.vdot_0, o.vdot_Xddot, o.vdot_Yddot],
                     qdot: [o.xdot, o.ydot, o.thetadot],
@@ -300,7 +346,10 @@ impl System {
                 Coupling {
                     momentum: [o.p_Xdot, o.p_Ydot],
                     dp0: [o.dp_Xdot_0, o.dp_Ydot_0],
-                    dp_da: [[o.dp_Xdot_Xddot, o.dp_Xdot_Yddot], [o.dp_Ydot_Xddot, o.dp_Ydot_Yddot]],
+                    dp_da: [
+                        [o.dp_Xdot_Xddot, o.dp_Xdot_Yddot],
+                        [o.dp_Ydot_Xddot, o.dp_Ydot_Yddot],
+                    ],
                     alphaddot: [o.alphaddot_0, o.alphaddot_Xddot, o.alphaddot_Yddot],
                     vdot: [o.vdot_0, o.vdot_Xddot, o.vdot_Yddot],
                     qdot: [o.xdot, o.ydot, o.thetadot],
@@ -342,11 +391,10 @@ impl System {
                 for i in 0..self.robots.len() {
                     let s = self.robot_state(t, y, i);
                     let c = self.coupling(t, &s, i, vel);
-                    for a in 0..2 {
-                        f[a] -= c.dp0[a];
-                        for b in 0..2 {
-                            g[a][b] += c.dp_da[a][b];
-                        }
+                    for (a, (fa, ga)) in f.iter_mut().zip(g.iter_mut()).enumerate() {
+                        *fa -= c.dp0[a];
+                        ga[0] += c.dp_da[a][0];
+                        ga[1] += c.dp_da[a][1];
                     }
                     cs.push(c);
                 }

@@ -38,11 +38,26 @@ fn lagrange_and_appell_agree() {
         let l = tl::regular_spring(&p, &s);
         let a = tl::appell_spring(
             &p,
-            &tl::AppellSpringIn { x: s.x, y: s.y, theta: s.theta, alpha: s.alpha, alphadot: s.alphadot, v: s.v, Xddot: s.Xddot, Yddot: s.Yddot },
+            &tl::AppellSpringIn {
+                x: s.x,
+                y: s.y,
+                theta: s.theta,
+                alpha: s.alpha,
+                alphadot: s.alphadot,
+                v: s.v,
+                Xddot: s.Xddot,
+                Yddot: s.Yddot,
+            },
         );
-        for (g, w, n) in [(l.alphaddot, a.alphaddot, "alphaddot"), (l.vdot, a.vdot, "vdot")] {
+        for (g, w, n) in [
+            (l.alphaddot, a.alphaddot, "alphaddot"),
+            (l.vdot, a.vdot, "vdot"),
+        ] {
             let sc = l.alphaddot.abs().max(l.vdot.abs()).max(1.0);
-            assert!(rel(g, w, sc) < 1e-10, "{n}: lagrange {g} vs appell {w} at {s:?}");
+            assert!(
+                rel(g, w, sc) < 1e-10,
+                "{n}: lagrange {g} vs appell {w} at {s:?}"
+            );
         }
     }
 }
@@ -53,7 +68,16 @@ fn symmetric_robot_has_no_venus_term() {
     for _ in 0..500 {
         let (m, l) = (r.gen_range(0.3..3.0), r.gen_range(0.3..3.0));
         let j = m * l * l * r.gen_range(0.05..0.5);
-        let p = tl::Params { m_h: m, m_t: m, lambda_h: l, lambda_t: l, J_h: j, J_t: j, k: 0.0, c: 0.0 };
+        let p = tl::Params {
+            m_h: m,
+            m_t: m,
+            lambda_h: l,
+            lambda_t: l,
+            J_h: j,
+            J_t: j,
+            k: 0.0,
+            c: 0.0,
+        };
         let a: f64 = r.gen_range(-2.5..2.5);
         // The paper chart is singular at alpha = 0: its terms grow like 1/sin^3(alpha) and cancel,
         // so roundoff is measured against that size, and the neighbourhood of 0 is skipped.
@@ -62,11 +86,35 @@ fn symmetric_robot_has_no_venus_term() {
         }
         assert!(venus(&p, a).abs() < 1e-12 * (m * l * l * j + m * m * l.powi(4)));
         let ad = r.gen_range(-2.0..2.0);
-        let out = tl::paper_pdot(&p, &tl::PaperPdotIn { x: 0.0, y: 0.0, theta: 0.3, alpha: a, alphadot: ad, p: 0.0 });
+        let out = tl::paper_pdot(
+            &p,
+            &tl::PaperPdotIn {
+                x: 0.0,
+                y: 0.0,
+                theta: 0.3,
+                alpha: a,
+                alphadot: ad,
+                p: 0.0,
+            },
+        );
         let scale = (m * l * l + j) * ad * ad / a.sin().abs().powi(3);
-        assert!(out.pdot.abs() < 1e-10 * scale.max(1.0), "pdot at p = 0 for a symmetric robot: {} (alpha {a}, m {m}, l {l}, j {j}, ad {ad})", out.pdot);
+        assert!(
+            out.pdot.abs() < 1e-10 * scale.max(1.0),
+            "pdot at p = 0 for a symmetric robot: {} (alpha {a}, m {m}, l {l}, j {j}, ad {ad})",
+            out.pdot
+        );
         // and the asymmetric paper robot does roll from rest
-        let asym = tl::paper_pdot(&paper_params(), &tl::PaperPdotIn { x: 0.0, y: 0.0, theta: 0.3, alpha: a, alphadot: 1.0, p: 0.0 });
+        let asym = tl::paper_pdot(
+            &paper_params(),
+            &tl::PaperPdotIn {
+                x: 0.0,
+                y: 0.0,
+                theta: 0.3,
+                alpha: a,
+                alphadot: 1.0,
+                p: 0.0,
+            },
+        );
         assert!(asym.pdot.abs() > 1e-6);
     }
 }
@@ -99,7 +147,14 @@ fn reduced_equations_are_se2_invariant() {
         assert!(rel(o.vdot, base.vdot, sc) < 1e-10);
         assert!(rel(o.thetadot, base.thetadot, sc) < 1e-10);
         // the platform velocity itself does not matter (Galilean invariance)
-        let o2 = tl::regular_spring(&p, &tl::RegularSpringIn { Xdot: 0.0, Ydot: 0.0, ..s });
+        let o2 = tl::regular_spring(
+            &p,
+            &tl::RegularSpringIn {
+                Xdot: 0.0,
+                Ydot: 0.0,
+                ..s
+            },
+        );
         assert!(rel(o2.vdot, base.vdot, sc) < 1e-10);
     }
 }
@@ -110,7 +165,17 @@ fn heading_kernel_is_the_derivative_of_thetadot() {
     for _ in 0..300 {
         let p = random_params(&mut r);
         let s = random_state(&mut r);
-        let h = tl::heading(&p, &tl::HeadingIn { x: s.x, y: s.y, theta: s.theta, alpha: s.alpha, alphadot: s.alphadot, v: s.v });
+        let h = tl::heading(
+            &p,
+            &tl::HeadingIn {
+                x: s.x,
+                y: s.y,
+                theta: s.theta,
+                alpha: s.alpha,
+                alphadot: s.alphadot,
+                v: s.v,
+            },
+        );
         let thdd = h.Phi_theta + h.c_x * s.Xddot + h.c_y * s.Yddot;
         // finite difference of thetadot along the flow (central, step 1e-5)
         let f = |s: &tl::RegularSpringIn| tl::regular_spring(&p, s);
@@ -126,6 +191,9 @@ fn heading_kernel_is_the_derivative_of_thetadot() {
             ..s
         };
         let fd = (f(&step(1.0)).thetadot - f(&step(-1.0)).thetadot) / (2.0 * eps);
-        assert!(rel(thdd, fd, thdd.abs().max(1.0)) < 1e-6, "heading {thdd} vs finite difference {fd}");
+        assert!(
+            rel(thdd, fd, thdd.abs().max(1.0)) < 1e-6,
+            "heading {thdd} vs finite difference {fd}"
+        );
     }
 }

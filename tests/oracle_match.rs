@@ -18,14 +18,27 @@ const STEPS: usize = 40_000;
 const SAMPLES: usize = 40;
 
 fn paper_oparams(k: f64) -> OParams {
-    OParams { m_h: 2.0, m_t: 1.0, l_h: 2.0, l_t: 1.0, j_h: 2.0, j_t: 0.25, k, c: 0.0 }
+    OParams {
+        m_h: 2.0,
+        m_t: 1.0,
+        l_h: 2.0,
+        l_t: 1.0,
+        j_h: 2.0,
+        j_t: 0.25,
+        k,
+        c: 0.0,
+    }
 }
 
 fn opts() -> RunOptions {
     RunOptions {
         duration: T_END,
         output_interval: T_END / SAMPLES as f64,
-        tol: Tolerances { rtol: 1e-12, atol: 1e-14, ..Tolerances::default() },
+        tol: Tolerances {
+            rtol: 1e-12,
+            atol: 1e-14,
+            ..Tolerances::default()
+        },
         transient: 0.0,
     }
 }
@@ -48,20 +61,36 @@ fn compare(sys: &System, oracle: &Oracle, q0: Vec<f64>, check_alpha: bool) -> f6
             let n = if check_alpha { 4 } else { 3 };
             for j in 0..n {
                 let e = (s.y[o + j] - q[qo + j]).abs();
-                assert!(e <= 1e-7, "t={t}: robot {i} coordinate {j}: kernels {} vs oracle {} (err {e:e})", s.y[o + j], q[qo + j]);
+                assert!(
+                    e <= 1e-7,
+                    "t={t}: robot {i} coordinate {j}: kernels {} vs oracle {} (err {e:e})",
+                    s.y[o + j],
+                    q[qo + j]
+                );
                 worst = worst.max(e);
             }
         }
     }
-    assert!(res.diagnostics.max_constraint_residual <= 1e-9, "residual {}", res.diagnostics.max_constraint_residual);
+    assert!(
+        res.diagnostics.max_constraint_residual <= 1e-9,
+        "residual {}",
+        res.diagnostics.max_constraint_residual
+    );
     worst
 }
 
 #[test]
 fn prescribed_gait_matches_oracle() {
-    let robot = Robot::paper(Joint::Prescribed { amplitude: PI / 4.0, frequency: 1.0, phase: 0.0 });
+    let robot = Robot::paper(Joint::Prescribed {
+        amplitude: PI / 4.0,
+        frequency: 1.0,
+        phase: 0.0,
+    });
     let sys = System::new(Platform::Fixed, vec![robot]);
-    let oracle = Oracle { robots: vec![(paper_oparams(0.0), OJoint::Prescribed(PI / 4.0, 1.0, 0.0))], platform_mass: None };
+    let oracle = Oracle {
+        robots: vec![(paper_oparams(0.0), OJoint::Prescribed(PI / 4.0, 1.0, 0.0))],
+        platform_mass: None,
+    };
     let q0 = vec![0.0, 0.0, 0.0, 0.0, 0.0, PI / 4.0];
     let w = compare(&sys, &oracle, q0, false);
     eprintln!("prescribed: worst deviation {w:e}");
@@ -69,9 +98,17 @@ fn prescribed_gait_matches_oracle() {
 
 #[test]
 fn spring_release_matches_oracle() {
-    let robot = Robot::paper(Joint::Spring { stiffness: 1.0, damping: 0.0, alpha0: PI / 4.0, alphadot0: 0.0 });
+    let robot = Robot::paper(Joint::Spring {
+        stiffness: 1.0,
+        damping: 0.0,
+        alpha0: PI / 4.0,
+        alphadot0: 0.0,
+    });
     let sys = System::new(Platform::Fixed, vec![robot]);
-    let oracle = Oracle { robots: vec![(paper_oparams(1.0), OJoint::Spring)], platform_mass: None };
+    let oracle = Oracle {
+        robots: vec![(paper_oparams(1.0), OJoint::Spring)],
+        platform_mass: None,
+    };
     let q0 = vec![0.0, 0.0, 0.0, 0.0, 0.0, PI / 4.0];
     let w = compare(&sys, &oracle, q0, true);
     eprintln!("spring: worst deviation {w:e}");
@@ -79,13 +116,20 @@ fn spring_release_matches_oracle() {
 
 #[test]
 fn school_of_two_on_free_platform_matches_oracle() {
-    let mut r1 = Robot::paper(Joint::Prescribed { amplitude: PI / 4.0, frequency: 1.0, phase: 0.0 });
+    let mut r1 = Robot::paper(Joint::Prescribed {
+        amplitude: PI / 4.0,
+        frequency: 1.0,
+        phase: 0.0,
+    });
     let mut r2 = r1;
     r1.position = [0.0, 1.5];
     r2.position = [0.0, -1.5];
     let sys = System::new(Platform::Free { mass: 1.0 }, vec![r1, r2]);
     let op = (paper_oparams(0.0), OJoint::Prescribed(PI / 4.0, 1.0, 0.0));
-    let oracle = Oracle { robots: vec![op, op], platform_mass: Some(1.0) };
+    let oracle = Oracle {
+        robots: vec![op, op],
+        platform_mass: Some(1.0),
+    };
     let q0 = vec![0.0, 0.0, 0.0, 1.5, 0.0, PI / 4.0, 0.0, -1.5, 0.0, PI / 4.0];
     let w = compare(&sys, &oracle, q0, false);
     eprintln!("school of two: worst deviation {w:e}");

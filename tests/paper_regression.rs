@@ -27,7 +27,17 @@ fn sample(r: &mut rand::rngs::SmallRng) -> Option<(f64, f64, f64, f64)> {
 }
 
 fn kernel(p: &tl::Params, th: f64, a: f64, ad: f64, mom: f64) -> tl::PaperPdotOut {
-    tl::paper_pdot(p, &tl::PaperPdotIn { x: 0.3, y: -0.7, theta: th, alpha: a, alphadot: ad, p: mom })
+    tl::paper_pdot(
+        p,
+        &tl::PaperPdotIn {
+            x: 0.3,
+            y: -0.7,
+            theta: th,
+            alpha: a,
+            alphadot: ad,
+            p: mom,
+        },
+    )
 }
 
 #[test]
@@ -37,11 +47,16 @@ fn pdot_matches_corrected_closed_form() {
     let mut worst: f64 = 0.0;
     while checked < N {
         let p = random_params(&mut r);
-        let Some((th, a, ad, mom)) = sample(&mut r) else { continue };
+        let Some((th, a, ad, mom)) = sample(&mut r) else {
+            continue;
+        };
         let got = kernel(&p, th, a, ad, mom).pdot;
         let want = pdot_corrected(&p, a, ad, mom);
         // scale: the size of the terms that make up the closed form
-        let scale = (mars(&p, a) * mom * ad).abs().max((venus(&p, a) * ad * ad).abs()) / (4.0 * earth(&p, a) * a.sin()).abs();
+        let scale = (mars(&p, a) * mom * ad)
+            .abs()
+            .max((venus(&p, a) * ad * ad).abs())
+            / (4.0 * earth(&p, a) * a.sin()).abs();
         let e = rel(got, want, scale.max(want.abs()));
         worst = worst.max(e);
         assert!(e <= 1e-10, "pdot mismatch at alpha={a}, alphadot={ad}, p={mom}: got {got}, want {want} (rel {e:e})");
@@ -58,7 +73,9 @@ fn printed_pdot_disagrees_by_sin_squared() {
     let mut total = 0;
     while total < 200 {
         let p = random_params(&mut r);
-        let Some((th, a, ad, mom)) = sample(&mut r) else { continue };
+        let Some((th, a, ad, mom)) = sample(&mut r) else {
+            continue;
+        };
         let got = kernel(&p, th, a, ad, mom).pdot;
         let printed = pdot_printed(&p, a, ad, mom);
         total += 1;
@@ -71,7 +88,10 @@ fn printed_pdot_disagrees_by_sin_squared() {
             disagree += 1;
         }
     }
-    assert!(disagree > 150, "the printed form should disagree at most states ({disagree}/200)");
+    assert!(
+        disagree > 150,
+        "the printed form should disagree at most states ({disagree}/200)"
+    );
 }
 
 #[test]
@@ -80,25 +100,51 @@ fn momentum_and_reconstruction_match_paper() {
     let mut checked = 0;
     while checked < N {
         let p = random_params(&mut r);
-        let Some((th, a, ad, mom)) = sample(&mut r) else { continue };
+        let Some((th, a, ad, mom)) = sample(&mut r) else {
+            continue;
+        };
         let out = kernel(&p, th, a, ad, mom);
         let rec = reconstruction(&p, th, a, ad, mom);
-        let scale = out.xdot.abs().max(out.ydot.abs()).max(out.thetadot.abs()).max(1e-3);
-        for (g, w, n) in [(out.xdot, rec[0], "xdot"), (out.ydot, rec[1], "ydot"), (out.thetadot, rec[2], "thetadot")] {
-            assert!(rel(g, w, scale) < 1e-10, "{n}: got {g}, want {w} at alpha={a}");
+        let scale = out
+            .xdot
+            .abs()
+            .max(out.ydot.abs())
+            .max(out.thetadot.abs())
+            .max(1e-3);
+        for (g, w, n) in [
+            (out.xdot, rec[0], "xdot"),
+            (out.ydot, rec[1], "ydot"),
+            (out.thetadot, rec[2], "thetadot"),
+        ] {
+            assert!(
+                rel(g, w, scale) < 1e-10,
+                "{n}: got {g}, want {w} at alpha={a}"
+            );
         }
         assert!((out.alphadot - ad).abs() < 1e-12 * ad.abs().max(1.0));
         // p from the full velocities, generated and printed, both equal the chart momentum
         let qd = [out.xdot, out.ydot, out.thetadot, ad];
         let gen_p = tl::paper_momentum(
             &p,
-            &tl::PaperMomentumIn { x: 0.0, y: 0.0, theta: th, alpha: a, xdot: qd[0], ydot: qd[1], thetadot: qd[2], alphadot: qd[3] },
+            &tl::PaperMomentumIn {
+                x: 0.0,
+                y: 0.0,
+                theta: th,
+                alpha: a,
+                xdot: qd[0],
+                ydot: qd[1],
+                thetadot: qd[2],
+                alphadot: qd[3],
+            },
         )
         .p;
         let printed_p = momentum_printed(&p, th, a, qd);
         let sc = mom.abs().max(1.0);
         assert!(rel(gen_p, mom, sc) < 1e-10, "generated p {gen_p} vs {mom}");
-        assert!(rel(printed_p, mom, sc) < 1e-9, "printed p {printed_p} vs {mom} at alpha={a}");
+        assert!(
+            rel(printed_p, mom, sc) < 1e-9,
+            "printed p {printed_p} vs {mom} at alpha={a}"
+        );
         checked += 1;
     }
 }
@@ -108,15 +154,29 @@ fn fields_match_paper_and_satisfy_constraints() {
     let mut r = rng(4);
     for _ in 0..500 {
         let p = random_params(&mut r);
-        let Some((th, a, _, _)) = sample(&mut r) else { continue };
+        let Some((th, a, _, _)) = sample(&mut r) else {
+            continue;
+        };
         let (circ, vee) = paper_fields(&p, th, a);
         for f in [circ, vee] {
             let res = tl::residuals(
                 &p,
-                &tl::ResidualsIn { x: 0.0, y: 0.0, theta: th, alpha: a, xdot: f[0], ydot: f[1], thetadot: f[2], alphadot: f[3] },
+                &tl::ResidualsIn {
+                    x: 0.0,
+                    y: 0.0,
+                    theta: th,
+                    alpha: a,
+                    xdot: f[0],
+                    ydot: f[1],
+                    thetadot: f[2],
+                    alphadot: f[3],
+                },
             );
             let sc = f.iter().map(|x| x.abs()).fold(1.0, f64::max);
-            assert!(res.tail.abs() < 1e-12 * sc && res.head.abs() < 1e-12 * sc, "field {f:?} violates a constraint: {res:?}");
+            assert!(
+                res.tail.abs() < 1e-12 * sc && res.head.abs() < 1e-12 * sc,
+                "field {f:?} violates a constraint: {res:?}"
+            );
         }
         // The field of `w` in the paper chart (alphadot = 0, thetadot = 1) is circlearrowleft:
         // with alphadot = 0 the reconstruction is w * circlearrowleft for some w > 0.

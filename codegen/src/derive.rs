@@ -61,7 +61,13 @@ fn mat_det(m: &[Vec<Atom>]) -> Atom {
         }
         let minor: Vec<Vec<Atom>> = m[1..]
             .iter()
-            .map(|row| row.iter().enumerate().filter(|(c, _)| *c != j).map(|(_, x)| x.clone()).collect())
+            .map(|row| {
+                row.iter()
+                    .enumerate()
+                    .filter(|(c, _)| *c != j)
+                    .map(|(_, x)| x.clone())
+                    .collect()
+            })
             .collect();
         let term = a * mat_det(&minor);
         out = if j % 2 == 0 { out + term } else { out - term };
@@ -73,7 +79,13 @@ fn minor(m: &[Vec<Atom>], row: usize, col: usize) -> Vec<Vec<Atom>> {
     m.iter()
         .enumerate()
         .filter(|(r, _)| *r != row)
-        .map(|(_, rw)| rw.iter().enumerate().filter(|(c, _)| *c != col).map(|(_, x)| x.clone()).collect())
+        .map(|(_, rw)| {
+            rw.iter()
+                .enumerate()
+                .filter(|(c, _)| *c != col)
+                .map(|(_, x)| x.clone())
+                .collect()
+        })
         .collect()
 }
 
@@ -104,7 +116,7 @@ pub fn chart_fields(model: &Model, chart: usize) -> Vec<Vec<Atom>> {
                     if c.is_zero() {
                         return Atom::num(0);
                     }
-                    let c = if (row + i) % 2 == 0 { c } else { -c };
+                    let c = if (row + i).is_multiple_of(2) { c } else { -c };
                     c * &inv_det
                 })
                 .collect()
@@ -115,7 +127,11 @@ pub fn chart_fields(model: &Model, chart: usize) -> Vec<Vec<Atom>> {
 /// Numeric evaluation at one point, for validation (not for emitted code).
 pub fn eval_numeric(exprs: &[Atom], vars: &[Atom], vals: &[f64]) -> Option<Vec<f64>> {
     let ev = Atom::evaluator_multiple(exprs, vars)
-        .optimization_settings(OptimizationSettings::default().horner_iterations(0).cores(1))
+        .optimization_settings(
+            OptimizationSettings::default()
+                .horner_iterations(0)
+                .cores(1),
+        )
         .build()
         .ok()?;
     let mut ev = ev.map_coeff(&|c| c.re.to_f64());
@@ -127,8 +143,11 @@ pub fn eval_numeric(exprs: &[Atom], vars: &[Atom], vals: &[f64]) -> Option<Vec<f
 /// A small deterministic generator for sample points.
 pub struct Lcg(pub u64);
 impl Lcg {
-    pub fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+    pub fn sample(&mut self) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         ((self.0 >> 11) as f64) / ((1u64 << 53) as f64)
     }
 }
@@ -140,7 +159,11 @@ pub fn chart_is_regular_somewhere(model: &Model, chart: usize) -> bool {
     vars.extend(model.parameters.iter().map(|p| var(&p.name)));
     let mut rng = Lcg(0x5eed);
     for _ in 0..8 {
-        let mut vals: Vec<f64> = model.coordinates.iter().map(|_| rng.next() * 6.0 - 3.0).collect();
+        let mut vals: Vec<f64> = model
+            .coordinates
+            .iter()
+            .map(|_| rng.sample() * 6.0 - 3.0)
+            .collect();
         vals.extend(model.parameters.iter().map(|p| p.typical));
         match eval_numeric(std::slice::from_ref(&det), &vars, &vals) {
             Some(v) if v[0].is_finite() && v[0].abs() > 1e-9 => return true,
@@ -201,7 +224,9 @@ impl ChartSubs {
     fn sub_all(&self, model: &Model, e: &Atom) -> Atom {
         let mut e = e.clone();
         for (i, q) in model.coordinates.iter().enumerate() {
-            e = e.replace(var(&acceleration_name(q))).with(self.qddot[i].clone());
+            e = e
+                .replace(var(&acceleration_name(q)))
+                .with(self.qddot[i].clone());
         }
         self.sub_qdot(model, &e)
     }
@@ -211,7 +236,7 @@ fn sum<I: IntoIterator<Item = Atom>>(it: I) -> Atom {
     let mut out = Atom::num(0);
     for a in it {
         if !a.is_zero() {
-            out = out + a;
+            out += a;
         }
     }
     out
@@ -236,7 +261,11 @@ fn reduced_equations(model: &Model, cs: &ChartSubs, route: Route) -> Result<Vec<
                 e.push(cs.sub_all(model, &ei));
             }
             Ok((0..m)
-                .map(|k| sum((0..n).filter(|i| !cs.s[*i][k].is_zero()).map(|i| &cs.s[i][k] * &e[i])))
+                .map(|k| {
+                    sum((0..n)
+                        .filter(|i| !cs.s[*i][k].is_zero())
+                        .map(|i| &cs.s[i][k] * &e[i]))
+                })
                 .collect())
         }
         Route::Appell => {
@@ -256,12 +285,19 @@ fn reduced_equations(model: &Model, cs: &ChartSubs, route: Route) -> Result<Vec<
 /// Returns one expression per free index, in order.
 fn solve_free(cs: &ChartSubs, r: &[Atom], free: &[usize]) -> Result<Vec<Atom>, String> {
     if free.len() > 3 {
-        return Err(format!("{} free chart velocities: at most 3 are supported", free.len()));
+        return Err(format!(
+            "{} free chart velocities: at most 3 are supported",
+            free.len()
+        ));
     }
     let zero = Atom::num(0);
     let kmat: Vec<Vec<Atom>> = free
         .iter()
-        .map(|&a| free.iter().map(|&b| r[a].derivative(sym(&cs.udot[b]))).collect())
+        .map(|&a| {
+            free.iter()
+                .map(|&b| r[a].derivative(sym(&cs.udot[b])))
+                .collect()
+        })
         .collect();
     let rhs: Vec<Atom> = free
         .iter()
@@ -292,13 +328,13 @@ fn flow_dt(model: &Model, cs: &ChartSubs, e: &Atom, udot: &[Atom]) -> Result<Ato
     for (i, q) in model.coordinates.iter().enumerate() {
         let d = e.derivative(sym(q));
         if !d.is_zero() {
-            out = out + d * &cs.qdot[i];
+            out += d * &cs.qdot[i];
         }
     }
     for (k, u) in cs.u.iter().enumerate() {
         let d = e.derivative(sym(u));
         if !d.is_zero() {
-            out = out + d * &udot[k];
+            out += d * &udot[k];
         }
     }
     for inp in &model.inputs {
@@ -307,7 +343,7 @@ fn flow_dt(model: &Model, cs: &ChartSubs, e: &Atom, udot: &[Atom]) -> Result<Ato
             continue;
         }
         match inp.derivative {
-            Some(j) => out = out + d * var(&model.inputs[j].name),
+            Some(j) => out += d * var(&model.inputs[j].name),
             None => return Err(format!("input `{}` has no declared derivative", inp.name)),
         }
     }
@@ -390,15 +426,26 @@ pub fn derive_kernel(model: &Model, spec: &KernelSpec) -> Result<KernelIr, Strin
             let s = chart_fields(model, *chart);
             args.extend(coord_args(model));
             args.extend(qdot_args(model));
-            let p = sum(model.coordinates.iter().enumerate().map(|(i, q)| {
-                model.lagrangian.derivative(sym(&velocity_name(q))) * &s[i][*field]
-            }));
+            let p =
+                sum(model.coordinates.iter().enumerate().map(|(i, q)| {
+                    model.lagrangian.derivative(sym(&velocity_name(q))) * &s[i][*field]
+                }));
             let u = &model.charts[*chart].velocities[*field];
-            formula.push(format!("p = <dL/dqdot, F_{u}>, F_{u} the field of `{u}` in chart `{}`", model.charts[*chart].name));
-            outputs.push(("p".to_string(), format!("momentum along the field of `{u}`")));
+            formula.push(format!(
+                "p = <dL/dqdot, F_{u}>, F_{u} the field of `{u}` in chart `{}`",
+                model.charts[*chart].name
+            ));
+            outputs.push((
+                "p".to_string(),
+                format!("momentum along the field of `{u}`"),
+            ));
             exprs = vec![p];
         }
-        KernelKind::MomentumEquation { chart, field, momentum } => {
+        KernelKind::MomentumEquation {
+            chart,
+            field,
+            momentum,
+        } => {
             let cs = ChartSubs::new(model, *chart)?;
             args.extend(coord_args(model));
             for (k, u) in cs.u.iter().enumerate() {
@@ -406,7 +453,11 @@ pub fn derive_kernel(model: &Model, spec: &KernelSpec) -> Result<KernelIr, Strin
                     args.push(state(u, chart_vel_doc(model, *chart, k), ""));
                 }
             }
-            args.push(state(momentum, format!("momentum along the field of `{}`", cs.u[*field]), ""));
+            args.push(state(
+                momentum,
+                format!("momentum along the field of `{}`", cs.u[*field]),
+                "",
+            ));
             let l = &model.lagrangian;
             let n = model.coordinates.len();
             let f: Vec<&Atom> = (0..n).map(|i| &cs.s[i][*field]).collect();
@@ -420,7 +471,7 @@ pub fn derive_kernel(model: &Model, spec: &KernelSpec) -> Result<KernelIr, Strin
                 let dl_dv = l.derivative(sym(&velocity_name(q)));
                 let df = model::dt(f[i], &model.coordinates, &model.inputs)?;
                 pdot = pdot + dl_dq * f[i] + &dl_dv * df;
-                p = p + dl_dv * f[i];
+                p += dl_dv * f[i];
             }
             let pdot = cs.sub_qdot(model, &pdot);
             let p = cs.sub_qdot(model, &p);
@@ -435,20 +486,33 @@ pub fn derive_kernel(model: &Model, spec: &KernelSpec) -> Result<KernelIr, Strin
                 outputs.push((velocity_name(q), format!("reconstructed velocity of `{q}`")));
             }
             formula.push(format!("{momentum} = <dL/dqdot, F>, F the field of `{uf}`"));
-            formula.push(format!("{}dot = <dL/dq + Q, F> + <dL/dqdot, dF/dt>", momentum));
+            formula.push(format!(
+                "{}dot = <dL/dq + Q, F> + <dL/dqdot, dF/dt>",
+                momentum
+            ));
             exprs = ex;
         }
-        KernelKind::Accelerations { chart, route, prescribed } => {
+        KernelKind::Accelerations {
+            chart,
+            route,
+            prescribed,
+        } => {
             let cs = ChartSubs::new(model, *chart)?;
             args.extend(coord_args(model));
             for (k, u) in cs.u.iter().enumerate() {
                 args.push(state(u, chart_vel_doc(model, *chart, k), ""));
             }
             for &k in prescribed {
-                args.push(state(&cs.udot[k], format!("prescribed derivative of `{}`", cs.u[k]), ""));
+                args.push(state(
+                    &cs.udot[k],
+                    format!("prescribed derivative of `{}`", cs.u[k]),
+                    "",
+                ));
             }
             let r = reduced_equations(model, &cs, *route)?;
-            let free: Vec<usize> = (0..cs.u.len()).filter(|k| !prescribed.contains(k)).collect();
+            let free: Vec<usize> = (0..cs.u.len())
+                .filter(|k| !prescribed.contains(k))
+                .collect();
             let sol = solve_free(&cs, &r, &free)?;
             let mut ex = Vec::new();
             for (j, &k) in free.iter().enumerate() {
@@ -462,7 +526,12 @@ pub fn derive_kernel(model: &Model, spec: &KernelSpec) -> Result<KernelIr, Strin
             formula.push(route_formula(*route));
             exprs = ex;
         }
-        KernelKind::ControlAffine { chart, route, target, affine_in } => {
+        KernelKind::ControlAffine {
+            chart,
+            route,
+            target,
+            affine_in,
+        } => {
             let cs = ChartSubs::new(model, *chart)?;
             args.extend(coord_args(model));
             for (k, u) in cs.u.iter().enumerate() {
@@ -479,35 +548,62 @@ pub fn derive_kernel(model: &Model, spec: &KernelSpec) -> Result<KernelIr, Strin
             }
             let tq = &model.coordinates[*target];
             let mut ex = vec![drift];
-            outputs.push((spec.outputs[0].clone(), format!("drift of `{}`", acceleration_name(tq))));
+            outputs.push((
+                spec.outputs[0].clone(),
+                format!("drift of `{}`", acceleration_name(tq)),
+            ));
             for (j, &a) in affine_in.iter().enumerate() {
                 ex.push(qdd.derivative(sym(&model.inputs[a].name)));
                 outputs.push((
                     spec.outputs[j + 1].clone(),
-                    format!("coefficient of `{}` in `{}`", model.inputs[a].name, acceleration_name(tq)),
+                    format!(
+                        "coefficient of `{}` in `{}`",
+                        model.inputs[a].name,
+                        acceleration_name(tq)
+                    ),
                 ));
             }
-            let ins: Vec<&str> = affine_in.iter().map(|&a| model.inputs[a].name.as_str()).collect();
+            let ins: Vec<&str> = affine_in
+                .iter()
+                .map(|&a| model.inputs[a].name.as_str())
+                .collect();
             formula.push(format!(
                 "{} = {} + {}",
                 acceleration_name(tq),
                 spec.outputs[0],
-                spec.outputs[1..].iter().zip(&ins).map(|(c, i)| format!("{c} {i}")).collect::<Vec<_>>().join(" + ")
+                spec.outputs[1..]
+                    .iter()
+                    .zip(&ins)
+                    .map(|(c, i)| format!("{c} {i}"))
+                    .collect::<Vec<_>>()
+                    .join(" + ")
             ));
             formula.push(route_formula(*route));
             exprs = ex;
         }
-        KernelKind::Coupling { chart, route, prescribed, momentum_of, affine_in } => {
+        KernelKind::Coupling {
+            chart,
+            route,
+            prescribed,
+            momentum_of,
+            affine_in,
+        } => {
             let cs = ChartSubs::new(model, *chart)?;
             args.extend(coord_args(model));
             for (k, u) in cs.u.iter().enumerate() {
                 args.push(state(u, chart_vel_doc(model, *chart, k), ""));
             }
             for &k in prescribed {
-                args.push(state(&cs.udot[k], format!("prescribed derivative of `{}`", cs.u[k]), ""));
+                args.push(state(
+                    &cs.udot[k],
+                    format!("prescribed derivative of `{}`", cs.u[k]),
+                    "",
+                ));
             }
             let r = reduced_equations(model, &cs, *route)?;
-            let free: Vec<usize> = (0..cs.u.len()).filter(|k| !prescribed.contains(k)).collect();
+            let free: Vec<usize> = (0..cs.u.len())
+                .filter(|k| !prescribed.contains(k))
+                .collect();
             let sol = solve_free(&cs, &r, &free)?;
             let mut udot: Vec<Atom> = cs.udot.iter().map(|n| var(n)).collect();
             for (j, &k) in free.iter().enumerate() {
@@ -521,11 +617,17 @@ pub fn derive_kernel(model: &Model, spec: &KernelSpec) -> Result<KernelIr, Strin
                 e
             };
             let mut ex = Vec::new();
-            let an: Vec<&str> = affine_in.iter().map(|&a| model.inputs[a].name.as_str()).collect();
+            let an: Vec<&str> = affine_in
+                .iter()
+                .map(|&a| model.inputs[a].name.as_str())
+                .collect();
             for &k in &free {
                 let name = &cs.udot[k];
                 ex.push(zero_affine(&udot[k]));
-                outputs.push((format!("{name}_0"), format!("`{name}` at zero `{}`", an.join("`, `"))));
+                outputs.push((
+                    format!("{name}_0"),
+                    format!("`{name}` at zero `{}`", an.join("`, `")),
+                ));
                 for a in &an {
                     ex.push(udot[k].derivative(sym(a)));
                     outputs.push((format!("{name}_{a}"), format!("d `{name}` / d `{a}`")));
@@ -536,9 +638,15 @@ pub fn derive_kernel(model: &Model, spec: &KernelSpec) -> Result<KernelIr, Strin
                 let p = cs.sub_qdot(model, &model.lagrangian.derivative(sym(mname)));
                 let dp = flow_dt(model, &cs, &p, &udot)?;
                 ex.push(p.clone());
-                outputs.push((format!("p_{mname}"), format!("linear momentum dL/d`{mname}`")));
+                outputs.push((
+                    format!("p_{mname}"),
+                    format!("linear momentum dL/d`{mname}`"),
+                ));
                 ex.push(zero_affine(&dp));
-                outputs.push((format!("dp_{mname}_0"), format!("its rate at zero `{}`", an.join("`, `"))));
+                outputs.push((
+                    format!("dp_{mname}_0"),
+                    format!("its rate at zero `{}`", an.join("`, `")),
+                ));
                 for a in &an {
                     ex.push(dp.derivative(sym(a)));
                     outputs.push((format!("dp_{mname}_{a}"), format!("d rate / d `{a}`")));
@@ -566,7 +674,11 @@ pub fn derive_kernel(model: &Model, spec: &KernelSpec) -> Result<KernelIr, Strin
             args.extend(qdot_args(model));
             let mut ex = Vec::new();
             for (name, row) in &model.constraints {
-                ex.push(sum(model.coordinates.iter().enumerate().map(|(i, q)| &row[i] * var(&velocity_name(q)))));
+                ex.push(sum(model
+                    .coordinates
+                    .iter()
+                    .enumerate()
+                    .map(|(i, q)| &row[i] * var(&velocity_name(q)))));
                 outputs.push((name.clone(), format!("residual of constraint `{name}`")));
             }
             formula.push("omega_k . qdot for each constraint one-form".into());
@@ -580,7 +692,11 @@ pub fn derive_kernel(model: &Model, spec: &KernelSpec) -> Result<KernelIr, Strin
         .flat_map(|e| e.get_all_symbols(false))
         .map(|s| s.get_stripped_name().to_string())
         .collect();
-    args.extend(input_args(model, spec).into_iter().filter(|a| used.contains(&a.name)));
+    args.extend(
+        input_args(model, spec)
+            .into_iter()
+            .filter(|a| used.contains(&a.name)),
+    );
     for (i, v) in &spec.set {
         formula.push(format!("with {} = {}", model.inputs[*i].name, v));
     }
@@ -596,7 +712,10 @@ pub fn derive_kernel(model: &Model, spec: &KernelSpec) -> Result<KernelIr, Strin
 
 fn route_formula(route: Route) -> String {
     match route {
-        Route::Lagrange => "Lagrange-d'Alembert: sum_i S_ik (d/dt dL/dqdot_i - dL/dq_i - Q_i) = 0, qdot = S u".into(),
+        Route::Lagrange => {
+            "Lagrange-d'Alembert: sum_i S_ik (d/dt dL/dqdot_i - dL/dq_i - Q_i) = 0, qdot = S u"
+                .into()
+        }
         Route::Appell => "Gibbs-Appell: dS/d(udot_k) = sum_i S_ik Q_i, qdot = S u".into(),
     }
 }

@@ -51,7 +51,9 @@ fn tokenize(src: &str) -> Result<Vec<(Tok, usize)>, ExprError> {
         let c = bytes[i] as char;
         if c.is_ascii_whitespace() {
             i += 1;
-        } else if c.is_ascii_digit() || (c == '.' && i + 1 < bytes.len() && bytes[i + 1].is_ascii_digit()) {
+        } else if c.is_ascii_digit()
+            || (c == '.' && i + 1 < bytes.len() && bytes[i + 1].is_ascii_digit())
+        {
             let start = i;
             while i < bytes.len() && (bytes[i].is_ascii_digit() || bytes[i] == b'.') {
                 i += 1;
@@ -88,7 +90,10 @@ fn tokenize(src: &str) -> Result<Vec<(Tok, usize)>, ExprError> {
         } else {
             return Err(ExprError {
                 offset: i,
-                message: format!("unexpected character `{}`", src[i..].chars().next().unwrap_or(c)),
+                message: format!(
+                    "unexpected character `{}`",
+                    src[i..].chars().next().unwrap_or(c)
+                ),
             });
         }
     }
@@ -237,7 +242,11 @@ impl Expr {
             Expr::Num(..) => {}
             Expr::Name(n, at) => out.push((n.clone(), *at)),
             Expr::Neg(a) => a.names(out),
-            Expr::Add(a, b) | Expr::Sub(a, b) | Expr::Mul(a, b) | Expr::Div(a, b) | Expr::Pow(a, b) => {
+            Expr::Add(a, b)
+            | Expr::Sub(a, b)
+            | Expr::Mul(a, b)
+            | Expr::Div(a, b)
+            | Expr::Pow(a, b) => {
                 a.names(out);
                 b.names(out);
             }
@@ -260,7 +269,10 @@ mod tests {
         assert!(e.message.contains("unknown function"));
         let e = parse("(a + b").unwrap_err();
         assert!(e.message.contains("`)`"));
-        assert!(parse("a $ b").unwrap_err().message.contains("unexpected character"));
+        assert!(parse("a $ b")
+            .unwrap_err()
+            .message
+            .contains("unexpected character"));
         assert!(parse("1.5e-3*x").is_ok());
     }
 }

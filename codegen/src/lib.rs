@@ -75,10 +75,11 @@ pub fn generate_str(display_path: &str, src: &str) -> Result<Generated, CodegenE
         })?;
         irs.push(ir);
     }
-    let (source, ops) = emit::emit_model(&model, &irs, display_path).map_err(|message| CodegenError::Emit {
-        file: display_path.to_string(),
-        message,
-    })?;
+    let (source, ops) =
+        emit::emit_model(&model, &irs, display_path).map_err(|message| CodegenError::Emit {
+            file: display_path.to_string(),
+            message,
+        })?;
     Ok(Generated {
         model: model.name.clone(),
         source,
@@ -140,5 +141,8 @@ pub fn generate_dir(model_dir: &Path, out_dir: &Path) -> Result<Report, CodegenE
         models.push(g);
     }
     write_if_changed(&out_dir.join("models.rs"), &index)?;
-    Ok(Report { inputs: files, models })
+    Ok(Report {
+        inputs: files,
+        models,
+    })
 }

@@ -28,7 +28,11 @@ pub struct ModelError {
 impl fmt::Display for ModelError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         if self.key.is_empty() {
-            write!(f, "{}:{}:{}: {}", self.file, self.line, self.column, self.message)
+            write!(
+                f,
+                "{}:{}:{}: {}",
+                self.file, self.line, self.column, self.message
+            )
         } else {
             write!(
                 f,
@@ -167,11 +171,24 @@ pub enum KernelKind {
     /// `p = <dL/dqdot, field>` from coordinates and coordinate velocities.
     Momentum { chart: usize, field: usize },
     /// `pdot` and the reconstruction `qdot`, from the chart's other velocities and `p`.
-    MomentumEquation { chart: usize, field: usize, momentum: String },
+    MomentumEquation {
+        chart: usize,
+        field: usize,
+        momentum: String,
+    },
     /// Chart accelerations and the reconstruction.
-    Accelerations { chart: usize, route: Route, prescribed: Vec<usize> },
+    Accelerations {
+        chart: usize,
+        route: Route,
+        prescribed: Vec<usize>,
+    },
     /// `target_ddot = drift + sum_j c_j affine_in_j`.
-    ControlAffine { chart: usize, route: Route, target: usize, affine_in: Vec<usize> },
+    ControlAffine {
+        chart: usize,
+        route: Route,
+        target: usize,
+        affine_in: Vec<usize>,
+    },
     /// Linear momentum `dL/d(momentum_of)` and its rate, both affine in `affine_in`.
     Coupling {
         chart: usize,
@@ -247,7 +264,10 @@ impl Model {
         self.coordinates.iter().map(|q| velocity_name(q)).collect()
     }
     pub fn acceleration_names(&self) -> Vec<String> {
-        self.coordinates.iter().map(|q| acceleration_name(q)).collect()
+        self.coordinates
+            .iter()
+            .map(|q| acceleration_name(q))
+            .collect()
     }
     pub fn input_index(&self, name: &str) -> Option<usize> {
         self.inputs.iter().position(|i| i.name == name)
@@ -323,11 +343,11 @@ pub fn dt(e: &Atom, coordinates: &[String], inputs: &[Input]) -> Result<Atom, St
     for q in coordinates {
         let dq = e.derivative(sym(q));
         if !dq.is_zero() {
-            out = out + dq * var(&velocity_name(q));
+            out += dq * var(&velocity_name(q));
         }
         let dv = e.derivative(sym(&velocity_name(q)));
         if !dv.is_zero() {
-            out = out + dv * var(&acceleration_name(q));
+            out += dv * var(&acceleration_name(q));
         }
         if !e.derivative(sym(&acceleration_name(q))).is_zero() {
             return Err(format!(
@@ -342,7 +362,7 @@ pub fn dt(e: &Atom, coordinates: &[String], inputs: &[Input]) -> Result<Atom, St
             continue;
         }
         match inp.derivative {
-            Some(j) => out = out + d * var(&inputs[j].name),
+            Some(j) => out += d * var(&inputs[j].name),
             None => {
                 return Err(format!(
                     "dt() of an expression holding input `{}`, which declares no `derivative`",
@@ -468,18 +488,32 @@ pub fn load_str(file: &str, src: &str) -> Result<Model, ModelError> {
         src,
     };
     if src.trim().is_empty() {
-        return Err(ld.err(0, "", "the model file is empty; see model/README.md for the format"));
+        return Err(ld.err(
+            0,
+            "",
+            "the model file is empty; see model/README.md for the format",
+        ));
     }
     let raw: RawModel = toml::from_str(src).map_err(|e| {
         let off = e.span().map(|s| s.start).unwrap_or(0);
         ld.err(off, "", format!("TOML: {}", e.message()))
     })?;
-    let missing = |what: &str| ld.err(0, what, format!("missing section `{what}`; every model needs it"));
+    let missing = |what: &str| {
+        ld.err(
+            0,
+            what,
+            format!("missing section `{what}`; every model needs it"),
+        )
+    };
 
     let name = raw.name.ok_or_else(|| missing("name"))?;
     let name_str = name.get_ref().clone();
     if !is_ident(&name_str) {
-        return Err(ld.err(name.span().start, "name", "model name must be a Rust identifier"));
+        return Err(ld.err(
+            name.span().start,
+            "name",
+            "model name must be a Rust identifier",
+        ));
     }
 
     // --- names and duplicates
@@ -499,19 +533,35 @@ pub fn load_str(file: &str, src: &str) -> Result<Model, ModelError> {
     };
     let coords_raw = raw.coordinates.ok_or_else(|| missing("coordinates"))?;
     if coords_raw.get_ref().is_empty() {
-        return Err(ld.err(coords_raw.span().start, "coordinates", "no coordinates declared"));
+        return Err(ld.err(
+            coords_raw.span().start,
+            "coordinates",
+            "no coordinates declared",
+        ));
     }
     let mut coordinates = Vec::new();
     for (i, c) in coords_raw.get_ref().iter().enumerate() {
         declare(c, NameKind::Coordinate(i), "coordinates")?;
         let sc = |s: String| Spanned::new(c.span(), s);
-        declare(&sc(velocity_name(c.get_ref())), NameKind::Velocity(i), "coordinates")?;
-        declare(&sc(acceleration_name(c.get_ref())), NameKind::Acceleration(i), "coordinates")?;
+        declare(
+            &sc(velocity_name(c.get_ref())),
+            NameKind::Velocity(i),
+            "coordinates",
+        )?;
+        declare(
+            &sc(acceleration_name(c.get_ref())),
+            NameKind::Acceleration(i),
+            "coordinates",
+        )?;
         coordinates.push(c.get_ref().clone());
     }
     let mut parameters = Vec::new();
     for (i, (n, p)) in raw.parameters.unwrap_or_default().into_iter().enumerate() {
-        declare(&n, NameKind::Parameter(i), &format!("parameters.{}", n.get_ref()))?;
+        declare(
+            &n,
+            NameKind::Parameter(i),
+            &format!("parameters.{}", n.get_ref()),
+        )?;
         parameters.push(Param {
             name: n.get_ref().clone(),
             doc: p.doc.unwrap_or_default(),
@@ -552,8 +602,13 @@ pub fn load_str(file: &str, src: &str) -> Result<Model, ModelError> {
         let key = format!("definitions.{}", n.get_ref());
         declare(&n, NameKind::Definition, &key)?;
         let base = ld.inner(&e);
-        let parsed = expr::parse(e.get_ref())
-            .map_err(|er| ld.err(base + er.offset, &key, format!("syntax error: {}", er.message)))?;
+        let parsed = expr::parse(e.get_ref()).map_err(|er| {
+            ld.err(
+                base + er.offset,
+                &key,
+                format!("syntax error: {}", er.message),
+            )
+        })?;
         raw_defs.insert(n.get_ref().clone(), (parsed, SExprLoc { key, base }));
     }
     // Definitions are checked eagerly so that errors in unused ones are reported too.
@@ -583,9 +638,16 @@ pub fn load_str(file: &str, src: &str) -> Result<Model, ModelError> {
         let mut f = vec![Atom::num(0); n];
         for (q, e) in raw {
             let key = format!("{sect}.forces.{}", q.get_ref());
-            let i = coordinates.iter().position(|c| c == q.get_ref()).ok_or_else(|| {
-                ld.err(q.span().start, &key, format!("`{}` is not a coordinate", q.get_ref()))
-            })?;
+            let i = coordinates
+                .iter()
+                .position(|c| c == q.get_ref())
+                .ok_or_else(|| {
+                    ld.err(
+                        q.span().start,
+                        &key,
+                        format!("`{}` is not a coordinate", q.get_ref()),
+                    )
+                })?;
             f[i] = ld.expr_in(scope, e, &key)?;
         }
         Ok(f)
@@ -593,7 +655,11 @@ pub fn load_str(file: &str, src: &str) -> Result<Model, ModelError> {
 
     // --- Lagrangian
     let lag = raw.lagrangian.ok_or_else(|| missing("lagrangian"))?;
-    let lagrangian = ld.expr_in(&mut scope, &lag.get_ref().expression, "lagrangian.expression")?;
+    let lagrangian = ld.expr_in(
+        &mut scope,
+        &lag.get_ref().expression,
+        "lagrangian.expression",
+    )?;
     let forces = forces_of(&ld, &mut scope, &lag.get_ref().forces, "lagrangian")?;
     for a in scope_accels(&coordinates) {
         if !lagrangian.derivative(sym(&a)).is_zero() {
@@ -604,12 +670,22 @@ pub fn load_str(file: &str, src: &str) -> Result<Model, ModelError> {
             ));
         }
     }
-    check_quadratic(&ld, &lagrangian, &coordinates, &inputs, &lag.get_ref().expression)?;
+    check_quadratic(
+        &ld,
+        &lagrangian,
+        &coordinates,
+        &inputs,
+        &lag.get_ref().expression,
+    )?;
 
     let appellian = match raw.appellian {
         None => None,
         Some(app) => {
-            let s = ld.expr_in(&mut scope, &app.get_ref().expression, "appellian.expression")?;
+            let s = ld.expr_in(
+                &mut scope,
+                &app.get_ref().expression,
+                "appellian.expression",
+            )?;
             let f = forces_of(&ld, &mut scope, &app.get_ref().forces, "appellian")?;
             Some((s, f))
         }
@@ -664,7 +740,11 @@ pub fn load_str(file: &str, src: &str) -> Result<Model, ModelError> {
         for (k, v) in c.velocities.iter().enumerate() {
             let is_coord_vel = matches!(scope.kinds.get(v.get_ref()), Some(NameKind::Velocity(_)));
             if !is_ident(v.get_ref()) {
-                return Err(ld.err(v.span().start, &key, format!("`{}` is not a valid name", v.get_ref())));
+                return Err(ld.err(
+                    v.span().start,
+                    &key,
+                    format!("`{}` is not a valid name", v.get_ref()),
+                ));
             }
             if !is_coord_vel && scope.kinds.contains_key(v.get_ref()) {
                 return Err(ld.err(
@@ -682,7 +762,10 @@ pub fn load_str(file: &str, src: &str) -> Result<Model, ModelError> {
                 return Err(ld.err(
                     f.span().start,
                     &fkey,
-                    format!("one-form has {} coefficients but there are {n} coordinates", f.get_ref().len()),
+                    format!(
+                        "one-form has {} coefficients but there are {n} coordinates",
+                        f.get_ref().len()
+                    ),
                 ));
             }
             let mut row = Vec::new();
@@ -710,23 +793,45 @@ pub fn load_str(file: &str, src: &str) -> Result<Model, ModelError> {
         let key = format!("kernels[{ki}]");
         let at = k.span().start;
         if !is_ident(kr.name.get_ref()) {
-            return Err(ld.err(kr.name.span().start, &key, "kernel name must be a Rust identifier"));
+            return Err(ld.err(
+                kr.name.span().start,
+                &key,
+                "kernel name must be a Rust identifier",
+            ));
         }
         if !kernel_names.insert(kr.name.get_ref().clone()) {
-            return Err(ld.err(kr.name.span().start, &key, format!("duplicate kernel name `{}`", kr.name.get_ref())));
+            return Err(ld.err(
+                kr.name.span().start,
+                &key,
+                format!("duplicate kernel name `{}`", kr.name.get_ref()),
+            ));
         }
         let chart_of = |ld: &Loader| -> Result<usize, ModelError> {
-            let c = kr.chart.as_ref().ok_or_else(|| ld.err(at, &key, "this kind needs `chart`"))?;
-            charts.iter().position(|ch| &ch.name == c.get_ref()).ok_or_else(|| {
-                ld.err(c.span().start, &format!("{key}.chart"), format!("no chart named `{}`", c.get_ref()))
-            })
+            let c = kr
+                .chart
+                .as_ref()
+                .ok_or_else(|| ld.err(at, &key, "this kind needs `chart`"))?;
+            charts
+                .iter()
+                .position(|ch| &ch.name == c.get_ref())
+                .ok_or_else(|| {
+                    ld.err(
+                        c.span().start,
+                        &format!("{key}.chart"),
+                        format!("no chart named `{}`", c.get_ref()),
+                    )
+                })
         };
         let route_of = |ld: &Loader| -> Result<Route, ModelError> {
             match kr.route.as_ref().map(|r| r.get_ref().as_str()) {
                 None | Some("lagrange") => Ok(Route::Lagrange),
                 Some("appell") => {
                     if appellian.is_none() {
-                        return Err(ld.err(at, &key, "route `appell` needs an [appellian] section"));
+                        return Err(ld.err(
+                            at,
+                            &key,
+                            "route `appell` needs an [appellian] section",
+                        ));
                     }
                     Ok(Route::Appell)
                 }
@@ -737,24 +842,41 @@ pub fn load_str(file: &str, src: &str) -> Result<Model, ModelError> {
                 )),
             }
         };
-        let chart_vel = |ld: &Loader, c: usize, v: &Spanned<String>, what: &str| -> Result<usize, ModelError> {
-            charts[c].velocities.iter().position(|u| u == v.get_ref()).ok_or_else(|| {
-                ld.err(
-                    v.span().start,
-                    &format!("{key}.{what}"),
-                    format!("`{}` is not a velocity of chart `{}`", v.get_ref(), charts[c].name),
-                )
-            })
-        };
-        let input_list = |ld: &Loader, list: &[Spanned<String>], what: &str| -> Result<Vec<usize>, ModelError> {
-            list.iter()
-                .map(|s| {
-                    inputs.iter().position(|i| &i.name == s.get_ref()).ok_or_else(|| {
-                        ld.err(s.span().start, &format!("{key}.{what}"), format!("`{}` is not a declared input", s.get_ref()))
+        let chart_vel =
+            |ld: &Loader, c: usize, v: &Spanned<String>, what: &str| -> Result<usize, ModelError> {
+                charts[c]
+                    .velocities
+                    .iter()
+                    .position(|u| u == v.get_ref())
+                    .ok_or_else(|| {
+                        ld.err(
+                            v.span().start,
+                            &format!("{key}.{what}"),
+                            format!(
+                                "`{}` is not a velocity of chart `{}`",
+                                v.get_ref(),
+                                charts[c].name
+                            ),
+                        )
                     })
-                })
-                .collect()
-        };
+            };
+        let input_list =
+            |ld: &Loader, list: &[Spanned<String>], what: &str| -> Result<Vec<usize>, ModelError> {
+                list.iter()
+                    .map(|s| {
+                        inputs
+                            .iter()
+                            .position(|i| &i.name == s.get_ref())
+                            .ok_or_else(|| {
+                                ld.err(
+                                    s.span().start,
+                                    &format!("{key}.{what}"),
+                                    format!("`{}` is not a declared input", s.get_ref()),
+                                )
+                            })
+                    })
+                    .collect()
+            };
         let kind = match kr.kind.get_ref().as_str() {
             "momentum" | "momentum_equation" => {
                 let c = chart_of(&ld)?;
@@ -838,9 +960,16 @@ pub fn load_str(file: &str, src: &str) -> Result<Model, ModelError> {
         let mut set = Vec::new();
         for (inp, e) in &kr.set {
             let skey = format!("{key}.set.{}", inp.get_ref());
-            let i = inputs.iter().position(|x| &x.name == inp.get_ref()).ok_or_else(|| {
-                ld.err(inp.span().start, &skey, format!("`{}` is not a declared input", inp.get_ref()))
-            })?;
+            let i = inputs
+                .iter()
+                .position(|x| &x.name == inp.get_ref())
+                .ok_or_else(|| {
+                    ld.err(
+                        inp.span().start,
+                        &skey,
+                        format!("`{}` is not a declared input", inp.get_ref()),
+                    )
+                })?;
             set.push((i, ld.expr_in(&mut scope, e, &skey)?));
         }
         kernels.push(KernelSpec {
@@ -913,7 +1042,11 @@ fn only_configuration(
     for q in coords {
         for v in [velocity_name(q), acceleration_name(q)] {
             if !a.derivative(sym(&v)).is_zero() {
-                return Err(ld.err(ld.inner(s), key, format!("a one-form coefficient may not depend on the velocity `{v}`")));
+                return Err(ld.err(
+                    ld.inner(s),
+                    key,
+                    format!("a one-form coefficient may not depend on the velocity `{v}`"),
+                ));
             }
         }
     }

@@ -12,7 +12,9 @@ const MODELS: &[&str] = &["two_link", "chaplygin_sleigh"];
 fn generate(name: &str) -> String {
     std::env::set_var("SYMBOLICA_HIDE_BANNER", "1");
     let path = format!("../model/{name}.toml");
-    generate_file(Path::new(&path), &format!("model/{name}.toml")).expect("model generates").source
+    generate_file(Path::new(&path), &format!("model/{name}.toml"))
+        .expect("model generates")
+        .source
 }
 
 #[test]
@@ -33,9 +35,14 @@ fn generated_code_matches_golden() {
             std::fs::write(&golden, &got).expect("write golden");
             continue;
         }
-        let want = std::fs::read_to_string(&golden).unwrap_or_else(|_| panic!("missing {golden}; run with SHOAL_UPDATE_GOLDEN=1"));
+        let want = std::fs::read_to_string(&golden)
+            .unwrap_or_else(|_| panic!("missing {golden}; run with SHOAL_UPDATE_GOLDEN=1"));
         if got != want {
-            let first = got.lines().zip(want.lines()).position(|(a, b)| a != b).unwrap_or(0);
+            let first = got
+                .lines()
+                .zip(want.lines())
+                .position(|(a, b)| a != b)
+                .unwrap_or(0);
             panic!(
                 "{m}: generated code changed (first difference at line {}):\n  golden: {}\n  now:    {}\nrefresh with SHOAL_UPDATE_GOLDEN=1 if intended",
                 first + 1,
@@ -56,9 +63,15 @@ fn generated_header_and_docs() {
     assert_eq!(kernels, 10);
     assert_eq!(src.matches("Operation count after CSE").count(), kernels);
     // straight-line: no branches or loops in the kernels
-    let code: String = src.lines().filter(|l| !l.trim_start().starts_with("//")).collect::<Vec<_>>().join("\n");
+    let code: String = src
+        .lines()
+        .filter(|l| !l.trim_start().starts_with("//"))
+        .collect::<Vec<_>>()
+        .join("\n");
     let code = code.replace("impl Default for Params", "");
-    for kw in [" if ", " for ", " while ", " loop ", " match ", "Vec", "Box"] {
+    for kw in [
+        " if ", " for ", " while ", " loop ", " match ", "Vec", "Box",
+    ] {
         assert!(!code.contains(kw), "generated code contains `{kw}`");
     }
 }

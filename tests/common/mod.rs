@@ -44,7 +44,10 @@ pub fn paper_params() -> tl::Params {
 
 pub fn earth(p: &tl::Params, a: f64) -> f64 {
     let (mh, mt, lh, lt, jh, jt) = (p.m_h, p.m_t, p.lambda_h, p.lambda_t, p.J_h, p.J_t);
-    4.0 * jh + 4.0 * jt + (mh + 2.0 * mt) * lh * lh + (2.0 * mh + mt) * lt * lt
+    4.0 * jh
+        + 4.0 * jt
+        + (mh + 2.0 * mt) * lh * lh
+        + (2.0 * mh + mt) * lt * lt
         + 4.0 * (mh + mt) * lh * lt * a.cos()
         + (mh * lh * lh + mt * lt * lt - 4.0 * jh - 4.0 * jt) * (2.0 * a).cos()
 }
@@ -58,7 +61,8 @@ pub fn venus(p: &tl::Params, a: f64) -> f64 {
     let (mh, mt, lh, lt, jh, jt) = (p.m_h, p.m_t, p.lambda_h, p.lambda_t, p.J_h, p.J_t);
     -8.0 * (mh + mt) * (jt * lh * lh - jh * lt * lt) * a.cos()
         + lh * lt
-            * (4.0 * jh * (2.0 * mh + mt) - 4.0 * jt * (mh + 2.0 * mt) + mh * mt * (lh - lt) * (lh + lt)
+            * (4.0 * jh * (2.0 * mh + mt) - 4.0 * jt * (mh + 2.0 * mt)
+                + mh * mt * (lh - lt) * (lh + lt)
                 + (4.0 * jh * mt - 4.0 * jt * mh + mh * mt * (lt * lt - lh * lh)) * (2.0 * a).cos())
 }
 
@@ -76,11 +80,16 @@ pub fn pdot_printed(p: &tl::Params, a: f64, ad: f64, mom: f64) -> f64 {
 pub fn reconstruction(p: &tl::Params, th: f64, a: f64, ad: f64, mom: f64) -> [f64; 3] {
     let (mh, mt, lh, lt, jh, jt) = (p.m_h, p.m_t, p.lambda_h, p.lambda_t, p.J_h, p.J_t);
     let e = earth(p, a);
-    let common = 4.0 * (lh + lt * a.cos()) * mom + (lh * (4.0 * jt + mh * lt * lt) + (mh * lh * lh - 4.0 * jh) * lt * a.cos()) * ad;
+    let common = 4.0 * (lh + lt * a.cos()) * mom
+        + (lh * (4.0 * jt + mh * lt * lt) + (mh * lh * lh - 4.0 * jh) * lt * a.cos()) * ad;
     let xd = th.cos() * a.sin() / e * common;
     let yd = th.sin() * a.sin() / e * common;
     let thd = (8.0 * mom * a.sin().powi(2)
-        - (4.0 * jh + (mh + 2.0 * mt) * lh * lh + 2.0 * (mh + mt) * lh * lt * a.cos() + (mh * lh * lh - 4.0 * jh) * (2.0 * a).cos()) * ad)
+        - (4.0 * jh
+            + (mh + 2.0 * mt) * lh * lh
+            + 2.0 * (mh + mt) * lh * lt * a.cos()
+            + (mh * lh * lh - 4.0 * jh) * (2.0 * a).cos())
+            * ad)
         / e;
     [xd, yd, thd]
 }
@@ -105,7 +114,12 @@ pub fn delta(p: &tl::Params, a: f64) -> f64 {
 pub fn paper_fields(p: &tl::Params, th: f64, a: f64) -> ([f64; 4], [f64; 4]) {
     let (lh, lt) = (p.lambda_h, p.lambda_t);
     let s = lh + lt * a.cos();
-    let circ = [s * th.cos() / (2.0 * a.sin()), s * th.sin() / (2.0 * a.sin()), 1.0, 0.0];
+    let circ = [
+        s * th.cos() / (2.0 * a.sin()),
+        s * th.sin() / (2.0 * a.sin()),
+        1.0,
+        0.0,
+    ];
     let d = delta(p, a);
     let vee = [
         4.0 * lh * a.sin() * th.cos() / d,

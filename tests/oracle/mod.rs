@@ -62,8 +62,18 @@ impl Oracle {
             let jt: [Vec<(usize, f64)>; 2] = [vec![(0, 1.0), (x, 1.0)], vec![(1, 1.0), (y, 1.0)]];
             // head link midpoint
             let jh: [Vec<(usize, f64)>; 2] = [
-                vec![(0, 1.0), (x, 1.0), (th, -p.l_t / 2.0 * s - p.l_h / 2.0 * sa2), (al, -p.l_h / 2.0 * sa2)],
-                vec![(1, 1.0), (y, 1.0), (th, p.l_t / 2.0 * c + p.l_h / 2.0 * ca2), (al, p.l_h / 2.0 * ca2)],
+                vec![
+                    (0, 1.0),
+                    (x, 1.0),
+                    (th, -p.l_t / 2.0 * s - p.l_h / 2.0 * sa2),
+                    (al, -p.l_h / 2.0 * sa2),
+                ],
+                vec![
+                    (1, 1.0),
+                    (y, 1.0),
+                    (th, p.l_t / 2.0 * c + p.l_h / 2.0 * ca2),
+                    (al, p.l_h / 2.0 * ca2),
+                ],
             ];
             let jh_dot_qd = [
                 -p.l_t / 2.0 * c * thd * thd - p.l_h / 2.0 * ca2 * (thd + ald).powi(2),
@@ -90,11 +100,20 @@ impl Oracle {
             // constraints
             rows.push((vec![(x, -s), (y, c)], -(-c * thd * qd[x] - s * thd * qd[y])));
             rows.push((
-                vec![(x, -sa2), (y, ca2), (th, (p.l_h + p.l_t * q[al].cos()) / 2.0), (al, p.l_h / 2.0)],
-                -(-ca2 * (thd + ald) * qd[x] - sa2 * (thd + ald) * qd[y] - p.l_t / 2.0 * q[al].sin() * ald * thd),
+                vec![
+                    (x, -sa2),
+                    (y, ca2),
+                    (th, (p.l_h + p.l_t * q[al].cos()) / 2.0),
+                    (al, p.l_h / 2.0),
+                ],
+                -(-ca2 * (thd + ald) * qd[x]
+                    - sa2 * (thd + ald) * qd[y]
+                    - p.l_t / 2.0 * q[al].sin() * ald * thd),
             ));
             match *joint {
-                OJoint::Prescribed(a, w, phi) => rows.push((vec![(al, 1.0)], -a * w * w * (w * t + phi).cos())),
+                OJoint::Prescribed(a, w, phi) => {
+                    rows.push((vec![(al, 1.0)], -a * w * w * (w * t + phi).cos()))
+                }
                 OJoint::Spring => rhs_dyn[al] += -p.k * q[al] - p.c * ald,
             }
         }
@@ -115,7 +134,14 @@ impl Oracle {
     }
 
     /// Classic RK4 on (q, qdot) with a fixed step; returns samples at every `every` steps.
-    pub fn simulate(&self, q0: Vec<f64>, qd0: Vec<f64>, t_end: f64, h: f64, every: usize) -> Vec<(f64, Vec<f64>, Vec<f64>)> {
+    pub fn simulate(
+        &self,
+        q0: Vec<f64>,
+        qd0: Vec<f64>,
+        t_end: f64,
+        h: f64,
+        every: usize,
+    ) -> Vec<(f64, Vec<f64>, Vec<f64>)> {
         let n = self.n();
         let f = |t: f64, s: &[f64]| -> Vec<f64> {
             let a = self.accel(t, &s[..n], &s[n..]);
