@@ -1,0 +1,202 @@
+//! Runtime acceptance checks on the paper scenarios (issue "Runtime").
+//!
+//! Claims:
+//! - free platform, school of two: total linear momentum error <= 1e-9 and lateral wheel
+//!   velocity <= 1e-9;
+//! - spring release: relative energy drift <= 1e-8, final forward speed within 1e-3 of
+//!   `|alpha0| sqrt(k / (m_h + m_t))`;
+//! - a front-to-back symmetric robot driven from rest does not roll: `sin(alpha) p` stays 0 and
+//!   it is back at its start after every full cycle, to 1e-9;
+//! - the same scenario file gives byte-identical `trajectory.csv` twice;
+//! - bad scenario files are rejected with the file and the cause.
+
+use shoal::generated::two_link as tl;
+use shoal::integrator::Tolerances;
+use shoal::output::trajectory_csv;
+use shoal::scenario::Scenario;
+use shoal::sim::{run, RunOptions, RunResult};
+use shoal::system::{Joint, Link, Platform, Robot, System, PLATFORM_DOF};
+use std::f64::consts::PI;
+use std::path::Path;
+
+fn run_file(name: &str) -> (shoal::scenario::Setup, RunResult) {
+    let path = format!("scenarios/paper/{name}.toml");
+    let sc = Scenario::load(Path::new(&path)).expect("scenario parses");
+    let setup = sc.setup(&path).expect("scenario is valid");
+    let res = run(
+        &setup.system,
+        setup.controller.clone(),
+        &setup.options,
+        |_| {},
+    )
+    .expect("run");
+    (setup, res)
+}
+
+#[test]
+fn school_of_two_conserves_momentum_and_constraints() {
+    let (_, res) = run_file("school_of_two");
+    let d = &res.diagnostics;
+    let m = d
+        .max_momentum_error
+        .expect("free platform reports momentum");
+    assert!(m <= 1e-9, "momentum error {m:e}");
+    assert!(
+        d.max_constraint_residual <= 1e-9,
+        "residual {:e}",
+        d.max_constraint_residual
+    );
+    // the platform does move: it is pushed backwards while the robots advance
+    let last = res.samples.last().unwrap();
+    assert!(last.y[0] < -1.0, "platform X = {}", last.y[0]);
+    assert!(last.y[PLATFORM_DOF] > 1.0);
+}
+
+#[test]
+fn spring_release_conserves_energy_and_reaches_v_inf() {
+    let (setup, res) = run_file("spring_release");
+    let drift = res
+        .diagnostics
+        .max_energy_drift_rel
+        .expect("passive run reports energy");
+    assert!(drift <= 1e-8, "energy drift {drift:e}");
+    let r = &setup.system.robots[0];
+    let Joint::Spring {
+        stiffness, alpha0, ..
+    } = r.joint
+    else {
+        panic!("spring joint")
+    };
+    let v_inf = alpha0.abs() * (stiffness / (r.head.mass + r.tail.mass)).sqrt();
+    let v = res.samples.last().unwrap().y[PLATFORM_DOF + 5];
+    assert!((v - v_inf).abs() <= 1e-3, "final speed {v} vs {v_inf}");
+    assert!(res.diagnostics.max_constraint_residual <= 1e-9);
+}
+
+#[test]
+fn symmetric_robot_scissors_without_rolling() {
+    let link = Link {
+        mass: 1.5,
+        length: 1.2,
+        inertia: 0.3,
+    };
+    let robot = Robot {
+        position: [0.4, -0.2],
+        heading: 0.7,
+        head: link,
+        tail: link,
+        joint: Joint::Prescribed {
+            amplitude: PI / 4.0,
+            frequency: 1.0,
+            phase: 0.0,
+        },
+    };
+    let sys = System::new(Platform::Fixed, vec![robot]);
+    let period = 2.0 * PI;
+    let opts = RunOptions {
+        duration: 8.0 * period,
+        output_interval: period / 16.0,
+        tol: Tolerances {
+            rtol: 1e-12,
+            atol: 1e-14,
+            ..Tolerances::default()
+        },
+        transient: 0.0,
+    };
+    let res = run(&sys, None, &opts, |_| {}).unwrap();
+    let p = sys.params(0);
+    let y0 = &res.samples[0].y;
+    for (k, s) in res.samples.iter().enumerate() {
+        let st = sys.robot_state(s.t, &s.y, 0);
+        let qd = sys.robot_qdot(s.t, &s.y, 0);
+        let mom = tl::paper_momentum(
+            p,
+            &tl::PaperMomentumIn {
+                x: st.x,
+                y: st.y,
+                theta: st.theta,
+                alpha: st.alpha,
+                xdot: qd[0],
+                ydot: qd[1],
+                thetadot: qd[2],
+                alphadot: qd[3],
+            },
+        )
+        .p;
+        let sp = if st.alpha.sin().abs() > 1e-6 {
+            st.alpha.sin() * mom
+        } else {
+            0.0
+        };
+        assert!(sp.abs() <= 1e-9, "t={}: sin(alpha) p = {sp:e}", s.t);
+        if k % 16 == 0 {
+            for j in 0..3 {
+                let e = (s.y[PLATFORM_DOF + j] - y0[PLATFORM_DOF + j]).abs();
+                assert!(
+                    e <= 1e-9,
+                    "t={}: pose entry {j} is {e:e} from the start",
+                    s.t
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn same_file_gives_identical_csv() {
+    let (setup, a) = run_file("school_of_two");
+    let (_, b) = run_file("school_of_two");
+    let n = setup.system.robots.len();
+    assert_eq!(trajectory_csv(&a, n), trajectory_csv(&b, n));
+    let (setup, a) = run_file("circle");
+    let (_, b) = run_file("circle");
+    assert_eq!(
+        trajectory_csv(&a, setup.system.robots.len()),
+        trajectory_csv(&b, setup.system.robots.len())
+    );
+}
+
+#[test]
+fn csv_columns_are_the_contract() {
+    let (setup, res) = run_file("circle");
+    let csv = trajectory_csv(&res, setup.system.robots.len());
+    let header = csv.lines().next().unwrap();
+    assert_eq!(
+        header,
+        "t,platform_x,platform_y,platform_vx,platform_vy,r0_x,r0_y,r0_theta,r0_alpha,r0_alphadot,r0_v,u_x,u_y,theta_des"
+    );
+    let s = shoal::output::summary("circle", &res, 1);
+    for k in [
+        "max_momentum_error",
+        "max_energy_drift_rel",
+        "max_constraint_residual",
+        "heading_rms_error",
+        "waypoints_reached",
+    ] {
+        assert!(s["diagnostics"].get(k).is_some(), "summary lacks {k}");
+    }
+    for k in ["steps", "rejected_steps", "rhs_evaluations", "wall_seconds"] {
+        assert!(s["stats"].get(k).is_some(), "summary lacks {k}");
+    }
+    assert_eq!(s["final"]["t"].as_f64(), Some(40.0));
+}
+
+#[test]
+fn bad_scenarios_are_rejected_with_cause() {
+    let good = std::fs::read_to_string("scenarios/paper/circle.toml").unwrap();
+    let unknown = good.replace("d1 = 4.0", "d1 = 4.0\ngain = 2.0");
+    let e = Scenario::parse("x.toml", &unknown).unwrap_err().to_string();
+    assert!(
+        e.starts_with("x.toml:") && e.contains("unknown field `gain`"),
+        "{e}"
+    );
+    let bad_kind = good.replace("kind = \"driven\"", "kind = \"floating\"");
+    let e = Scenario::parse("x.toml", &bad_kind)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("floating"), "{e}");
+    let no_ctrl = good.replace("kind = \"heading\"", "kind = \"pid\"");
+    let sc = Scenario::parse("x.toml", &no_ctrl).unwrap();
+    let e = sc.setup("x.toml").unwrap_err().to_string();
+    assert!(e.contains("pid"), "{e}");
+}
