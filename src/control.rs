@@ -52,13 +52,19 @@ pub enum Law {
     Paper,
     /// Min-norm primary task plus a joint-angle task in the null direction of `c`.
     TaskPriority {
+        /// Design forward speed [m/s]: `alpha_ref` is the joint angle that turns at the
+        /// commanded rate when rolling at this speed.
+        v_ref: f64,
         /// Largest |alpha_ref| [rad].
         alpha_max: f64,
-        /// Smallest |alpha_ref| [rad]: keeps the joint away from 0.
-        alpha_min: f64,
         /// Joint task gains (stiffness, damping) [1/s^2, 1/s].
         k_alpha: f64,
         d_alpha: f64,
+        /// A gait added to `alpha_ref`: `gait_amplitude cos(gait_frequency t)` [rad, rad/s];
+        /// it propels the robot (as the prescribed gaits of Section II do) without disturbing
+        /// the heading task.
+        gait_amplitude: f64,
+        gait_frequency: f64,
     },
 }
 
@@ -165,18 +171,28 @@ impl HeadingController {
         let cmd = thdd_d - self.d1 * (thetadot - thd_d) - self.d2 * (s.theta - th_d);
         let u = cmd - h.Phi_theta;
         let c2 = h.c_x * h.c_x + h.c_y * h.c_y;
-        let mut a = [
-            u * h.c_x / (c2 + self.epsilon),
-            u * h.c_y / (c2 + self.epsilon),
-        ];
+        // The paper regularizes by adding epsilon, which biases the achieved thetaddot; the
+        // task-priority law uses epsilon only as a floor, so the primary task is exact while
+        // |c|^2 > epsilon (which its joint task keeps true).
+        let den = match self.law {
+            Law::Paper => c2 + self.epsilon,
+            Law::TaskPriority { .. } => c2.max(self.epsilon),
+        };
+        let mut a = [u * h.c_x / den, u * h.c_y / den];
         if let Law::TaskPriority {
+            v_ref,
             alpha_max,
-            alpha_min,
             k_alpha,
             d_alpha,
+            gait_amplitude,
+            gait_frequency,
         } = self.law
         {
-            let alpha_ref = alpha_reference(p, s.v, thd_d, alpha_min, alpha_max);
+            let gait = gait_amplitude * (gait_frequency * t).cos();
+            let gait_rate = -gait_amplitude * gait_frequency * (gait_frequency * t).sin();
+            let gait_acc =
+                -gait_amplitude * gait_frequency * gait_frequency * (gait_frequency * t).cos();
+            let alpha_ref = alpha_reference(p, v_ref, thd_d, alpha_max) + gait;
             // alphaddot = g0 + g . a (generated coupling kernel, same dynamics as `heading`)
             let cp = sys.coupling(t, &s, 0, vel);
             let g = [cp.alphaddot[1], cp.alphaddot[2]];
@@ -184,7 +200,8 @@ impl HeadingController {
             let cn = c2.sqrt().max(1e-12);
             let n = [-h.c_y / cn, h.c_x / cn];
             let gn = g[0] * n[0] + g[1] * n[1];
-            let want = -d_alpha * s.alphadot - k_alpha * (s.alpha - alpha_ref);
+            let want =
+                gait_acc - d_alpha * (s.alphadot - gait_rate) - k_alpha * (s.alpha - alpha_ref);
             let resid = want - (g0 + g[0] * a[0] + g[1] * a[1]);
             let sgain = gn * resid / (gn * gn + self.epsilon);
             a[0] += sgain * n[0];
@@ -237,9 +254,9 @@ impl HeadingController {
 /// `v` [m/s]: from the reconstruction `thetadot = (2 v sin(alpha) - lambda_h alphadot) /
 /// (lambda_h + lambda_t cos(alpha))` with `alphadot = 0`, i.e.
 /// `2 v sin(alpha) - lambda_t omega cos(alpha) = lambda_h omega`. Its sign is that of
-/// `omega v`; it is clamped to `[alpha_min, alpha_max]` in magnitude.
-pub fn alpha_reference(p: &tl::Params, v: f64, omega: f64, alpha_min: f64, alpha_max: f64) -> f64 {
-    let sign = if omega * v.signum() >= 0.0 { 1.0 } else { -1.0 };
+/// `omega v`; its magnitude is at most `alpha_max`.
+pub fn alpha_reference(p: &tl::Params, v: f64, omega: f64, alpha_max: f64) -> f64 {
+    let sign = if omega * v >= 0.0 { 1.0 } else { -1.0 };
     let (v, om) = (v.abs(), omega.abs());
     let r = (4.0 * v * v + (p.lambda_t * om).powi(2)).sqrt();
     let mag = if r <= 1e-12 || p.lambda_h * om >= r {
@@ -248,5 +265,5 @@ pub fn alpha_reference(p: &tl::Params, v: f64, omega: f64, alpha_min: f64, alpha
         let phi = (p.lambda_t * om).atan2(2.0 * v);
         phi + (p.lambda_h * om / r).asin()
     };
-    sign * mag.clamp(alpha_min, alpha_max)
+    sign * mag.min(alpha_max)
 }

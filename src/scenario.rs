@@ -95,15 +95,24 @@ pub struct ControllerSpec {
     /// Heading errors are measured after this time [s].
     #[serde(default = "default_transient")]
     pub transient: f64,
-    /// Task-priority law: bounds of |alpha_ref| [rad] and joint-task gains.
-    #[serde(default = "default_alpha_min")]
-    pub alpha_min: f64,
+    /// Task-priority law: design speed [m/s], bound of |alpha_ref| [rad], joint-task gains.
+    #[serde(default = "default_v_ref")]
+    pub v_ref: f64,
     #[serde(default = "default_alpha_max")]
     pub alpha_max: f64,
     #[serde(default = "default_k_alpha")]
     pub k_alpha: f64,
     #[serde(default = "default_d_alpha")]
     pub d_alpha: f64,
+    /// Task-priority law: a joint gait added to the reference [rad, rad/s].
+    #[serde(default)]
+    pub gait_amplitude: f64,
+    #[serde(default = "default_gait_frequency")]
+    pub gait_frequency: f64,
+}
+
+fn default_gait_frequency() -> f64 {
+    1.0
 }
 
 fn default_law() -> String {
@@ -112,11 +121,11 @@ fn default_law() -> String {
 fn default_transient() -> f64 {
     15.0
 }
-fn default_alpha_min() -> f64 {
-    0.3
+fn default_v_ref() -> f64 {
+    1.5
 }
 fn default_alpha_max() -> f64 {
-    1.0
+    1.2
 }
 fn default_k_alpha() -> f64 {
     4.0
@@ -323,10 +332,12 @@ impl Scenario {
                 let law = match c.law.as_str() {
                     "paper" => Law::Paper,
                     "task_priority" => Law::TaskPriority {
-                        alpha_min: c.alpha_min,
+                        v_ref: c.v_ref,
                         alpha_max: c.alpha_max,
                         k_alpha: c.k_alpha,
                         d_alpha: c.d_alpha,
+                        gait_amplitude: c.gait_amplitude,
+                        gait_frequency: c.gait_frequency,
                     },
                     other => {
                         return Err(bad(format!(

@@ -200,3 +200,24 @@ fn bad_scenarios_are_rejected_with_cause() {
     let e = sc.setup("x.toml").unwrap_err().to_string();
     assert!(e.contains("pid"), "{e}");
 }
+
+/// Circle with the task-priority law: the joint task keeps |c|^2 above epsilon, so the heading
+/// error obeys e'' + d1 e' + d2 e = 0 exactly; with d1 = d2 = 4 (double pole at -2) it is below
+/// (|e0| + (|e0'| + 2|e0|) t) exp(-2t) ~ 1e-11 after the 15 s transient. We assert <= 1e-6.
+#[test]
+fn task_priority_circle_tracks_heading() {
+    let (_, res) = run_file("circle_task_priority");
+    let rms = res.diagnostics.heading_rms_error.unwrap();
+    let max = res.diagnostics.heading_max_error.unwrap();
+    assert!(rms <= 1e-6 && max <= 1e-6, "rms {rms:e}, max {max:e}");
+    assert!(res.diagnostics.max_platform_speed < 50.0);
+}
+
+/// The paper's law, reproduced: on the circle it loses authority as alpha crosses 0 (the
+/// first-principles check in the issue found RMS near 0.7 rad); we pin that behaviour.
+#[test]
+fn paper_law_circle_loses_authority() {
+    let (_, res) = run_file("circle");
+    let rms = res.diagnostics.heading_rms_error.unwrap();
+    assert!(rms > 0.1 && rms < 2.0, "rms {rms}");
+}
