@@ -11,6 +11,7 @@ pub mod generated {
 pub mod control;
 pub mod integrator;
 pub mod output;
+pub mod plot;
 pub mod report;
 pub mod scenario;
 pub mod sim;

@@ -50,8 +50,8 @@ fn progress(duration: f64, label: &str) -> ProgressBar {
     pb
 }
 
-/// Run one scenario file into `out`; returns the summary.
-fn run_file(file: &Path, out: &Path) -> Result<serde_json::Value, String> {
+/// Run one scenario file into `out` (CSV, JSON, figures); returns the summary and the run.
+fn run_file(file: &Path, out: &Path) -> Result<(serde_json::Value, sim::RunResult), String> {
     let sc = Scenario::load(file).map_err(|e| e.to_string())?;
     let setup = sc
         .setup(&file.display().to_string())
@@ -67,13 +67,15 @@ fn run_file(file: &Path, out: &Path) -> Result<serde_json::Value, String> {
     pb.finish_and_clear();
     let n = setup.system.robots.len();
     output::write(out, &sc.name, &res, n).map_err(|e| format!("{}: {e}", out.display()))?;
-    Ok(output::summary(&sc.name, &res, n))
+    shoal::plot::figures(out, &sc.name, &setup.system, &res)
+        .map_err(|e| format!("{}: figures: {e}", out.display()))?;
+    Ok((output::summary(&sc.name, &res, n), res))
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.cmd {
-        Cmd::Run { file, out } => run_file(&file, &out).map(|s| {
+        Cmd::Run { file, out } => run_file(&file, &out).map(|(s, _)| {
             println!(
                 "{}",
                 serde_json::to_string_pretty(&s["diagnostics"]).unwrap_or_default()
@@ -101,11 +103,26 @@ fn paper(dir: &Path, out: &Path) -> Result<(), String> {
         return Err(format!("{}: no scenario files", dir.display()));
     }
     let mut all = Vec::new();
+    let mut hh = Vec::new();
     for f in &files {
         let sc = Scenario::load(f).map_err(|e| e.to_string())?;
-        let s = run_file(f, &out.join(&sc.name))?;
+        let (s, res) = run_file(f, &out.join(&sc.name))?;
         eprintln!("{:>24}: done ({} steps)", sc.name, s["stats"]["steps"]);
+        if sc.name.starts_with("hh-") {
+            hh.push((sc.name.clone(), res));
+        }
         all.push(s);
+    }
+    if !hh.is_empty() {
+        let runs: Vec<(String, &sim::RunResult)> = hh
+            .iter()
+            .map(|(n, r)| (format!("robot 0, {n}"), r))
+            .collect();
+        shoal::plot::overlay(
+            &out.join("help_or_hinder.svg"),
+            "help or hinder: robot 0 over 8 cycles",
+            &runs,
+        )?;
     }
     let table = shoal::report::results_table(&all);
     std::fs::create_dir_all(out).map_err(|e| e.to_string())?;
