@@ -9,6 +9,7 @@ pub mod generated {
     include!(concat!(env!("OUT_DIR"), "/models.rs"));
 }
 pub mod control;
+pub mod handcoded;
 pub mod integrator;
 pub mod output;
 pub mod plot;

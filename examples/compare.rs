@@ -1,0 +1,110 @@
+//! Side-by-side timings for `bench/compare`: one line per figure with both numbers and their
+//! ratio. Absolute times are noisy on shared machines; the ratios are the claim.
+use std::hint::black_box;
+use std::time::Instant;
+
+use shoal::generated::two_link as tl;
+use shoal::system::{Joint, Platform, Robot, System};
+
+fn ns_per<F: FnMut(u64) -> f64>(n: u64, mut f: F) -> f64 {
+    let mut acc = 0.0;
+    let t0 = Instant::now();
+    for i in 0..n {
+        acc += f(i);
+    }
+    black_box(acc);
+    t0.elapsed().as_secs_f64() * 1e9 / n as f64
+}
+
+fn peak_rss_kb() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    s.lines()
+        .find(|l| l.starts_with("VmHWM:"))?
+        .split_whitespace()
+        .nth(1)?
+        .parse()
+        .ok()
+}
+
+fn main() {
+    let p = tl::Params::TYPICAL;
+    let n = 20_000_000;
+    let gen = ns_per(n, |i| {
+        let a = 0.3 + (i % 100) as f64 * 1e-3;
+        tl::paper_pdot(
+            black_box(&p),
+            &tl::PaperPdotIn {
+                x: 0.0,
+                y: 0.0,
+                theta: 0.2,
+                alpha: a,
+                alphadot: 0.5,
+                p: 1.1,
+            },
+        )
+        .pdot
+    });
+    let hand = ns_per(n, |i| {
+        let a = 0.3 + (i % 100) as f64 * 1e-3;
+        shoal::handcoded::pdot(black_box(&p), a, 0.5, 1.1)
+    });
+    println!(
+        "kernel pdot: generated {gen:.2} ns/eval ({} ops, incl. 4 reconstruction outputs), hand-coded {hand:.2} ns/eval (73 ops), ratio generated/hand {:.2}",
+        tl::PAPER_PDOT_OPS.total(),
+        gen / hand
+    );
+    let reg = ns_per(n, |i| {
+        let a = 0.3 + (i % 100) as f64 * 1e-3;
+        tl::regular_spring(
+            black_box(&p),
+            &tl::RegularSpringIn {
+                x: 0.0,
+                y: 0.0,
+                theta: 0.2,
+                alpha: a,
+                alphadot: 0.5,
+                v: 1.1,
+                Xdot: 0.0,
+                Ydot: 0.0,
+                Xddot: 0.1,
+                Yddot: 0.0,
+            },
+        )
+        .vdot
+    });
+    println!("kernel regular_spring: generated {reg:.2} ns/eval ({} ops); no hand-coded regular-chart form exists in the paper", tl::REGULAR_SPRING_OPS.total());
+    let mut base = None;
+    for &nr in &[1usize, 10, 100, 1000, 10000] {
+        let robots: Vec<Robot> = (0..nr)
+            .map(|i| {
+                let mut r = Robot::paper(Joint::Prescribed {
+                    amplitude: 0.785,
+                    frequency: 1.0,
+                    phase: i as f64 * 0.1,
+                });
+                r.position = [0.0, 3.0 * i as f64];
+                r
+            })
+            .collect();
+        let sys = System::new(Platform::Free { mass: 1.0 }, robots);
+        let y = sys.initial_state();
+        let mut dy = vec![0.0; sys.dim()];
+        let reps = (2_000_000 / nr).max(20) as u64;
+        let t = ns_per(reps, |i| {
+            sys.rhs(i as f64 * 1e-3, &y, &mut dy, [0.0; 2]);
+            dy[4]
+        });
+        let per = t / nr as f64;
+        let b = *base.get_or_insert(per);
+        println!(
+            "scaling N={nr}: {per:.1} ns per robot per rhs evaluation, ratio to N=1 {:.2}",
+            per / b
+        );
+    }
+    if let Some(kb) = peak_rss_kb() {
+        println!(
+            "peak RSS of this process (up to N=10000): {} MiB",
+            kb / 1024
+        );
+    }
+}
