@@ -17,3 +17,8 @@ pub mod report;
 pub mod scenario;
 pub mod sim;
 pub mod system;
+
+/// The README's Rust examples, compiled and run as doc-tests.
+#[doc = include_str!("../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;

@@ -89,7 +89,8 @@ pub fn paths(dir: &Path, name: &str, sys: &System, res: &RunResult) -> Res {
     let root = SVGBackend::new(&file, (800, 800)).into_drawing_area();
     root.fill(&WHITE).map_err(e)?;
     let n = sys.robots.len();
-    let moving = sys.platform != Platform::Fixed;
+    // a free platform is drawn with the robots; a driven one travels far, so it gets its own figure
+    let moving = matches!(sys.platform, Platform::Free { .. });
     let all = res.samples.iter().flat_map(|s| {
         let mut v: Vec<(f64, f64)> = (0..n)
             .map(|i| {
@@ -218,6 +219,9 @@ pub fn figures(dir: &Path, name: &str, sys: &System, res: &RunResult) -> Res {
     paths(dir, name, sys, res)?;
     let t: Vec<f64> = res.samples.iter().map(|s| s.t).collect();
     let col = |k: usize| -> Vec<f64> { res.samples.iter().map(|s| s.y[k]).collect() };
+    if sys.platform == Platform::Driven {
+        platform_path(&dir.join("platform_path.svg"), name, res)?;
+    }
     if sys.platform != Platform::Fixed {
         let speed: Vec<f64> = res
             .samples
@@ -325,6 +329,45 @@ pub fn overlay(file: &Path, title: &str, runs: &[(String, &RunResult)]) -> Res {
         .label(label.clone())
         .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
     }
+    ch.configure_series_labels()
+        .position(SeriesLabelPosition::UpperLeft)
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()
+        .map_err(e)?;
+    root.present().map_err(e)?;
+    drop(ch);
+    drop(root);
+    svg_to_png(file)
+}
+
+/// The platform's inertial path (X, Y), equal aspect.
+pub fn platform_path(file: &Path, name: &str, res: &RunResult) -> Res {
+    let root = SVGBackend::new(file, (800, 800)).into_drawing_area();
+    root.fill(&WHITE).map_err(e)?;
+    let ((x0, x1), (y0, y1)) = square_bounds(res.samples.iter().map(|s| (s.y[0], s.y[1])));
+    let mut ch = ChartBuilder::on(&root)
+        .caption(
+            format!("{name}: platform path (inertial)"),
+            ("sans-serif", 20),
+        )
+        .margin(15)
+        .x_label_area_size(40)
+        .y_label_area_size(50)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(e)?;
+    ch.configure_mesh()
+        .x_desc("X [m]")
+        .y_desc("Y [m]")
+        .draw()
+        .map_err(e)?;
+    ch.draw_series(LineSeries::new(
+        res.samples.iter().map(|s| (s.y[0], s.y[1])),
+        BLACK.stroke_width(2),
+    ))
+    .map_err(e)?
+    .label("platform")
+    .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(2)));
     ch.configure_series_labels()
         .position(SeriesLabelPosition::UpperLeft)
         .background_style(WHITE.mix(0.8))
