@@ -22,3 +22,4 @@ pub mod system;
 #[doc = include_str!("../README.md")]
 #[cfg(doctest)]
 pub struct ReadmeDoctests;
+pub mod animate;

@@ -21,7 +21,7 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Cmd {
-    /// Run one scenario file; writes DIR/trajectory.csv and DIR/summary.json.
+    /// Run one scenario file; writes DIR/trajectory.csv, DIR/summary.json, figures and DIR/animation.html.
     Run {
         file: PathBuf,
         #[arg(long)]
@@ -67,8 +67,17 @@ fn run_file(file: &Path, out: &Path) -> Result<(serde_json::Value, sim::RunResul
     pb.finish_and_clear();
     let n = setup.system.robots.len();
     output::write(out, &sc.name, &res, n).map_err(|e| format!("{}: {e}", out.display()))?;
-    shoal::plot::figures(out, &sc.name, &setup.system, &res)
+    let targets = match setup.controller.as_ref().map(|c| &c.target) {
+        Some(shoal::control::Target::Waypoints { points, .. }) => points.clone(),
+        _ => Vec::new(),
+    };
+    shoal::plot::figures(out, &sc.name, &setup.system, &res, &targets)
         .map_err(|e| format!("{}: figures: {e}", out.display()))?;
+    std::fs::write(
+        out.join("animation.html"),
+        shoal::animate::animation_html(&sc.name, &setup.system, &res),
+    )
+    .map_err(|e| format!("{}: {e}", out.display()))?;
     Ok((output::summary(&sc.name, &res, n), res))
 }
 

@@ -83,8 +83,9 @@ fn robot_segments(sys: &System, i: usize, y: &[f64]) -> Vec<[(f64, f64); 2]> {
     ]
 }
 
-/// Paths of all robots relative to the platform, with snapshots, and the platform's path.
-pub fn paths(dir: &Path, name: &str, sys: &System, res: &RunResult) -> Res {
+/// Paths of all robots relative to the platform, with snapshots, the platform's path (free
+/// platform) and the waypoint targets, if any.
+pub fn paths(dir: &Path, name: &str, sys: &System, res: &RunResult, targets: &[[f64; 2]]) -> Res {
     let file = dir.join("paths.svg");
     let root = SVGBackend::new(&file, (800, 800)).into_drawing_area();
     root.fill(&WHITE).map_err(e)?;
@@ -105,7 +106,7 @@ pub fn paths(dir: &Path, name: &str, sys: &System, res: &RunResult) -> Res {
         }
         v
     });
-    let ((x0, x1), (y0, y1)) = square_bounds(all);
+    let ((x0, x1), (y0, y1)) = square_bounds(all.chain(targets.iter().map(|p| (p[0], p[1]))));
     let mut ch = ChartBuilder::on(&root)
         .caption(
             format!("{name}: paths (robots relative to the platform)"),
@@ -142,6 +143,16 @@ pub fn paths(dir: &Path, name: &str, sys: &System, res: &RunResult) -> Res {
                 .map_err(e)?;
             }
         }
+    }
+    if !targets.is_empty() {
+        ch.draw_series(
+            targets
+                .iter()
+                .map(|p| Cross::new((p[0], p[1]), 8, RED.stroke_width(3))),
+        )
+        .map_err(e)?
+        .label("waypoint targets")
+        .legend(|(x, y)| Cross::new((x + 10, y), 5, RED.stroke_width(2)));
     }
     if moving {
         ch.draw_series(LineSeries::new(
@@ -215,8 +226,8 @@ fn series(file: &Path, title: &str, ylabel: &str, t: &[f64], curves: &[(&str, Ve
 }
 
 /// Every figure that applies to this run.
-pub fn figures(dir: &Path, name: &str, sys: &System, res: &RunResult) -> Res {
-    paths(dir, name, sys, res)?;
+pub fn figures(dir: &Path, name: &str, sys: &System, res: &RunResult, targets: &[[f64; 2]]) -> Res {
+    paths(dir, name, sys, res, targets)?;
     let t: Vec<f64> = res.samples.iter().map(|s| s.t).collect();
     let col = |k: usize| -> Vec<f64> { res.samples.iter().map(|s| s.y[k]).collect() };
     if sys.platform == Platform::Driven {

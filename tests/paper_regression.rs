@@ -67,6 +67,23 @@ fn pdot_matches_corrected_closed_form() {
 }
 
 #[test]
+fn handcoded_baseline_is_the_corrected_closed_form() {
+    let mut r = rng(5);
+    for _ in 0..500 {
+        let p = random_params(&mut r);
+        let Some((_, a, ad, mom)) = sample(&mut r) else {
+            continue;
+        };
+        let want = pdot_corrected(&p, a, ad, mom);
+        let got = shoal::handcoded::pdot(&p, a, ad, mom);
+        assert!(
+            rel(got, want, want.abs().max(1e-6)) < 1e-9,
+            "{got} vs {want}"
+        );
+    }
+}
+
+#[test]
 fn printed_pdot_disagrees_by_sin_squared() {
     let mut r = rng(2);
     let mut disagree = 0;

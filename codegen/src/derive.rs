@@ -376,15 +376,31 @@ fn coord_args(model: &Model) -> Vec<Arg> {
     model
         .coordinates
         .iter()
-        .map(|q| state(q, format!("coordinate `{q}`"), ""))
+        .zip(&model.coordinate_units)
+        .map(|(q, u)| state(q, format!("coordinate `{q}`"), u))
         .collect()
+}
+
+fn rate_unit(u: &str) -> String {
+    if u.is_empty() {
+        String::new()
+    } else {
+        format!("{u}/s")
+    }
 }
 
 fn qdot_args(model: &Model) -> Vec<Arg> {
     model
         .coordinates
         .iter()
-        .map(|q| state(&velocity_name(q), format!("velocity of `{q}`"), ""))
+        .zip(&model.coordinate_units)
+        .map(|(q, u)| {
+            state(
+                &velocity_name(q),
+                format!("velocity of `{q}`"),
+                &rate_unit(u),
+            )
+        })
         .collect()
 }
 

@@ -55,6 +55,7 @@ struct RawModel {
     name: Option<Spanned<String>>,
     doc: Option<String>,
     coordinates: Option<Spanned<Vec<Spanned<String>>>>,
+    units: Option<BTreeMap<Spanned<String>, String>>,
     parameters: Option<BTreeMap<Spanned<String>, RawParam>>,
     inputs: Option<BTreeMap<Spanned<String>, RawInput>>,
     definitions: Option<BTreeMap<Spanned<String>, SExpr>>,
@@ -224,6 +225,8 @@ pub struct Model {
     /// The file it came from, as given.
     pub path: String,
     pub coordinates: Vec<String>,
+    /// Unit of each coordinate ("" where the model gives none).
+    pub coordinate_units: Vec<String>,
     pub parameters: Vec<Param>,
     pub inputs: Vec<Input>,
     pub lagrangian: Atom,
@@ -554,6 +557,20 @@ pub fn load_str(file: &str, src: &str) -> Result<Model, ModelError> {
             "coordinates",
         )?;
         coordinates.push(c.get_ref().clone());
+    }
+    let mut coordinate_units = vec![String::new(); coordinates.len()];
+    for (q, u) in raw.units.unwrap_or_default() {
+        let i = coordinates
+            .iter()
+            .position(|c| c == q.get_ref())
+            .ok_or_else(|| {
+                ld.err(
+                    q.span().start,
+                    &format!("units.{}", q.get_ref()),
+                    format!("`{}` is not a coordinate", q.get_ref()),
+                )
+            })?;
+        coordinate_units[i] = u;
     }
     let mut parameters = Vec::new();
     for (i, (n, p)) in raw.parameters.unwrap_or_default().into_iter().enumerate() {
@@ -990,6 +1007,7 @@ pub fn load_str(file: &str, src: &str) -> Result<Model, ModelError> {
         doc: raw.doc.unwrap_or_default(),
         path: file.to_string(),
         coordinates,
+        coordinate_units,
         parameters,
         inputs,
         lagrangian,
