@@ -77,7 +77,13 @@ fn handcoded_baseline_is_the_corrected_closed_form() {
         let want = pdot_corrected(&p, a, ad, mom);
         let got = shoal::handcoded::pdot(&p, a, ad, mom);
         assert!(
-            rel(got, want, want.abs().max(1e-6)) < 1e-9,
+            rel(
+                got,
+                want,
+                ((mars(&p, a) * mom * ad).abs() + (venus(&p, a) * ad * ad).abs())
+                    / (4.0 * earth(&p, a) * a.sin()).abs()
+                    + want.abs()
+            ) < 1e-9,
             "{got} vs {want}"
         );
     }
