@@ -16,6 +16,7 @@ pub mod plot;
 pub mod report;
 pub mod scenario;
 pub mod sim;
+pub mod sweep;
 pub mod system;
 
 /// The README's Rust examples, compiled and run as doc-tests.

@@ -35,6 +35,23 @@ enum Cmd {
         #[arg(long, default_value = "scenarios/paper")]
         scenarios: PathBuf,
     },
+    /// Run a grid of variants of one scenario in parallel; writes DIR/sweep.csv and a heatmap.
+    Sweep {
+        file: PathBuf,
+        /// `path=lo:hi:n`, e.g. `robots.1.joint.phase=0:6.283:32`; repeat for a grid.
+        /// Defaults to the file's [sweep] section.
+        #[arg(long = "param")]
+        params: Vec<String>,
+        /// `r<i>_displacement`, `platform_displacement`, `heading_rms_error` or
+        /// `max_momentum_error`. Defaults to the file's [sweep] section.
+        #[arg(long)]
+        metric: Option<String>,
+        #[arg(long)]
+        out: PathBuf,
+        /// Worker threads (default: one per core).
+        #[arg(long)]
+        jobs: Option<usize>,
+    },
 }
 
 fn progress(duration: f64, label: &str) -> ProgressBar {
@@ -91,6 +108,13 @@ fn main() -> ExitCode {
             );
         }),
         Cmd::Paper { out, scenarios } => paper(&scenarios, &out),
+        Cmd::Sweep {
+            file,
+            params,
+            metric,
+            out,
+            jobs,
+        } => sweep(&file, &params, metric.as_deref(), &out, jobs),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -142,5 +166,67 @@ fn paper(dir: &Path, out: &Path) -> Result<(), String> {
     )
     .map_err(|e| e.to_string())?;
     println!("{table}");
+    Ok(())
+}
+
+fn sweep(
+    file: &Path,
+    params: &[String],
+    metric: Option<&str>,
+    out: &Path,
+    jobs: Option<usize>,
+) -> Result<(), String> {
+    let sw = shoal::sweep::Sweep::load(file, params, metric).map_err(|e| e.to_string())?;
+    if let Some(j) = jobs {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(j.max(1))
+            .build_global()
+            .map_err(|e| e.to_string())?;
+    }
+    let pb = ProgressBar::new(sw.len() as u64);
+    pb.set_style(
+        ProgressStyle::with_template(
+            "{prefix:>24} [{bar:40}] {pos:>5}/{len:5} runs  {elapsed_precise} (eta {eta})",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar())
+        .progress_chars("=> "),
+    );
+    pb.set_prefix(sw.name.clone());
+    let res = sw.run(|| pb.inc(1));
+    pb.finish_and_clear();
+    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let csv = out.join("sweep.csv");
+    std::fs::write(&csv, res.csv()).map_err(|e| format!("{}: {e}", csv.display()))?;
+    shoal::plot::sweep_figure(&out.join("sweep.svg"), &res)
+        .map_err(|e| format!("{}: figure: {e}", out.display()))?;
+    println!(
+        "{}: {} points, {} without a value; wrote {}",
+        res.name,
+        res.points.len(),
+        res.failures(),
+        csv.display()
+    );
+    if let Some(b) = res.best() {
+        let at: Vec<String> = res
+            .params
+            .iter()
+            .zip(&b.values)
+            .map(|(p, v)| format!("{} = {v:.4}", p.path))
+            .collect();
+        println!(
+            "largest {}: {:.4} {} at {}",
+            res.metric.name(),
+            b.metric.as_ref().unwrap_or(&0.0),
+            res.metric.unit(),
+            at.join(", ")
+        );
+    }
+    for p in res.points.iter().filter(|p| p.metric.is_err()).take(3) {
+        eprintln!(
+            "point {:?}: {}",
+            p.values,
+            p.metric.as_ref().err().cloned().unwrap_or_default()
+        );
+    }
     Ok(())
 }

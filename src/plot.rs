@@ -390,3 +390,178 @@ pub fn platform_path(file: &Path, name: &str, res: &RunResult) -> Res {
     drop(root);
     svg_to_png(file)
 }
+
+/// Viridis, by linear interpolation between 9 of its stops; `t` in [0, 1].
+fn viridis(t: f64) -> RGBColor {
+    const STOPS: [(u8, u8, u8); 9] = [
+        (68, 1, 84),
+        (71, 44, 122),
+        (59, 81, 139),
+        (44, 113, 142),
+        (33, 144, 141),
+        (39, 173, 129),
+        (92, 200, 99),
+        (170, 220, 50),
+        (253, 231, 37),
+    ];
+    let t = if t.is_finite() {
+        t.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let x = t * (STOPS.len() - 1) as f64;
+    let i = (x.floor() as usize).min(STOPS.len() - 2);
+    let f = x - i as f64;
+    let lerp = |a: u8, b: u8| (a as f64 + (b as f64 - a as f64) * f).round() as u8;
+    let (a, b) = (STOPS[i], STOPS[i + 1]);
+    RGBColor(lerp(a.0, b.0), lerp(a.1, b.1), lerp(a.2, b.2))
+}
+
+/// A sweep's figure: a heatmap with a colour bar for two parameters, a curve for one.
+/// Points without a value are drawn grey. Nothing is drawn for three or more parameters.
+pub fn sweep_figure(file: &Path, sw: &crate::sweep::SweepResult) -> Res {
+    let vals: Vec<f64> = sw
+        .points
+        .iter()
+        .filter_map(|p| p.metric.as_ref().ok().copied())
+        .collect();
+    let (lo, hi) = vals
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(a, b), v| (a.min(*v), b.max(*v)));
+    let (lo, hi) = if vals.is_empty() {
+        (0.0, 1.0)
+    } else if hi > lo {
+        (lo, hi)
+    } else {
+        (lo - 0.5, hi + 0.5)
+    };
+    let mname = format!("{} [{}]", sw.metric.name(), sw.metric.unit());
+    let root = SVGBackend::new(file, (900, 760)).into_drawing_area();
+    root.fill(&WHITE).map_err(e)?;
+    match sw.params.as_slice() {
+        [p] => {
+            let mut ch = ChartBuilder::on(&root)
+                .caption(format!("{}: sweep", sw.name), ("sans-serif", 20))
+                .margin(15)
+                .x_label_area_size(40)
+                .y_label_area_size(60)
+                .build_cartesian_2d(p.lo.min(p.hi)..p.hi.max(p.lo), lo..hi)
+                .map_err(e)?;
+            ch.configure_mesh()
+                .x_desc(p.path.as_str())
+                .y_desc(mname.as_str())
+                .draw()
+                .map_err(e)?;
+            ch.draw_series(LineSeries::new(
+                sw.points
+                    .iter()
+                    .filter_map(|q| q.metric.as_ref().ok().map(|m| (q.values[0], *m))),
+                COLORS[0].stroke_width(2),
+            ))
+            .map_err(e)?
+            .label(sw.metric.name())
+            .legend(|(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], COLORS[0].stroke_width(2))
+            });
+            ch.configure_series_labels()
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .draw()
+                .map_err(e)?;
+        }
+        [px, py] => {
+            let (main, bar) = root.split_horizontally(770);
+            let step = |p: &crate::sweep::Param| {
+                if p.n > 1 {
+                    (p.hi - p.lo) / (p.n - 1) as f64
+                } else {
+                    1.0
+                }
+            };
+            // Grid point (i, j): i over the first parameter (x axis), j over the second (y).
+            let (dx, dy) = (step(px), step(py));
+            let xr = (px.lo - dx / 2.0)..(px.hi + dx / 2.0);
+            let yr = (py.lo - dy / 2.0)..(py.hi + dy / 2.0);
+            let mut ch = ChartBuilder::on(&main)
+                .caption(
+                    format!("{}: {} over the grid", sw.name, sw.metric.name()),
+                    ("sans-serif", 20),
+                )
+                .margin(15)
+                .x_label_area_size(40)
+                .y_label_area_size(60)
+                .build_cartesian_2d(xr, yr)
+                .map_err(e)?;
+            ch.configure_mesh()
+                .disable_mesh()
+                .label_style(("sans-serif", 14))
+                .axis_desc_style(("sans-serif", 15))
+                .x_desc(px.path.as_str())
+                .y_desc(py.path.as_str())
+                .draw()
+                .map_err(e)?;
+            ch.draw_series(sw.points.iter().map(|q| {
+                let (x, y) = (q.values[0], q.values[1]);
+                let c = match &q.metric {
+                    Ok(m) => viridis((m - lo) / (hi - lo)).filled(),
+                    Err(_) => RGBColor(160, 160, 160).filled(),
+                };
+                Rectangle::new(
+                    [(x - dx / 2.0, y - dy / 2.0), (x + dx / 2.0, y + dy / 2.0)],
+                    c,
+                )
+            }))
+            .map_err(e)?;
+            if let Some(b) = sw.best() {
+                let (x, y) = (b.values[0], b.values[1]);
+                ch.draw_series(std::iter::once(Circle::new(
+                    (x, y),
+                    6,
+                    WHITE.stroke_width(2),
+                )))
+                .map_err(e)?
+                .label(format!(
+                    "largest: {:.3} {}",
+                    b.metric.as_ref().unwrap_or(&0.0),
+                    sw.metric.unit()
+                ))
+                .legend(|(x, y)| Circle::new((x + 10, y), 5, BLACK.stroke_width(2)));
+                ch.configure_series_labels()
+                    .position(SeriesLabelPosition::UpperRight)
+                    .background_style(WHITE.mix(0.85))
+                    .border_style(BLACK)
+                    .draw()
+                    .map_err(e)?;
+            }
+            let mut cb = ChartBuilder::on(&bar)
+                .margin_top(50)
+                .margin_bottom(55)
+                .margin_right(10)
+                .y_label_area_size(60)
+                .build_cartesian_2d(0.0..1.0, lo..hi)
+                .map_err(e)?;
+            cb.configure_mesh()
+                .disable_mesh()
+                .disable_x_axis()
+                .y_label_style(("sans-serif", 14))
+                .axis_desc_style(("sans-serif", 14))
+                .y_desc(mname.as_str())
+                .draw()
+                .map_err(e)?;
+            let n = 100;
+            cb.draw_series((0..n).map(|k| {
+                let a = lo + (hi - lo) * k as f64 / n as f64;
+                let b = lo + (hi - lo) * (k + 1) as f64 / n as f64;
+                Rectangle::new(
+                    [(0.0, a), (1.0, b)],
+                    viridis((k as f64 + 0.5) / n as f64).filled(),
+                )
+            }))
+            .map_err(e)?;
+        }
+        _ => return Ok(()),
+    }
+    root.present().map_err(e)?;
+    drop(root);
+    svg_to_png(file)
+}

@@ -27,6 +27,8 @@ pub struct Scenario {
     /// Free text shown in reports.
     #[serde(default)]
     pub description: String,
+    /// Defaults for `shoal sweep` (ignored by `shoal run`).
+    pub sweep: Option<crate::sweep::SweepSpec>,
 }
 
 fn default_rtol() -> f64 {

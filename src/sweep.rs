@@ -1,0 +1,399 @@
+//! Parameter sweeps: one scenario file, a grid over dotted keys of it, one metric per point.
+//!
+//! A parameter is `path=lo:hi:n`: the dotted key path into the scenario's TOML (array entries by
+//! index from 0, e.g. `robots.1.joint.phase`) and `n` evenly spaced values from `lo` to `hi`
+//! inclusive. The grid is the product of all parameters, the first one varying slowest. Points
+//! run in parallel (`rayon`); each is an ordinary run of the modified scenario, so every check a
+//! scenario file gets (unknown keys, positivity, ...) applies to every point.
+
+use std::path::Path;
+
+use rayon::prelude::*;
+use serde::Deserialize;
+
+use crate::scenario::Scenario;
+use crate::sim::{self, RunResult};
+use crate::system::{PLATFORM_DOF, ROBOT_DOF};
+
+/// A `[sweep]` section in a scenario file: the defaults of `shoal sweep`.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SweepSpec {
+    /// Parameters as `path=lo:hi:n`.
+    pub params: Vec<String>,
+    /// A metric name, see [`Metric`].
+    pub metric: String,
+}
+
+/// One swept parameter.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Param {
+    pub path: String,
+    pub lo: f64,
+    pub hi: f64,
+    pub n: usize,
+}
+
+impl Param {
+    /// Parse `path=lo:hi:n`.
+    pub fn parse(s: &str) -> Result<Param, SweepError> {
+        let bad = |why: &str| SweepError::Param {
+            param: s.to_string(),
+            why: why.to_string(),
+        };
+        let (path, range) = s
+            .split_once('=')
+            .ok_or_else(|| bad("expected path=lo:hi:n"))?;
+        let parts: Vec<&str> = range.split(':').collect();
+        if parts.len() != 3 || path.trim().is_empty() {
+            return Err(bad("expected path=lo:hi:n"));
+        }
+        let num = |x: &str| -> Result<f64, SweepError> {
+            x.trim()
+                .parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| bad(&format!("`{x}` is not a finite number")))
+        };
+        let (lo, hi) = (num(parts[0])?, num(parts[1])?);
+        let n: usize = parts[2]
+            .trim()
+            .parse()
+            .map_err(|_| bad(&format!("`{}` is not a count", parts[2])))?;
+        if n == 0 {
+            return Err(bad("the count must be at least 1"));
+        }
+        Ok(Param {
+            path: path.trim().to_string(),
+            lo,
+            hi,
+            n,
+        })
+    }
+
+    /// The `j`-th value.
+    pub fn value(&self, j: usize) -> f64 {
+        if self.n == 1 {
+            self.lo
+        } else {
+            self.lo + (self.hi - self.lo) * j as f64 / (self.n - 1) as f64
+        }
+    }
+}
+
+/// What is measured at each grid point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Metric {
+    /// `r{i}_displacement`: distance between robot i's tail wheel at the end and at the start,
+    /// relative to the platform [m].
+    Displacement(usize),
+    /// `platform_displacement`: the platform's inertial displacement [m].
+    PlatformDisplacement,
+    /// `heading_rms_error` [rad] (controlled runs).
+    HeadingRms,
+    /// `max_momentum_error` [kg m/s] (free platform).
+    MaxMomentumError,
+}
+
+impl Metric {
+    pub fn parse(s: &str) -> Result<Metric, SweepError> {
+        let m = match s {
+            "platform_displacement" => Metric::PlatformDisplacement,
+            "heading_rms_error" => Metric::HeadingRms,
+            "max_momentum_error" => Metric::MaxMomentumError,
+            _ => s
+                .strip_prefix('r')
+                .and_then(|r| r.strip_suffix("_displacement"))
+                .and_then(|i| i.parse().ok())
+                .map(Metric::Displacement)
+                .ok_or_else(|| SweepError::Metric(s.to_string()))?,
+        };
+        Ok(m)
+    }
+
+    pub fn name(&self) -> String {
+        match self {
+            Metric::Displacement(i) => format!("r{i}_displacement"),
+            Metric::PlatformDisplacement => "platform_displacement".into(),
+            Metric::HeadingRms => "heading_rms_error".into(),
+            Metric::MaxMomentumError => "max_momentum_error".into(),
+        }
+    }
+
+    pub fn unit(&self) -> &'static str {
+        match self {
+            Metric::Displacement(_) | Metric::PlatformDisplacement => "m",
+            Metric::HeadingRms => "rad",
+            Metric::MaxMomentumError => "kg m/s",
+        }
+    }
+
+    /// The metric of a finished run.
+    pub fn measure(&self, res: &RunResult, n_robots: usize) -> Result<f64, String> {
+        let (first, last) = match (res.samples.first(), res.samples.last()) {
+            (Some(a), Some(b)) => (&a.y, &b.y),
+            _ => return Err("the run has no samples".into()),
+        };
+        match *self {
+            Metric::Displacement(i) if i < n_robots => {
+                let o = PLATFORM_DOF + ROBOT_DOF * i;
+                Ok((last[o] - first[o]).hypot(last[o + 1] - first[o + 1]))
+            }
+            Metric::Displacement(i) => Err(format!(
+                "metric r{i}_displacement: the scenario has {n_robots} robot(s)"
+            )),
+            Metric::PlatformDisplacement => Ok((last[0] - first[0]).hypot(last[1] - first[1])),
+            Metric::HeadingRms => res
+                .diagnostics
+                .heading_rms_error
+                .ok_or_else(|| "heading_rms_error: the scenario has no controller".into()),
+            Metric::MaxMomentumError => res
+                .diagnostics
+                .max_momentum_error
+                .ok_or_else(|| "max_momentum_error: the platform is not free".into()),
+        }
+    }
+}
+
+/// Errors that stop a sweep before it runs.
+#[derive(Debug, thiserror::Error)]
+pub enum SweepError {
+    #[error("--param `{param}`: {why}")]
+    Param { param: String, why: String },
+    #[error(
+        "unknown metric `{0}`: expected r<i>_displacement, platform_displacement, heading_rms_error or max_momentum_error"
+    )]
+    Metric(String),
+    #[error("{file}: {why}")]
+    Scenario { file: String, why: String },
+    #[error("{file}: no parameters: pass --param or give the file a [sweep] section")]
+    NoParams { file: String },
+}
+
+/// Set `path` (dotted, array indices as numbers) in a TOML document to `value`.
+pub fn set_path(doc: &mut toml::Value, path: &str, value: f64) -> Result<(), String> {
+    let keys: Vec<&str> = path.split('.').collect();
+    let mut cur = doc;
+    for (depth, key) in keys.iter().enumerate() {
+        let here = keys[..depth].join(".");
+        let last = depth + 1 == keys.len();
+        cur = match cur {
+            toml::Value::Table(t) => {
+                if last {
+                    t.insert(key.to_string(), toml::Value::Float(value));
+                    return Ok(());
+                }
+                t.get_mut(*key).ok_or_else(|| {
+                    let at = if here.is_empty() {
+                        "the top level"
+                    } else {
+                        &here
+                    };
+                    format!("{path}: no key `{key}` at {at}")
+                })?
+            }
+            toml::Value::Array(a) => {
+                let len = a.len();
+                let i: usize = key.parse().map_err(|_| {
+                    format!("{path}: `{here}` is an array; `{key}` is not an index")
+                })?;
+                let slot = a.get_mut(i).ok_or_else(|| {
+                    format!("{path}: `{here}` has {len} entries, index {i} is out of range")
+                })?;
+                if last {
+                    *slot = toml::Value::Float(value);
+                    return Ok(());
+                }
+                slot
+            }
+            _ => return Err(format!("{path}: `{here}` is a value, not a table or array")),
+        };
+    }
+    Err(format!("{path}: empty path"))
+}
+
+/// One grid point's outcome.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Point {
+    pub values: Vec<f64>,
+    /// The metric, or why this point has none (a failed run is reported, never a NaN).
+    pub metric: Result<f64, String>,
+}
+
+/// A finished sweep.
+#[derive(Debug, Clone)]
+pub struct SweepResult {
+    pub name: String,
+    pub params: Vec<Param>,
+    pub metric: Metric,
+    /// Row-major over the parameters (the first varies slowest).
+    pub points: Vec<Point>,
+}
+
+/// A sweep ready to run: the base document, the grid and the metric.
+#[derive(Debug, Clone)]
+pub struct Sweep {
+    pub file: String,
+    pub base: toml::Value,
+    pub name: String,
+    pub params: Vec<Param>,
+    pub metric: Metric,
+}
+
+impl Sweep {
+    /// Read `file`; `params` and `metric` override the file's `[sweep]` section.
+    pub fn load(file: &Path, params: &[String], metric: Option<&str>) -> Result<Sweep, SweepError> {
+        let fname = file.display().to_string();
+        let scen_err = |why: String| SweepError::Scenario {
+            file: fname.clone(),
+            why,
+        };
+        let sc = Scenario::load(file).map_err(|e| scen_err(e.to_string()))?;
+        let src = std::fs::read_to_string(file).map_err(|e| scen_err(e.to_string()))?;
+        let mut base: toml::Value = toml::from_str(&src).map_err(|e| scen_err(e.to_string()))?;
+        if let toml::Value::Table(t) = &mut base {
+            t.remove("sweep");
+        }
+        let (spec_params, spec_metric) = match &sc.sweep {
+            Some(s) => (s.params.clone(), Some(s.metric.clone())),
+            None => (Vec::new(), None),
+        };
+        let params = if params.is_empty() {
+            spec_params
+        } else {
+            params.to_vec()
+        };
+        if params.is_empty() {
+            return Err(SweepError::NoParams {
+                file: file.display().to_string(),
+            });
+        }
+        let params = params
+            .iter()
+            .map(|p| Param::parse(p))
+            .collect::<Result<Vec<_>, _>>()?;
+        let metric = metric
+            .map(str::to_string)
+            .or(spec_metric)
+            .unwrap_or_else(|| "r0_displacement".into());
+        let metric = Metric::parse(&metric)?;
+        let sweep = Sweep {
+            file: fname.clone(),
+            base,
+            name: sc.name,
+            params,
+            metric,
+        };
+        // Every path must resolve: check the first point before spending time on the grid.
+        let first: Vec<f64> = sweep.params.iter().map(|p| p.value(0)).collect();
+        sweep.scenario_at(&first).map_err(scen_err)?;
+        Ok(sweep)
+    }
+
+    /// Number of grid points.
+    pub fn len(&self) -> usize {
+        self.params.iter().map(|p| p.n).product()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Parameter values of grid point `k`.
+    pub fn values(&self, mut k: usize) -> Vec<f64> {
+        let mut out = vec![0.0; self.params.len()];
+        for (j, p) in self.params.iter().enumerate().rev() {
+            out[j] = p.value(k % p.n);
+            k /= p.n;
+        }
+        out
+    }
+
+    /// The scenario with the parameters set to `values`.
+    pub fn scenario_at(&self, values: &[f64]) -> Result<Scenario, String> {
+        let mut doc = self.base.clone();
+        for (p, v) in self.params.iter().zip(values) {
+            set_path(&mut doc, &p.path, *v)?;
+        }
+        let src = toml::to_string(&doc).map_err(|e| e.to_string())?;
+        Scenario::parse(&self.file, &src).map_err(|e| e.to_string())
+    }
+
+    fn run_point(&self, values: &[f64]) -> Result<f64, String> {
+        let sc = self.scenario_at(values)?;
+        let setup = sc.setup(&self.file).map_err(|e| e.to_string())?;
+        let res = sim::run(
+            &setup.system,
+            setup.controller.clone(),
+            &setup.options,
+            |_| {},
+        )
+        .map_err(|e| e.to_string())?;
+        self.metric.measure(&res, setup.system.robots.len())
+    }
+
+    /// Run every point in parallel; `done` is called once per finished point (any thread).
+    pub fn run(&self, done: impl Fn() + Sync) -> SweepResult {
+        let points = (0..self.len())
+            .into_par_iter()
+            .map(|k| {
+                let values = self.values(k);
+                let metric = self.run_point(&values);
+                done();
+                Point { values, metric }
+            })
+            .collect();
+        SweepResult {
+            name: self.name.clone(),
+            params: self.params.clone(),
+            metric: self.metric,
+            points,
+        }
+    }
+}
+
+impl SweepResult {
+    /// `sweep.csv`: one column per parameter (its path), the metric, and `status` (`ok` or the
+    /// reason a point has no value; the metric is then empty).
+    pub fn csv(&self) -> String {
+        let mut s = String::new();
+        for p in &self.params {
+            s.push_str(&p.path);
+            s.push(',');
+        }
+        s.push_str(&self.metric.name());
+        s.push_str(",status\n");
+        for pt in &self.points {
+            for v in &pt.values {
+                s.push_str(&format!("{v:e},"));
+            }
+            match &pt.metric {
+                Ok(m) => s.push_str(&format!("{m:e},ok\n")),
+                Err(why) => {
+                    let why = why.replace('"', "'").replace('\n', " ");
+                    s.push_str(&format!(",\"{why}\"\n"));
+                }
+            }
+        }
+        s
+    }
+
+    /// Number of points without a value.
+    pub fn failures(&self) -> usize {
+        self.points.iter().filter(|p| p.metric.is_err()).count()
+    }
+
+    /// The point with the largest metric.
+    pub fn best(&self) -> Option<&Point> {
+        self.points
+            .iter()
+            .filter(|p| p.metric.is_ok())
+            .max_by(|a, b| {
+                let (a, b) = (
+                    a.metric.as_ref().unwrap_or(&0.0),
+                    b.metric.as_ref().unwrap_or(&0.0),
+                );
+                a.total_cmp(b)
+            })
+    }
+}
