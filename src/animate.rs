@@ -109,6 +109,12 @@ function tick(now) {{
   }}
   requestAnimationFrame(tick);
 }}
+// Read-only introspection for tests and the console: time, view transform, robot positions.
+window.shoal = {{
+  time: () => t, t0: T0, t1: T1, playing: () => playing,
+  toCanvas: (x, y) => [px(x), py(y)],
+  tailWheel: i => {{ const f = F[frameAt(t)]; return [f[1] + f[3 + 4 * i], f[2] + f[4 + 4 * i]]; }},
+}};
 draw(t); requestAnimationFrame(tick);
 </script></body></html>
 "#,
