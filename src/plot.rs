@@ -448,7 +448,7 @@ pub fn sweep_figure(file: &Path, sw: &crate::sweep::SweepResult) -> Res {
                 .build_cartesian_2d(p.lo.min(p.hi)..p.hi.max(p.lo), lo..hi)
                 .map_err(e)?;
             ch.configure_mesh()
-                .x_desc(p.path.as_str())
+                .x_desc(p.label())
                 .y_desc(mname.as_str())
                 .draw()
                 .map_err(e)?;
@@ -496,8 +496,8 @@ pub fn sweep_figure(file: &Path, sw: &crate::sweep::SweepResult) -> Res {
                 .disable_mesh()
                 .label_style(("sans-serif", 14))
                 .axis_desc_style(("sans-serif", 15))
-                .x_desc(px.path.as_str())
-                .y_desc(py.path.as_str())
+                .x_desc(px.label())
+                .y_desc(py.label())
                 .draw()
                 .map_err(e)?;
             ch.draw_series(sw.points.iter().map(|q| {

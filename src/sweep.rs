@@ -71,6 +71,37 @@ impl Param {
         })
     }
 
+    /// The unit of the swept key, from its name (empty if unknown).
+    pub fn unit(&self) -> &'static str {
+        let keys: Vec<&str> = self.path.split('.').collect();
+        let last = keys.last().copied().unwrap_or("");
+        let parent = if keys.len() >= 2 {
+            keys[keys.len() - 2]
+        } else {
+            ""
+        };
+        match last {
+            "phase" | "heading" | "amplitude" | "alpha0" | "offset" => "rad",
+            "frequency" | "alphadot0" | "rate" => "rad/s",
+            "mass" => "kg",
+            "length" | "radius" => "m",
+            "inertia" => "kg m^2",
+            "stiffness" => "N m/rad",
+            "damping" => "N m s/rad",
+            "duration" | "output_interval" | "transient" => "s",
+            _ if parent == "position" => "m",
+            _ => "",
+        }
+    }
+
+    /// The axis label: the path and its unit.
+    pub fn label(&self) -> String {
+        match self.unit() {
+            "" => self.path.clone(),
+            u => format!("{} [{u}]", self.path),
+        }
+    }
+
     /// The `j`-th value.
     pub fn value(&self, j: usize) -> f64 {
         if self.n == 1 {
