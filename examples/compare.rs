@@ -29,11 +29,12 @@ fn peak_rss_kb() -> Option<u64> {
 fn main() {
     let p = tl::Params::TYPICAL;
     let n = 20_000_000;
+    // 1a. pdot alone: the `keep = ["pdot"]` kernel against the hand-coded closed form.
     let gen = ns_per(n, |i| {
         let a = 0.3 + (i % 100) as f64 * 1e-3;
-        tl::paper_pdot(
+        tl::paper_pdot_only(
             black_box(&p),
-            &tl::PaperPdotIn {
+            &tl::PaperPdotOnlyIn {
                 x: 0.0,
                 y: 0.0,
                 theta: 0.2,
@@ -49,13 +50,39 @@ fn main() {
         shoal::handcoded::pdot(black_box(&p), a, 0.5, 1.1)
     });
     println!(
-        "kernel pdot: generated {gen:.2} ns/eval ({} ops, incl. 4 reconstruction outputs), hand-coded {hand:.2} ns/eval (73 ops), ratio generated/hand {:.2}",
-        tl::PAPER_PDOT_OPS.total(),
+        "kernel pdot: generated paper_pdot_only {gen:.2} ns/eval ({} ops), hand-coded pdot {hand:.2} ns/eval (73 ops), ratio generated/hand {:.2}",
+        tl::PAPER_PDOT_ONLY_OPS.total(),
         gen / hand
+    );
+    // 1b. pdot and the reconstruction (every output used, so none is optimized away).
+    let gen5 = ns_per(n, |i| {
+        let a = 0.3 + (i % 100) as f64 * 1e-3;
+        let o = tl::paper_pdot(
+            black_box(&p),
+            &tl::PaperPdotIn {
+                x: 0.0,
+                y: 0.0,
+                theta: 0.2,
+                alpha: a,
+                alphadot: 0.5,
+                p: 1.1,
+            },
+        );
+        o.pdot + o.xdot + o.ydot + o.thetadot + o.alphadot
+    });
+    let hand5 = ns_per(n, |i| {
+        let a = 0.3 + (i % 100) as f64 * 1e-3;
+        let o = shoal::handcoded::pdot_reconstruction(black_box(&p), 0.2, a, 0.5, 1.1);
+        o[0] + o[1] + o[2] + o[3] + o[4]
+    });
+    println!(
+        "kernel pdot + reconstruction: generated paper_pdot {gen5:.2} ns/eval ({} ops), hand-coded {hand5:.2} ns/eval (110 ops), ratio generated/hand {:.2}",
+        tl::PAPER_PDOT_OPS.total(),
+        gen5 / hand5
     );
     let reg = ns_per(n, |i| {
         let a = 0.3 + (i % 100) as f64 * 1e-3;
-        tl::regular_spring(
+        let o = tl::regular_spring(
             black_box(&p),
             &tl::RegularSpringIn {
                 x: 0.0,
@@ -69,8 +96,8 @@ fn main() {
                 Xddot: 0.1,
                 Yddot: 0.0,
             },
-        )
-        .vdot
+        );
+        o.vdot + o.alphaddot + o.xdot + o.ydot + o.thetadot
     });
     println!("kernel regular_spring: generated {reg:.2} ns/eval ({} ops); no hand-coded regular-chart form exists in the paper", tl::REGULAR_SPRING_OPS.total());
     let mut base = None;

@@ -90,6 +90,54 @@ fn handcoded_baseline_is_the_corrected_closed_form() {
 }
 
 #[test]
+fn handcoded_reconstruction_and_pdot_only_kernel_agree_with_paper_pdot() {
+    // The benchmark baselines compute what the generated kernels compute: the hand-coded
+    // pdot + reconstruction against the generated `paper_pdot`, the `keep = ["pdot"]` kernel
+    // against its pdot output (and it does not read theta: the normal form dropped it).
+    let mut r = rng(6);
+    let mut checked = 0;
+    while checked < 500 {
+        let p = random_params(&mut r);
+        let Some((th, a, ad, mom)) = sample(&mut r) else {
+            continue;
+        };
+        let k = kernel(&p, th, a, ad, mom);
+        let hand = shoal::handcoded::pdot_reconstruction(&p, th, a, ad, mom);
+        let want = [k.pdot, k.xdot, k.ydot, k.thetadot, k.alphadot];
+        let only_at = |theta: f64| {
+            tl::paper_pdot_only(
+                &p,
+                &tl::PaperPdotOnlyIn {
+                    x: 0.0,
+                    y: 0.0,
+                    theta,
+                    alpha: a,
+                    alphadot: ad,
+                    p: mom,
+                },
+            )
+        };
+        let only = only_at(th);
+        // Bit-identical at another heading: theta is not read at all.
+        assert_eq!(only.pdot.to_bits(), only_at(th + 1.234).pdot.to_bits());
+        let scale = |v: f64| {
+            v.abs()
+                + ((mars(&p, a) * mom * ad).abs() + (venus(&p, a) * ad * ad).abs())
+                    / (4.0 * earth(&p, a) * a.sin()).abs()
+                + (mom.abs() + ad.abs()) * 10.0
+        };
+        for (i, (h, w)) in hand.iter().zip(&want).enumerate() {
+            assert!(
+                rel(*h, *w, scale(*w)) < 1e-9,
+                "output {i}: hand {h} vs generated {w}"
+            );
+        }
+        assert!(rel(only.pdot, k.pdot, scale(k.pdot)) < 1e-12);
+        checked += 1;
+    }
+}
+
+#[test]
 fn printed_pdot_disagrees_by_sin_squared() {
     let mut r = rng(2);
     let mut disagree = 0;

@@ -701,7 +701,21 @@ pub fn derive_kernel(model: &Model, spec: &KernelSpec) -> Result<KernelIr, Strin
             exprs = ex;
         }
     }
-    let exprs = apply_set(spec, model, exprs);
+    let mut exprs = apply_set(spec, model, exprs);
+    if !spec.keep.is_empty() {
+        let mut kept = Vec::new();
+        for name in &spec.keep {
+            let i = outputs.iter().position(|(o, _)| o == name).ok_or_else(|| {
+                let all: Vec<&str> = outputs.iter().map(|(o, _)| o.as_str()).collect();
+                format!(
+                    "`keep` names `{name}`, which is not an output of this kernel (outputs: {})",
+                    all.join(", ")
+                )
+            })?;
+            kept.push((outputs[i].clone(), exprs[i].clone()));
+        }
+        (outputs, exprs) = kept.into_iter().unzip();
+    }
     // Inputs enter a kernel's signature only if its expressions use them.
     let used: std::collections::HashSet<String> = exprs
         .iter()

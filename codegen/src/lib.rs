@@ -15,6 +15,7 @@ pub mod derive;
 pub mod emit;
 pub mod expr;
 pub mod model;
+pub mod trig;
 
 use std::path::{Path, PathBuf};
 
@@ -73,6 +74,10 @@ pub fn generate_str(display_path: &str, src: &str) -> Result<Generated, CodegenE
             kernel: spec.name.clone(),
             message,
         })?;
+        let ir = choose_form(ir).map_err(|message| CodegenError::Emit {
+            file: display_path.to_string(),
+            message: format!("kernel `{}`: {message}", spec.name),
+        })?;
         irs.push(ir);
     }
     let (source, ops) =
@@ -85,6 +90,75 @@ pub fn generate_str(display_path: &str, src: &str) -> Result<Generated, CodegenE
         source,
         ops,
     })
+}
+
+/// Pick the cheapest of five equivalent forms of a kernel, by operation count after the
+/// evaluator's CSE and Horner: the expressions as derived (nested, structure of the
+/// derivation), their trigonometric normal form ([`trig::normalize`]: one fraction, reduced
+/// modulo `sin^2 + cos^2 = 1`, common factors cancelled), that form grouped by state monomials
+/// with factored parameter coefficients ([`trig::normalize_grouped`]), or per output the
+/// smaller (by symbolica's operation count) of the derived and either normal form. Ties go to
+/// the earlier candidate, so the choice is deterministic.
+fn choose_form(ir: derive::KernelIr) -> Result<derive::KernelIr, String> {
+    use symbolica::atom::AtomCore;
+    let size = |e: &symbolica::atom::Atom| {
+        let c = e.count_operations();
+        c.additions + c.multiplications + c.inversions + c.function_calls
+    };
+    let params: std::collections::HashSet<&str> = ir
+        .args
+        .iter()
+        .filter(|a| a.group == derive::ArgGroup::Param)
+        .map(|a| a.name.as_str())
+        .collect();
+    let is_param = |s: &str| params.contains(s);
+    let normal: Vec<_> = ir.exprs.iter().map(trig::normalize).collect();
+    let grouped: Vec<_> = ir
+        .exprs
+        .iter()
+        .map(|e| trig::normalize_grouped(e, &is_param))
+        .collect();
+    let smaller = |alt: &[symbolica::atom::Atom]| -> Vec<symbolica::atom::Atom> {
+        ir.exprs
+            .iter()
+            .zip(alt)
+            .map(|(a, b)| {
+                if size(b) <= size(a) {
+                    b.clone()
+                } else {
+                    a.clone()
+                }
+            })
+            .collect()
+    };
+    let candidates = [
+        ("as derived", ir.exprs.clone()),
+        ("trigonometric normal form", normal.clone()),
+        (
+            "trigonometric normal form, grouped by state monomials",
+            grouped.clone(),
+        ),
+        (
+            "per output, the smaller of as derived and trigonometric normal form",
+            smaller(&normal),
+        ),
+        (
+            "per output, the smaller of as derived and grouped trigonometric normal form",
+            smaller(&grouped),
+        ),
+    ];
+    let mut best: Option<(usize, derive::KernelIr)> = None;
+    for (label, exprs) in candidates {
+        let mut cand = ir.clone();
+        cand.exprs = exprs;
+        let ops = emit::lower_kernel(&cand)?.ops.total();
+        if best.as_ref().is_none_or(|(b, _)| ops < *b) {
+            cand.formula
+                .push(format!("form: {label} (fewest operations)"));
+            best = Some((ops, cand));
+        }
+    }
+    Ok(best.expect("five candidates").1)
 }
 
 /// The result of [`generate_dir`].

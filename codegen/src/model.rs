@@ -117,6 +117,8 @@ struct RawKernel {
     #[serde(default)]
     outputs: Vec<Spanned<String>>,
     #[serde(default)]
+    keep: Vec<Spanned<String>>,
+    #[serde(default)]
     expressions: BTreeMap<Spanned<String>, SExpr>,
     #[serde(default)]
     set: BTreeMap<Spanned<String>, SExpr>,
@@ -213,6 +215,8 @@ pub struct KernelSpec {
     pub set: Vec<(usize, Atom)>,
     /// Output names chosen by the model, where the kind allows it.
     pub outputs: Vec<String>,
+    /// If not empty, only these outputs are emitted (any kind), in this order.
+    pub keep: Vec<String>,
     /// Line of the kernel's table in the model file, for errors.
     pub line: usize,
 }
@@ -995,6 +999,7 @@ pub fn load_str(file: &str, src: &str) -> Result<Model, ModelError> {
             kind,
             set,
             outputs: kr.outputs.iter().map(|o| o.get_ref().clone()).collect(),
+            keep: kr.keep.iter().map(|o| o.get_ref().clone()).collect(),
             line: ld.loc(at).0,
         });
     }

@@ -60,8 +60,18 @@ fn generated_header_and_docs() {
     assert!(src.contains("Do not edit"));
     // every kernel states its op count
     let kernels = src.matches("pub fn ").count();
-    assert_eq!(kernels, 10);
+    assert_eq!(kernels, 11);
     assert_eq!(src.matches("Operation count after CSE").count(), kernels);
+    // every kernel names the form it was emitted in
+    assert_eq!(src.matches("fewest operations").count(), kernels);
+    // pdot alone, in the trigonometric normal form, does not read the heading
+    let only = src.split("pub fn paper_pdot_only").nth(1).unwrap();
+    let body = &only[only.find('{').unwrap()..only.find("\n}").unwrap()];
+    let body: String = body.lines().skip(3).collect::<Vec<_>>().join("\n");
+    assert!(
+        !body.contains("theta"),
+        "paper_pdot_only reads theta:\n{body}"
+    );
     // straight-line: no branches or loops in the kernels
     let code: String = src
         .lines()
