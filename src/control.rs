@@ -66,6 +66,28 @@ pub enum Law {
         gait_amplitude: f64,
         gait_frequency: f64,
     },
+    /// Steering for `advance = "reach"`: the heading is not forced through `c` (which vanishes
+    /// as the robot straightens); instead the two platform-acceleration components track two
+    /// tasks that the platform can always reach while `alpha` stays away from 0: the joint
+    /// angle `alpha -> alpha_des` and the forward speed `v -> v_ref`. The heading follows
+    /// kinematically, `thetadot = v kappa(alpha)` in steady rolling, with
+    /// `kappa(alpha) = 2 sin(alpha) / (lambda_h + lambda_t cos(alpha))`. `alpha_des` gives the
+    /// pure-pursuit curvature `2 sin(e) / d` to the current target (`e` bearing error, `d`
+    /// distance), limited to one side of 0, `[alpha_min, alpha_max]` (the sign of `alpha_min`
+    /// picks the side), so that the joint never straightens; a target on the other side is
+    /// reached by turning the long way round at `alpha_max`.
+    Pursuit {
+        /// Forward speed to hold [m/s].
+        v_ref: f64,
+        /// Joint angle range on one side of 0 [rad]; `alpha_min`'s sign picks the side.
+        alpha_min: f64,
+        alpha_max: f64,
+        /// Joint task gains [1/s^2, 1/s].
+        k_alpha: f64,
+        d_alpha: f64,
+        /// Speed task gain [1/s].
+        k_v: f64,
+    },
 }
 
 /// Heading controller with its supervisor state.
@@ -168,6 +190,48 @@ impl HeadingController {
         );
         let thetadot = sys.robot_qdot(t, y, 0)[2];
         let (th_d, thd_d, thdd_d) = self.desired(t, &s);
+        if let Law::Pursuit {
+            v_ref,
+            alpha_min,
+            alpha_max,
+            k_alpha,
+            d_alpha,
+            k_v,
+        } = self.law
+        {
+            let alpha_des = self.pursuit_alpha(p, &s, alpha_min, alpha_max, thd_d);
+            let cp = sys.coupling(t, &s, 0, vel);
+            // [alphaddot; vdot] = r0 + J a, solved for the two task accelerations by damped
+            // least squares (epsilon regularizes J J^T).
+            let j = [[cp.alphaddot[1], cp.alphaddot[2]], [cp.vdot[1], cp.vdot[2]]];
+            let r = [
+                -d_alpha * s.alphadot - k_alpha * (s.alpha - alpha_des) - cp.alphaddot[0],
+                k_v * (v_ref - s.v) - cp.vdot[0],
+            ];
+            let m = [
+                [
+                    j[0][0] * j[0][0] + j[0][1] * j[0][1] + self.epsilon,
+                    j[0][0] * j[1][0] + j[0][1] * j[1][1],
+                ],
+                [
+                    j[1][0] * j[0][0] + j[1][1] * j[0][1],
+                    j[1][0] * j[1][0] + j[1][1] * j[1][1] + self.epsilon,
+                ],
+            ];
+            let det = m[0][0] * m[1][1] - m[0][1] * m[1][0];
+            let z = [
+                (r[0] * m[1][1] - m[0][1] * r[1]) / det,
+                (m[0][0] * r[1] - m[1][0] * r[0]) / det,
+            ];
+            return Command {
+                accel: [
+                    j[0][0] * z[0] + j[1][0] * z[1],
+                    j[0][1] * z[0] + j[1][1] * z[1],
+                ],
+                theta_des: th_d,
+                thetadot_des: thd_d,
+            };
+        }
         let cmd = thdd_d - self.d1 * (thetadot - thd_d) - self.d2 * (s.theta - th_d);
         let u = cmd - h.Phi_theta;
         let c2 = h.c_x * h.c_x + h.c_y * h.c_y;
@@ -176,7 +240,7 @@ impl HeadingController {
         // |c|^2 > epsilon (which its joint task keeps true).
         let den = match self.law {
             Law::Paper => c2 + self.epsilon,
-            Law::TaskPriority { .. } => c2.max(self.epsilon),
+            Law::TaskPriority { .. } | Law::Pursuit { .. } => c2.max(self.epsilon),
         };
         let mut a = [u * h.c_x / den, u * h.c_y / den];
         if let Law::TaskPriority {
@@ -212,6 +276,47 @@ impl HeadingController {
             theta_des: th_d,
             thetadot_des: thd_d,
         }
+    }
+
+    /// The joint angle the pursuit law steers with (see [`Law::Pursuit`]). For targets other
+    /// than waypoints it turns at the desired rate `thetadot_des` at the design speed.
+    fn pursuit_alpha(
+        &self,
+        p: &tl::Params,
+        s: &RobotState,
+        alpha_min: f64,
+        alpha_max: f64,
+        thetadot_des: f64,
+    ) -> f64 {
+        let side = if alpha_min < 0.0 { -1.0 } else { 1.0 };
+        let (amin, amax) = (alpha_min.abs(), alpha_max.abs().max(alpha_min.abs()));
+        let kappa = |a: f64| 2.0 * a.sin() / (p.lambda_h + p.lambda_t * a.cos());
+        let (kmin, kmax) = (kappa(amin), kappa(amax));
+        let want = match &self.target {
+            Target::Waypoints { points, .. } => {
+                let q = points[self.waypoint.min(points.len() - 1)];
+                let (dx, dy) = (q[0] - s.x, q[1] - s.y);
+                let d = dx.hypot(dy).max(1e-9);
+                let e = side * wrap(dy.atan2(dx) - s.theta);
+                if e < 0.0 {
+                    kmax
+                } else {
+                    (2.0 * e.sin() / d).clamp(kmin, kmax)
+                }
+            }
+            _ => (side * thetadot_des / s.v.abs().max(1e-3)).clamp(kmin, kmax),
+        };
+        // kappa is increasing on [0, amax]: invert by bisection (straight-line, 40 halvings).
+        let (mut lo, mut hi) = (amin, amax);
+        for _ in 0..40 {
+            let mid = 0.5 * (lo + hi);
+            if kappa(mid) < want {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        side * 0.5 * (lo + hi)
     }
 
     /// Supervisor update after an accepted step. Returns true when the target changed.

@@ -111,6 +111,19 @@ pub struct ControllerSpec {
     pub gait_amplitude: f64,
     #[serde(default = "default_gait_frequency")]
     pub gait_frequency: f64,
+    /// Pursuit law: smallest joint angle [rad] (its sign picks the turning side) and the
+    /// speed-task gain [1/s]; `v_ref`, `alpha_max`, `k_alpha`, `d_alpha` as above.
+    #[serde(default = "default_alpha_min")]
+    pub alpha_min: f64,
+    #[serde(default = "default_k_v")]
+    pub k_v: f64,
+}
+
+fn default_alpha_min() -> f64 {
+    0.15
+}
+fn default_k_v() -> f64 {
+    1.0
 }
 
 fn default_gait_frequency() -> f64 {
@@ -341,9 +354,17 @@ impl Scenario {
                         gait_amplitude: c.gait_amplitude,
                         gait_frequency: c.gait_frequency,
                     },
+                    "pursuit" => Law::Pursuit {
+                        v_ref: c.v_ref,
+                        alpha_min: c.alpha_min,
+                        alpha_max: c.alpha_max,
+                        k_alpha: c.k_alpha,
+                        d_alpha: c.d_alpha,
+                        k_v: c.k_v,
+                    },
                     other => {
                         return Err(bad(format!(
-                        "controller.law `{other}` is unknown (use \"paper\" or \"task_priority\")"
+                        "controller.law `{other}` is unknown (use \"paper\", \"task_priority\" or \"pursuit\")"
                     )))
                     }
                 };

@@ -8,7 +8,10 @@
 //! - a front-to-back symmetric robot driven from rest does not roll: `sin(alpha) p` stays 0 and
 //!   it is back at its start after every full cycle, to 1e-9;
 //! - the same scenario file gives byte-identical `trajectory.csv` twice;
-//! - bad scenario files are rejected with the file and the cause.
+//! - bad scenario files are rejected with the file and the cause;
+//! - waypoints with `advance = "reach"` (pursuit law): every target is reached, in order, and the
+//!   trajectory itself (not only the supervisor) comes within the radius of each target after
+//!   the previous one was reached, with the joint angle held on its side of 0.
 
 use shoal::generated::two_link as tl;
 use shoal::integrator::Tolerances;
@@ -220,4 +223,49 @@ fn paper_law_circle_loses_authority() {
     let (_, res) = run_file("circle");
     let rms = res.diagnostics.heading_rms_error.unwrap();
     assert!(rms > 0.1 && rms < 2.0, "rms {rms}");
+}
+
+/// `advance = "reach"` with the pursuit law: the supervisor records every target in order, and
+/// the sampled trajectory confirms it independently: after target k-1 was reached, the tail
+/// wheel comes within the radius (plus one output interval of travel) of target k. The joint
+/// never crosses 0, where the platform loses its hold on it.
+#[test]
+fn waypoints_reach_every_target_in_order() {
+    let (setup, res) = run_file("waypoints_reach");
+    let ctrl = setup.controller.as_ref().expect("controlled");
+    let shoal::control::Target::Waypoints { points, radius, .. } = &ctrl.target else {
+        panic!("waypoints target expected");
+    };
+    let times: Vec<f64> = res
+        .diagnostics
+        .waypoints_reached
+        .clone()
+        .expect("waypoint run")
+        .into_iter()
+        .map(|t| t.expect("every target is reached"))
+        .collect();
+    assert_eq!(times.len(), points.len());
+    assert!(times.windows(2).all(|w| w[0] < w[1]), "{times:?}");
+    let o = PLATFORM_DOF;
+    let mut since = 0.0;
+    for (k, p) in points.iter().enumerate() {
+        let closest = res
+            .samples
+            .iter()
+            .filter(|s| s.t >= since)
+            .map(|s| (s.y[o] - p[0]).hypot(s.y[o + 1] - p[1]))
+            .fold(f64::MAX, f64::min);
+        assert!(
+            closest <= radius + 0.1,
+            "target {k} at {p:?}: closest approach {closest} m"
+        );
+        since = times[k];
+    }
+    let amin = res
+        .samples
+        .iter()
+        .filter(|s| s.t > 1.0)
+        .map(|s| s.y[o + 3])
+        .fold(f64::MAX, f64::min);
+    assert!(amin > 0.0, "alpha crossed 0: min {amin}");
 }

@@ -74,10 +74,18 @@ pub fn generate_str(display_path: &str, src: &str) -> Result<Generated, CodegenE
             kernel: spec.name.clone(),
             message,
         })?;
+        let t0 = std::time::Instant::now();
         let ir = choose_form(ir).map_err(|message| CodegenError::Emit {
             file: display_path.to_string(),
             message: format!("kernel `{}`: {message}", spec.name),
         })?;
+        if std::env::var_os("SHOAL_CODEGEN_TIMING").is_some() {
+            eprintln!(
+                "{}: form chosen in {:.3} s",
+                spec.name,
+                t0.elapsed().as_secs_f64()
+            );
+        }
         irs.push(ir);
     }
     let (source, ops) =
