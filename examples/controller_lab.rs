@@ -43,7 +43,7 @@ fn main() {
             Law::TaskPriority {
                 v_ref, alpha_max, ..
             } => alpha_reference(sys.params(0), v_ref, thd, alpha_max),
-            Law::Paper => f64::NAN,
+            Law::Paper | Law::Pursuit { .. } => f64::NAN,
         };
         println!(
             "t={:6.2} th_err={:+.2e} alpha={:+.3} v={:+.3} |c|={:.3e} g.n={:+.3e} g.c^={:+.3e} alpha_ref={:+.3} Phi={:+.3e}",
