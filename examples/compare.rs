@@ -100,6 +100,27 @@ fn main() {
         o.vdot + o.alphaddot + o.xdot + o.ydot + o.thetadot
     });
     println!("kernel regular_spring: generated {reg:.2} ns/eval ({} ops); no hand-coded regular-chart form exists in the paper", tl::REGULAR_SPRING_OPS.total());
+    // The point bench/sympy_derive.py evaluates its Gibbs-Appell accelerations at.
+    let mut pk = tl::Params::TYPICAL;
+    pk.k = 1.0;
+    pk.c = 0.0;
+    let o = tl::appell_spring(
+        &pk,
+        &tl::AppellSpringIn {
+            x: 0.0,
+            y: 0.0,
+            theta: 0.4,
+            alpha: 0.7,
+            alphadot: 0.3,
+            v: 0.8,
+            Xddot: 0.3,
+            Yddot: 0.05,
+        },
+    );
+    println!(
+        "appell_spring at the SymPy test point: alphaddot {:.17e} vdot {:.17e}",
+        o.alphaddot, o.vdot
+    );
     let mut base = None;
     for &nr in &[1usize, 10, 100, 1000, 10000] {
         let robots: Vec<Robot> = (0..nr)
