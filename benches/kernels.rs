@@ -35,6 +35,32 @@ fn kernels(c: &mut Criterion) {
             )
         })
     });
+    g.bench_function("paper_pdot_only (generated)", |b| {
+        b.iter(|| {
+            tl::paper_pdot_only(
+                black_box(&p),
+                black_box(&tl::PaperPdotOnlyIn {
+                    x,
+                    y,
+                    theta,
+                    alpha,
+                    alphadot,
+                    p: 1.3,
+                }),
+            )
+        })
+    });
+    g.bench_function("pdot + reconstruction (hand-coded closed form)", |b| {
+        b.iter(|| {
+            shoal::handcoded::pdot_reconstruction(
+                black_box(&p),
+                black_box(theta),
+                black_box(alpha),
+                black_box(alphadot),
+                black_box(1.3),
+            )
+        })
+    });
     g.bench_function("paper_momentum", |b| {
         b.iter(|| {
             tl::paper_momentum(
