@@ -43,6 +43,7 @@ fn main() {
             Law::TaskPriority {
                 v_ref, alpha_max, ..
             } => alpha_reference(sys.params(0), v_ref, thd, alpha_max),
+            Law::HeadingBySpeed { alpha_hold, .. } => alpha_hold,
             Law::Paper | Law::Pursuit { .. } => f64::NAN,
         };
         println!(

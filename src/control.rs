@@ -9,6 +9,10 @@
 //!   orthogonal to `c` (which leaves `thetaddot` untouched): hold the joint angle at a reference
 //!   `alpha_ref` on the side of 0 that the commanded turn needs, so that the robot never
 //!   straightens, where `|c|` vanishes and the primary task loses authority.
+//! * [`Law::HeadingBySpeed`]: the joint held on one side of 0, the heading steered exactly
+//!   through the forward speed (a turn reverses through the sign of `v`).
+//! * [`Law::Pursuit`]: for reaching waypoints: joint angle and forward speed as the two tasks,
+//!   the heading by pure pursuit.
 
 use crate::generated::two_link as tl;
 use crate::system::{RobotState, System};
@@ -65,6 +69,21 @@ pub enum Law {
         /// the heading task.
         gait_amplitude: f64,
         gait_frequency: f64,
+    },
+    /// The heading through the forward speed: the joint is held at `alpha_hold` (on one side
+    /// of 0, where the platform keeps its hold on it), and the heading is steered by `v`
+    /// through the reconstruction `thetadot = (2 v sin(alpha) - lambda_h alphadot) /
+    /// (lambda_h + lambda_t cos(alpha))`. Differentiating once, `thetaddot` is affine in
+    /// `vdot` and `alphaddot`, both affine in the platform acceleration (generated coupling
+    /// kernel): the 2x2 system for (alphaddot, vdot) gives the platform acceleration that makes
+    /// `thetaddot = thetaddot_cmd` and `alphaddot = alphaddot_cmd` exactly, as long as
+    /// `sin(alpha) != 0`. A turn reverses through the sign of `v`, so `alpha` never crosses 0.
+    HeadingBySpeed {
+        /// Joint angle to hold [rad], away from 0.
+        alpha_hold: f64,
+        /// Joint task gains [1/s^2, 1/s].
+        k_alpha: f64,
+        d_alpha: f64,
     },
     /// Steering for `advance = "reach"`: the heading is not forced through `c` (which vanishes
     /// as the robot straightens); instead the two platform-acceleration components track two
@@ -190,6 +209,34 @@ impl HeadingController {
         );
         let thetadot = sys.robot_qdot(t, y, 0)[2];
         let (th_d, thd_d, thdd_d) = self.desired(t, &s);
+        if let Law::HeadingBySpeed {
+            alpha_hold,
+            k_alpha,
+            d_alpha,
+        } = self.law
+        {
+            let cp = sys.coupling(t, &s, 0, vel);
+            let (sa, ca) = s.alpha.sin_cos();
+            let den = p.lambda_h + p.lambda_t * ca;
+            // thetadot = (2 v sin a - lh ad) / den and its partial derivatives
+            let num = 2.0 * s.v * sa - p.lambda_h * s.alphadot;
+            let d_v = 2.0 * sa / den;
+            let d_ad = -p.lambda_h / den;
+            let d_a = (2.0 * s.v * ca * den + p.lambda_t * sa * num) / (den * den);
+            let cmd = thdd_d - self.d1 * (thetadot - thd_d) - self.d2 * (s.theta - th_d);
+            let aldd_cmd = -d_alpha * s.alphadot - k_alpha * (s.alpha - alpha_hold);
+            let vd_cmd = (cmd - d_a * s.alphadot - d_ad * aldd_cmd) / d_v;
+            let accel = solve_tasks(
+                [[cp.alphaddot[1], cp.alphaddot[2]], [cp.vdot[1], cp.vdot[2]]],
+                [aldd_cmd - cp.alphaddot[0], vd_cmd - cp.vdot[0]],
+                self.epsilon,
+            );
+            return Command {
+                accel,
+                theta_des: th_d,
+                thetadot_des: thd_d,
+            };
+        }
         if let Law::Pursuit {
             v_ref,
             alpha_min,
@@ -201,33 +248,17 @@ impl HeadingController {
         {
             let alpha_des = self.pursuit_alpha(p, &s, alpha_min, alpha_max, thd_d);
             let cp = sys.coupling(t, &s, 0, vel);
-            // [alphaddot; vdot] = r0 + J a, solved for the two task accelerations by damped
-            // least squares (epsilon regularizes J J^T).
-            let j = [[cp.alphaddot[1], cp.alphaddot[2]], [cp.vdot[1], cp.vdot[2]]];
-            let r = [
-                -d_alpha * s.alphadot - k_alpha * (s.alpha - alpha_des) - cp.alphaddot[0],
-                k_v * (v_ref - s.v) - cp.vdot[0],
-            ];
-            let m = [
+            // [alphaddot; vdot] = r0 + J a, solved for the two task accelerations.
+            let accel = solve_tasks(
+                [[cp.alphaddot[1], cp.alphaddot[2]], [cp.vdot[1], cp.vdot[2]]],
                 [
-                    j[0][0] * j[0][0] + j[0][1] * j[0][1] + self.epsilon,
-                    j[0][0] * j[1][0] + j[0][1] * j[1][1],
+                    -d_alpha * s.alphadot - k_alpha * (s.alpha - alpha_des) - cp.alphaddot[0],
+                    k_v * (v_ref - s.v) - cp.vdot[0],
                 ],
-                [
-                    j[1][0] * j[0][0] + j[1][1] * j[0][1],
-                    j[1][0] * j[1][0] + j[1][1] * j[1][1] + self.epsilon,
-                ],
-            ];
-            let det = m[0][0] * m[1][1] - m[0][1] * m[1][0];
-            let z = [
-                (r[0] * m[1][1] - m[0][1] * r[1]) / det,
-                (m[0][0] * r[1] - m[1][0] * r[0]) / det,
-            ];
+                self.epsilon,
+            );
             return Command {
-                accel: [
-                    j[0][0] * z[0] + j[1][0] * z[1],
-                    j[0][1] * z[0] + j[1][1] * z[1],
-                ],
+                accel,
                 theta_des: th_d,
                 thetadot_des: thd_d,
             };
@@ -240,7 +271,9 @@ impl HeadingController {
         // |c|^2 > epsilon (which its joint task keeps true).
         let den = match self.law {
             Law::Paper => c2 + self.epsilon,
-            Law::TaskPriority { .. } | Law::Pursuit { .. } => c2.max(self.epsilon),
+            Law::TaskPriority { .. } | Law::Pursuit { .. } | Law::HeadingBySpeed { .. } => {
+                c2.max(self.epsilon)
+            }
         };
         let mut a = [u * h.c_x / den, u * h.c_y / den];
         if let Law::TaskPriority {
@@ -353,6 +386,30 @@ impl HeadingController {
         }
         false
     }
+}
+
+/// `a` with `J a = r` for a 2x2 task Jacobian `J`, by damped least squares:
+/// `a = J^T (J J^T + eps I)^-1 r` (exact as `eps -> 0` when `J` is regular).
+fn solve_tasks(j: [[f64; 2]; 2], r: [f64; 2], eps: f64) -> [f64; 2] {
+    let m = [
+        [
+            j[0][0] * j[0][0] + j[0][1] * j[0][1] + eps,
+            j[0][0] * j[1][0] + j[0][1] * j[1][1],
+        ],
+        [
+            j[1][0] * j[0][0] + j[1][1] * j[0][1],
+            j[1][0] * j[1][0] + j[1][1] * j[1][1] + eps,
+        ],
+    ];
+    let det = m[0][0] * m[1][1] - m[0][1] * m[1][0];
+    let z = [
+        (r[0] * m[1][1] - m[0][1] * r[1]) / det,
+        (m[0][0] * r[1] - m[1][0] * r[0]) / det,
+    ];
+    [
+        j[0][0] * z[0] + j[1][0] * z[1],
+        j[0][1] * z[0] + j[1][1] * z[1],
+    ]
 }
 
 /// The joint angle that turns the robot at `omega` [rad/s] in steady rolling at forward speed

@@ -250,23 +250,31 @@ pub fn figures(dir: &Path, name: &str, sys: &System, res: &RunResult, targets: &
     let o = PLATFORM_DOF;
     if res.samples.first().is_some_and(|s| s.command.is_some()) {
         let tau = std::f64::consts::TAU;
-        let th: Vec<f64> = col(o + 2).iter().map(|x| x.rem_euclid(tau)).collect();
-        let des: Vec<f64> = res
+        let th_raw = col(o + 2);
+        let des_raw: Vec<f64> = res
             .samples
             .iter()
-            .map(|s| {
-                s.command
-                    .map(|c| c.theta_des)
-                    .unwrap_or(0.0)
-                    .rem_euclid(tau)
-            })
+            .map(|s| s.command.map(|c| c.theta_des).unwrap_or(0.0))
             .collect();
+        // Wrap only when the heading leaves (-pi, pi] (a circle); an undulation stays readable.
+        let pi = std::f64::consts::PI;
+        let wraps = th_raw.iter().chain(&des_raw).any(|x| x.abs() > pi);
+        let wrap = |v: &[f64]| -> Vec<f64> {
+            v.iter()
+                .map(|x| if wraps { x.rem_euclid(tau) } else { *x })
+                .collect()
+        };
+        let title = if wraps {
+            format!("{name}: heading (mod 2 pi)")
+        } else {
+            format!("{name}: heading")
+        };
         series(
             &dir.join("heading.svg"),
-            &format!("{name}: heading (mod 2 pi)"),
+            &title,
             "angle [rad]",
             &t,
-            &[("theta", th), ("theta_des", des)],
+            &[("theta", wrap(&th_raw)), ("theta_des", wrap(&des_raw))],
         )?;
         series(
             &dir.join("joint.svg"),

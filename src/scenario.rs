@@ -113,6 +113,8 @@ pub struct ControllerSpec {
     pub gait_frequency: f64,
     /// Pursuit law: smallest joint angle [rad] (its sign picks the turning side) and the
     /// speed-task gain [1/s]; `v_ref`, `alpha_max`, `k_alpha`, `d_alpha` as above.
+    /// Heading-by-speed law: the joint angle to hold [rad]; default the spring's `alpha0`.
+    pub alpha_hold: Option<f64>,
     #[serde(default = "default_alpha_min")]
     pub alpha_min: f64,
     #[serde(default = "default_k_v")]
@@ -362,9 +364,26 @@ impl Scenario {
                         d_alpha: c.d_alpha,
                         k_v: c.k_v,
                     },
+                    "heading_by_speed" => {
+                        let a0 = match self.robots[0].joint {
+                            JointSpec::Spring { alpha0, .. } => alpha0,
+                            JointSpec::Prescribed { .. } => 0.0,
+                        };
+                        let hold = c.alpha_hold.unwrap_or(a0);
+                        if !(hold.abs() >= 1e-2 && hold.abs() < 3.0) {
+                            return Err(bad(format!(
+                                "controller.alpha_hold = {hold}: the heading-by-speed law holds the joint away from 0 (|alpha_hold| between 0.01 and 3 rad); set alpha_hold or start the joint bent"
+                            )));
+                        }
+                        Law::HeadingBySpeed {
+                            alpha_hold: hold,
+                            k_alpha: c.k_alpha,
+                            d_alpha: c.d_alpha,
+                        }
+                    }
                     other => {
                         return Err(bad(format!(
-                        "controller.law `{other}` is unknown (use \"paper\", \"task_priority\" or \"pursuit\")"
+                        "controller.law `{other}` is unknown (use \"paper\", \"task_priority\", \"heading_by_speed\" or \"pursuit\")"
                     )))
                     }
                 };

@@ -9,6 +9,9 @@
 //!   it is back at its start after every full cycle, to 1e-9;
 //! - the same scenario file gives byte-identical `trajectory.csv` twice;
 //! - bad scenario files are rejected with the file and the cause;
+//! - heading by speed (our law) on the circle and the undulation: RMS and max heading error
+//!   after the transient below 1e-6 rad (bound derived at the test), the joint held at its
+//!   angle to 1e-6;
 //! - waypoints with `advance = "reach"` (pursuit law): every target is reached, in order, and the
 //!   trajectory itself (not only the supervisor) comes within the radius of each target after
 //!   the previous one was reached, with the joint angle held on its side of 0.
@@ -268,4 +271,48 @@ fn waypoints_reach_every_target_in_order() {
         .map(|s| s.y[o + 3])
         .fold(f64::MAX, f64::min);
     assert!(amin > 0.0, "alpha crossed 0: min {amin}");
+}
+
+/// Heading by speed: while `sin(alpha) != 0` the 2x2 task system is regular, so both the joint
+/// task and the heading task are met exactly: `e'' + d1 e' + d2 e = 0` for the heading error
+/// and for `alpha - alpha_hold`. With `d1 = d2 = 4` (double pole at -2),
+/// `|e(t)| <= (|e0| + (|e0'| + 2|e0|) t) exp(-2 t)`: on the circle `e0 = 0`, `e0' = -1`, so
+/// `|e(15)| <= 15 exp(-30) = 1.4e-12`; on the undulation `e0' = -0.25`, `3.5e-14`. The joint
+/// starts at `alpha_hold` at rest and stays there. What is left is integration error
+/// (rtol 1e-10); we assert 1e-6 for both.
+#[test]
+fn heading_by_speed_tracks_circle_and_undulation() {
+    for name in ["circle_by_speed", "undulation_by_speed"] {
+        let (_, res) = run_file(name);
+        let rms = res.diagnostics.heading_rms_error.unwrap();
+        let max = res.diagnostics.heading_max_error.unwrap();
+        assert!(
+            rms <= 1e-6 && max <= 1e-6,
+            "{name}: rms {rms:e}, max {max:e}"
+        );
+        let o = PLATFORM_DOF;
+        let worst_joint = res
+            .samples
+            .iter()
+            .map(|s| (s.y[o + 3] - 0.5).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            worst_joint <= 1e-6,
+            "{name}: joint left 0.5 by {worst_joint:e}"
+        );
+    }
+}
+
+/// A joint held at 0 cannot steer (sin(alpha) = 0): the setup says so and names the key.
+#[test]
+fn heading_by_speed_rejects_a_straight_joint() {
+    let src = std::fs::read_to_string("scenarios/paper/undulation_by_speed.toml").unwrap();
+    let bad = src.replace("alpha_hold = 0.5", "alpha_hold = 0.0");
+    assert_ne!(bad, src);
+    let sc = Scenario::parse("u.toml", &bad).unwrap();
+    let e = sc.setup("u.toml").unwrap_err().to_string();
+    assert!(
+        e.starts_with("u.toml: ") && e.contains("alpha_hold = 0"),
+        "{e}"
+    );
 }
