@@ -4,7 +4,8 @@ use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use shoal::generated::two_link as tl;
 use shoal::integrator::{Dopri5, Tolerances};
 use shoal::scenario::Scenario;
-use shoal::system::{Joint, Platform, Robot, System};
+use shoal::scenario::shorthand::{paper, Joint};
+use shoal::system::{Platform, System};
 
 fn kernels(c: &mut Criterion) {
     let p = tl::Params::TYPICAL;
@@ -220,12 +221,12 @@ fn kernels(c: &mut Criterion) {
 }
 
 fn step(c: &mut Criterion) {
-    let robot = Robot::paper(Joint::Prescribed {
+    let robot = paper(Joint::Prescribed {
         amplitude: std::f64::consts::FRAC_PI_4,
         frequency: 1.0,
         phase: 0.0,
     });
-    let sys = System::new(Platform::Free { mass: 1.0 }, vec![robot, robot]);
+    let sys = System::new(Platform::Free { mass: 1.0 }, vec![robot.clone(), robot]);
     c.bench_function("one Dopri5 step, school of two", |b| {
         b.iter(|| {
             let mut it = Dopri5::new(0.0, sys.initial_state(), Tolerances::default());

@@ -4,7 +4,8 @@ use std::hint::black_box;
 use std::time::Instant;
 
 use shoal::generated::two_link as tl;
-use shoal::system::{Joint, Platform, Robot, System};
+use shoal::scenario::shorthand::{paper, Joint};
+use shoal::system::{Platform, Robot, System};
 
 fn ns_per<F: FnMut(u64) -> f64>(n: u64, mut f: F) -> f64 {
     let mut acc = 0.0;
@@ -125,12 +126,12 @@ fn main() {
     for &nr in &[1usize, 10, 100, 1000, 10000] {
         let robots: Vec<Robot> = (0..nr)
             .map(|i| {
-                let mut r = Robot::paper(Joint::Prescribed {
+                let mut r = paper(Joint::Prescribed {
                     amplitude: 0.785,
                     frequency: 1.0,
                     phase: i as f64 * 0.1,
                 });
-                r.position = [0.0, 3.0 * i as f64];
+                r.set_initial("y", 3.0 * i as f64).unwrap();
                 r
             })
             .collect();

@@ -1,4 +1,4 @@
-//! The paper's closed forms (Section II, corrected per shared/PHYSICS.md), hand-coded as
+//! The paper's closed forms (Section II, corrected per docs/physics.md), hand-coded as
 //! straight-line Rust. They exist as the baseline of the benchmarks and of the README's op
 //! counts; the simulator itself uses the generated kernels.
 //!

@@ -82,8 +82,11 @@ fn run_file(file: &Path, out: &Path) -> Result<(serde_json::Value, sim::RunResul
     )
     .map_err(|e| format!("{}: {e}", file.display()))?;
     pb.finish_and_clear();
-    let n = setup.system.robots.len();
-    output::write(out, &sc.name, &res, n).map_err(|e| format!("{}: {e}", out.display()))?;
+    output::write(out, &sc.name, &res, &setup.notes)
+        .map_err(|e| format!("{}: {e}", out.display()))?;
+    for n in &setup.notes {
+        eprintln!("note: {}: {n}", file.display());
+    }
     let targets = match setup.controller.as_ref().map(|c| &c.target) {
         Some(shoal::control::Target::Waypoints { points, .. }) => points.clone(),
         _ => Vec::new(),
@@ -95,7 +98,7 @@ fn run_file(file: &Path, out: &Path) -> Result<(serde_json::Value, sim::RunResul
         shoal::animate::animation_html(&sc.name, &setup.system, &res),
     )
     .map_err(|e| format!("{}: {e}", out.display()))?;
-    Ok((output::summary(&sc.name, &res, n), res))
+    Ok((output::summary_with_notes(&sc.name, &res, &setup.notes), res))
 }
 
 fn main() -> ExitCode {

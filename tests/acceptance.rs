@@ -21,7 +21,8 @@ use shoal::integrator::Tolerances;
 use shoal::output::trajectory_csv;
 use shoal::scenario::Scenario;
 use shoal::sim::{run, RunOptions, RunResult};
-use shoal::system::{Joint, Link, Platform, Robot, System, PLATFORM_DOF};
+use shoal::scenario::shorthand::{two_link, Joint, Link};
+use shoal::system::{Platform, System, PLATFORM_DOF};
 use std::f64::consts::PI;
 use std::path::Path;
 
@@ -67,13 +68,8 @@ fn spring_release_conserves_energy_and_reaches_v_inf() {
         .expect("passive run reports energy");
     assert!(drift <= 1e-8, "energy drift {drift:e}");
     let r = &setup.system.robots[0];
-    let Joint::Spring {
-        stiffness, alpha0, ..
-    } = r.joint
-    else {
-        panic!("spring joint")
-    };
-    let v_inf = alpha0.abs() * (stiffness / (r.head.mass + r.tail.mass)).sqrt();
+    let (stiffness, alpha0) = (r.param("k").unwrap(), r.initial[3]);
+    let v_inf = alpha0.abs() * (stiffness / (r.param("m_h").unwrap() + r.param("m_t").unwrap())).sqrt();
     let v = res.samples.last().unwrap().y[PLATFORM_DOF + 5];
     assert!((v - v_inf).abs() <= 1e-3, "final speed {v} vs {v_inf}");
     assert!(res.diagnostics.max_constraint_residual <= 1e-9);
@@ -86,17 +82,18 @@ fn symmetric_robot_scissors_without_rolling() {
         length: 1.2,
         inertia: 0.3,
     };
-    let robot = Robot {
-        position: [0.4, -0.2],
-        heading: 0.7,
-        head: link,
-        tail: link,
-        joint: Joint::Prescribed {
+    let robot = two_link(
+        [0.4, -0.2],
+        0.7,
+        link,
+        link,
+        Joint::Prescribed {
             amplitude: PI / 4.0,
             frequency: 1.0,
             phase: 0.0,
         },
-    };
+    )
+    .unwrap();
     let sys = System::new(Platform::Fixed, vec![robot]);
     let period = 2.0 * PI;
     let opts = RunOptions {
@@ -110,18 +107,19 @@ fn symmetric_robot_scissors_without_rolling() {
         transient: 0.0,
     };
     let res = run(&sys, None, &opts, |_| {}).unwrap();
-    let p = sys.params(0);
+    let p = &tl::Params::from_slice(sys.params(0));
     let y0 = &res.samples[0].y;
     for (k, s) in res.samples.iter().enumerate() {
         let st = sys.robot_state(s.t, &s.y, 0);
+        let (x, y, theta, alpha) = (st.q()[0], st.q()[1], st.q()[2], st.q()[3]);
         let qd = sys.robot_qdot(s.t, &s.y, 0);
         let mom = tl::paper_momentum(
             p,
             &tl::PaperMomentumIn {
-                x: st.x,
-                y: st.y,
-                theta: st.theta,
-                alpha: st.alpha,
+                x,
+                y,
+                theta,
+                alpha,
                 xdot: qd[0],
                 ydot: qd[1],
                 thetadot: qd[2],
@@ -129,8 +127,8 @@ fn symmetric_robot_scissors_without_rolling() {
             },
         )
         .p;
-        let sp = if st.alpha.sin().abs() > 1e-6 {
-            st.alpha.sin() * mom
+        let sp = if alpha.sin().abs() > 1e-6 {
+            alpha.sin() * mom
         } else {
             0.0
         };
@@ -153,25 +151,25 @@ fn same_file_gives_identical_csv() {
     let (setup, a) = run_file("school_of_two");
     let (_, b) = run_file("school_of_two");
     let n = setup.system.robots.len();
-    assert_eq!(trajectory_csv(&a, n), trajectory_csv(&b, n));
+    assert_eq!(trajectory_csv(&a), trajectory_csv(&b));
     let (setup, a) = run_file("circle");
     let (_, b) = run_file("circle");
     assert_eq!(
-        trajectory_csv(&a, setup.system.robots.len()),
-        trajectory_csv(&b, setup.system.robots.len())
+        trajectory_csv(&a),
+        trajectory_csv(&b)
     );
 }
 
 #[test]
 fn csv_columns_are_the_contract() {
     let (setup, res) = run_file("circle");
-    let csv = trajectory_csv(&res, setup.system.robots.len());
+    let csv = trajectory_csv(&res);
     let header = csv.lines().next().unwrap();
     assert_eq!(
         header,
         "t,platform_x,platform_y,platform_vx,platform_vy,r0_x,r0_y,r0_theta,r0_alpha,r0_alphadot,r0_v,u_x,u_y,theta_des"
     );
-    let s = shoal::output::summary("circle", &res, 1);
+    let s = shoal::output::summary("circle", &res);
     for k in [
         "max_momentum_error",
         "max_energy_drift_rel",

@@ -10,7 +10,8 @@ mod oracle;
 use oracle::{OJoint, OParams, Oracle};
 use shoal::integrator::Tolerances;
 use shoal::sim::{run, RunOptions};
-use shoal::system::{Joint, Platform, Robot, System, PLATFORM_DOF, ROBOT_DOF};
+use shoal::scenario::shorthand::{paper, Joint};
+use shoal::system::{Platform, System};
 use std::f64::consts::PI;
 
 const T_END: f64 = 16.0 * PI;
@@ -56,7 +57,7 @@ fn compare(sys: &System, oracle: &Oracle, q0: Vec<f64>, check_alpha: bool) -> f6
             worst = worst.max((s.y[0] - q[0]).abs()).max((s.y[1] - q[1]).abs());
         }
         for i in 0..sys.robots.len() {
-            let o = PLATFORM_DOF + ROBOT_DOF * i;
+            let o = sys.offset(i);
             let qo = 2 + 4 * i;
             let n = if check_alpha { 4 } else { 3 };
             for j in 0..n {
@@ -81,7 +82,7 @@ fn compare(sys: &System, oracle: &Oracle, q0: Vec<f64>, check_alpha: bool) -> f6
 
 #[test]
 fn prescribed_gait_matches_oracle() {
-    let robot = Robot::paper(Joint::Prescribed {
+    let robot = paper(Joint::Prescribed {
         amplitude: PI / 4.0,
         frequency: 1.0,
         phase: 0.0,
@@ -98,7 +99,7 @@ fn prescribed_gait_matches_oracle() {
 
 #[test]
 fn spring_release_matches_oracle() {
-    let robot = Robot::paper(Joint::Spring {
+    let robot = paper(Joint::Spring {
         stiffness: 1.0,
         damping: 0.0,
         alpha0: PI / 4.0,
@@ -116,14 +117,14 @@ fn spring_release_matches_oracle() {
 
 #[test]
 fn school_of_two_on_free_platform_matches_oracle() {
-    let mut r1 = Robot::paper(Joint::Prescribed {
+    let mut r1 = paper(Joint::Prescribed {
         amplitude: PI / 4.0,
         frequency: 1.0,
         phase: 0.0,
     });
-    let mut r2 = r1;
-    r1.position = [0.0, 1.5];
-    r2.position = [0.0, -1.5];
+    let mut r2 = r1.clone();
+    r1.set_initial("y", 1.5).unwrap();
+    r2.set_initial("y", -1.5).unwrap();
     let sys = System::new(Platform::Free { mass: 1.0 }, vec![r1, r2]);
     let op = (paper_oparams(0.0), OJoint::Prescribed(PI / 4.0, 1.0, 0.0));
     let oracle = Oracle {

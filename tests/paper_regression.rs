@@ -1,4 +1,4 @@
-//! Regression against the paper's closed forms (Section II), as corrected in shared/PHYSICS.md.
+//! Regression against the paper's closed forms (Section II), as corrected in docs/physics.md.
 //!
 //! Claims:
 //! - the generated `pdot` equals `(Mars p + Venus alphadot) alphadot / (4 Earth sin alpha)` to

@@ -700,6 +700,56 @@ pub fn derive_kernel(model: &Model, spec: &KernelSpec) -> Result<KernelIr, Strin
             formula.push("omega_k . qdot for each constraint one-form".into());
             exprs = ex;
         }
+        KernelKind::Partials { chart, of, wrt } => {
+            let cs = ChartSubs::new(model, *chart)?;
+            args.extend(coord_args(model));
+            for (k, u) in cs.u.iter().enumerate() {
+                args.push(state(u, chart_vel_doc(model, *chart, k), ""));
+            }
+            let mut ex = Vec::new();
+            for &i in of {
+                let qd = velocity_name(&model.coordinates[i]);
+                ex.push(cs.qdot[i].clone());
+                outputs.push((qd.clone(), format!("reconstructed `{qd}`")));
+                for w in wrt {
+                    let wn = match w {
+                        model::Wrt::Coordinate(j) => model.coordinates[*j].clone(),
+                        model::Wrt::ChartVelocity(k) => cs.u[*k].clone(),
+                    };
+                    ex.push(cs.qdot[i].derivative(sym(&wn)));
+                    outputs.push((
+                        format!("d_{qd}_d_{wn}"),
+                        format!("partial derivative of `{qd}` by `{wn}`"),
+                    ));
+                }
+            }
+            formula.push(format!(
+                "qdot = S(q) u in chart `{}`, and its partial derivatives",
+                model.charts[*chart].name
+            ));
+            exprs = ex;
+        }
+        KernelKind::Determinant { chart } => {
+            args.extend(coord_args(model));
+            outputs.push((
+                "det".to_string(),
+                format!("det [A; C] of chart `{}`", model.charts[*chart].name),
+            ));
+            formula.push("det [constraints; chart forms]".into());
+            exprs = vec![mat_det(&chart_matrix(model, *chart))];
+        }
+        KernelKind::Points { points } => {
+            args.extend(coord_args(model));
+            let mut ex = Vec::new();
+            for (n, x, y) in points {
+                outputs.push((format!("{n}_x"), format!("point `{n}`, x")));
+                ex.push(x.clone());
+                outputs.push((format!("{n}_y"), format!("point `{n}`, y")));
+                ex.push(y.clone());
+            }
+            formula.push("points of the model's [drawing] section".into());
+            exprs = ex;
+        }
     }
     let mut exprs = apply_set(spec, model, exprs);
     if !spec.keep.is_empty() {

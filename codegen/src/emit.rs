@@ -29,7 +29,10 @@ impl OpCount {
 pub struct Lowered {
     pub body: TokenStream,
     pub ops: OpCount,
+    /// Intermediate (non-output) names, each assigned once.
     pub temps: usize,
+    /// The name holding each output.
+    pub outs: Vec<proc_macro2::Ident>,
 }
 
 fn camel(s: &str) -> String {
@@ -66,8 +69,16 @@ pub fn lower_kernel(k: &KernelIr) -> Result<Lowered, String> {
         return Err("sub-evaluators are not supported".into());
     }
     let mut ops = OpCount::default();
-    let mut written_out = vec![false; k.exprs.len()];
-    let slot = |s: &Slot| -> Result<TokenStream, String> {
+    // Single assignment: every instruction result gets a fresh name `t<N>`; a slot that the
+    // evaluator reuses is renamed, and outputs are read from the last name written to them.
+    let mut fresh = 0usize;
+    let mut temp_name: std::collections::HashMap<usize, proc_macro2::Ident> =
+        std::collections::HashMap::new();
+    let mut out_name: Vec<Option<proc_macro2::Ident>> = vec![None; k.exprs.len()];
+    let slot = |s: &Slot,
+                temp_name: &std::collections::HashMap<usize, proc_macro2::Ident>,
+                out_name: &[Option<proc_macro2::Ident>]|
+     -> Result<TokenStream, String> {
         Ok(match s {
             Slot::Param(i) => {
                 let id = format_ident!("{}", k.args[*i].name);
@@ -75,49 +86,54 @@ pub fn lower_kernel(k: &KernelIr) -> Result<Lowered, String> {
             }
             Slot::Const(i) => lit(ins.constants[*i])?,
             Slot::Temp(i) => {
-                let id = format_ident!("t{}", i);
+                let id = temp_name
+                    .get(i)
+                    .ok_or_else(|| format!("temporary {i} read before it is written"))?;
                 quote!(#id)
             }
             Slot::Out(i) => {
-                let id = format_ident!("o{}", i);
+                let id = out_name[*i]
+                    .as_ref()
+                    .ok_or_else(|| format!("output {i} read before it is written"))?;
                 quote!(#id)
             }
         })
     };
-    let target = |s: &Slot, written: &mut Vec<bool>| -> Result<TokenStream, String> {
+    let mut stmts = Vec::new();
+    let mut target = |s: &Slot,
+                      temp_name: &mut std::collections::HashMap<usize, proc_macro2::Ident>,
+                      out_name: &mut Vec<Option<proc_macro2::Ident>>|
+     -> Result<TokenStream, String> {
+        let id = format_ident!("t{}", fresh);
+        fresh += 1;
         match s {
             Slot::Temp(i) => {
-                let id = format_ident!("t{}", i);
-                Ok(quote!(#id))
+                temp_name.insert(*i, id.clone());
             }
-            Slot::Out(i) => {
-                written[*i] = true;
-                let id = format_ident!("o{}", i);
-                Ok(quote!(#id))
-            }
-            other => Err(format!("instruction writes to {other:?}")),
+            Slot::Out(i) => out_name[*i] = Some(id.clone()),
+            other => return Err(format!("instruction writes to {other:?}")),
         }
+        Ok(quote!(#id))
     };
-    let mut stmts = Vec::new();
     for inst in &ins.instructions {
         let st = match inst {
             Instruction::Add(o, args, _) => {
                 ops.adds += args.len().saturating_sub(1);
-                let a: Vec<TokenStream> = args.iter().map(&slot).collect::<Result<_, _>>()?;
-                let o = target(o, &mut written_out)?;
+                let a: Vec<TokenStream> = args.iter().map(|a| slot(a, &temp_name, &out_name)).collect::<Result<_, _>>()?;
+                let o = target(o, &mut temp_name, &mut out_name)?;
                 let e = join(&a, quote!(+));
                 quote!(let #o = #e;)
             }
             Instruction::Mul(o, args, _) => {
                 ops.muls += args.len().saturating_sub(1);
-                let a: Vec<TokenStream> = args.iter().map(&slot).collect::<Result<_, _>>()?;
-                let o = target(o, &mut written_out)?;
+                let a: Vec<TokenStream> = args.iter().map(|a| slot(a, &temp_name, &out_name)).collect::<Result<_, _>>()?;
+                let o = target(o, &mut temp_name, &mut out_name)?;
                 let e = join(&a, quote!(*));
                 quote!(let #o = #e;)
             }
             Instruction::Pow(o, b, e, _) => {
-                let b = slot(b)?;
-                let o = target(o, &mut written_out)?;
+                let b = slot(b, &temp_name, &out_name)?;
+                let o = target(o, &mut temp_name, &mut out_name)?;
                 match *e {
                     -1 => {
                         ops.divs += 1;
@@ -141,8 +157,8 @@ pub fn lower_kernel(k: &KernelIr) -> Result<Lowered, String> {
             }
             Instruction::Powf(o, b, e, _) => {
                 ops.pows += 1;
-                let (b, e) = (slot(b)?, slot(e)?);
-                let o = target(o, &mut written_out)?;
+                let (b, e) = (slot(b, &temp_name, &out_name)?, slot(e, &temp_name, &out_name)?);
+                let o = target(o, &mut temp_name, &mut out_name)?;
                 quote!(let #o = #b.powf(#e);)
             }
             Instruction::Fun(o, f, _) => {
@@ -152,18 +168,18 @@ pub fn lower_kernel(k: &KernelIr) -> Result<Lowered, String> {
                 if args.len() != 1 {
                     return Err(format!("function `{name}` with {} arguments", args.len()));
                 }
-                let a = slot(&args[0])?;
+                let a = slot(&args[0], &temp_name, &out_name)?;
                 let m = match name.as_str() {
                     "sin" | "cos" | "exp" | "sqrt" | "abs" => format_ident!("{}", name),
                     "log" => format_ident!("ln"),
                     other => return Err(format!("function `{other}` has no Rust lowering")),
                 };
-                let o = target(o, &mut written_out)?;
+                let o = target(o, &mut temp_name, &mut out_name)?;
                 quote!(let #o = #a.#m();)
             }
             Instruction::Assign(o, v) => {
-                let v = slot(v)?;
-                let o = target(o, &mut written_out)?;
+                let v = slot(v, &temp_name, &out_name)?;
+                let o = target(o, &mut temp_name, &mut out_name)?;
                 quote!(let #o = #v;)
             }
             other => {
@@ -174,13 +190,15 @@ pub fn lower_kernel(k: &KernelIr) -> Result<Lowered, String> {
         };
         stmts.push(st);
     }
-    if let Some(i) = written_out.iter().position(|w| !w) {
-        return Err(format!("output `{}` was never written", k.outputs[i].0));
+    let mut outs = Vec::new();
+    for (i, o) in out_name.into_iter().enumerate() {
+        outs.push(o.ok_or_else(|| format!("output `{}` was never written", k.outputs[i].0))?);
     }
     Ok(Lowered {
         body: quote!(#(#stmts)*),
         ops,
-        temps: ins.temporary_count,
+        temps: fresh - outs.len(),
+        outs,
     })
 }
 
@@ -213,7 +231,7 @@ pub fn emit_model(
     let mut counts = Vec::new();
 
     // Params struct.
-    let pfields = model.parameters.iter().map(|p| {
+    let pfields = model.param_order.iter().map(|&i| &model.parameters[i]).map(|p| {
         let id = format_ident!("{}", p.name);
         let d = format!(
             " {} [{}], typical value {}.",
@@ -223,7 +241,7 @@ pub fn emit_model(
         );
         quote!(#[doc = #d] pub #id: f64,)
     });
-    let ptyp = model.parameters.iter().map(|p| {
+    let ptyp = model.param_order.iter().map(|&i| &model.parameters[i]).map(|p| {
         let id = format_ident!("{}", p.name);
         let v = lit(p.typical).unwrap_or_else(|_| quote!(0.0));
         quote!(#id: #v,)
@@ -281,9 +299,8 @@ pub fn emit_model(
             let d = format!(" {d}.");
             quote!(#[doc = #d] pub #id: f64,)
         });
-        let out_assign = k.outputs.iter().enumerate().map(|(i, (n, _))| {
+        let out_assign = k.outputs.iter().zip(&low.outs).map(|((n, _), o)| {
             let id = format_ident!("{}", n);
-            let o = format_ident!("o{}", i);
             quote!(#id: #o,)
         });
         let ops = low.ops;
@@ -354,6 +371,8 @@ pub fn emit_model(
         });
         counts.push((k.name.clone(), ops));
     }
+    let kinds: Vec<&str> = model.kernels.iter().map(|k| k.kind.name()).collect();
+    items.push(emit_runtime(model, kernels, &counts, &kinds)?);
     let file: syn::File = syn::parse2(quote!(#(#items)*))
         .map_err(|e| format!("generated code does not parse: {e}"))?;
     let body = prettyplease::unparse(&file);
@@ -362,4 +381,348 @@ pub fn emit_model(
         model.name
     );
     Ok((format!("{header}{body}"), counts))
+}
+
+/// How the runtime glue supplies each kernel input from its slices.
+fn glue_input(
+    model: &Model,
+    rt: &crate::model::Runtime,
+    k: &KernelIr,
+    chart_first: bool,
+) -> Result<Vec<TokenStream>, String> {
+    use crate::model::{derivative_name, velocity_name};
+    let chart = &model.charts[rt.chart];
+    let mut fields = Vec::new();
+    for a in k.args.iter().filter(|a| a.group == ArgGroup::State) {
+        let n = a.name.as_str();
+        let id = format_ident!("{}", n);
+        let coord = model.coordinates.iter().position(|q| q == n);
+        let cvel = chart.velocities.iter().position(|u| u == n);
+        let cacc = chart.velocities.iter().position(|u| derivative_name(u) == n);
+        let qvel = model.coordinates.iter().position(|q| velocity_name(q) == n);
+        let inp = model.inputs.iter().position(|i| i.name == n);
+        let plat = |i: usize| -> Option<TokenStream> {
+            let (vel, acc) = rt.platform?;
+            if let Some(a) = vel.iter().position(|&v| v == i) {
+                return Some(quote!(vel[#a]));
+            }
+            acc.iter().position(|&v| v == i).map(|a| quote!(acc[#a]))
+        };
+        let e = if let Some(i) = coord {
+            quote!(q[#i])
+        } else if chart_first && cvel.is_some() {
+            let k = cvel.unwrap();
+            quote!(u[#k])
+        } else if let Some(i) = qvel {
+            quote!(qd[#i])
+        } else if let Some(k) = cvel {
+            quote!(u[#k])
+        } else if let Some(k) = cacc {
+            quote!(ud[#k])
+        } else if let Some(e) = inp.and_then(plat) {
+            e
+        } else {
+            return Err(format!(
+                "kernel `{}` takes `{n}`, which the runtime cannot supply (it knows the coordinates, the velocities of chart `{}`, the prescribed accelerations and the platform's motion from runtime.platform_velocity)",
+                k.name, chart.name
+            ));
+        };
+        fields.push(quote!(#id: #e,));
+    }
+    Ok(fields)
+}
+
+fn kernel_call(
+    model: &Model,
+    rt: &crate::model::Runtime,
+    k: &KernelIr,
+    chart_first: bool,
+) -> Result<TokenStream, String> {
+    let fields = glue_input(model, rt, k, chart_first)?;
+    let in_ty = format_ident!("{}In", camel(&k.name));
+    let f = format_ident!("{}", k.name);
+    Ok(quote!(#f(&Params::from_slice(p), &#in_ty { #(#fields)* })))
+}
+
+fn out_field(k: &KernelIr, name: &str) -> Result<proc_macro2::Ident, String> {
+    if k.outputs.iter().any(|(n, _)| n == name) {
+        Ok(format_ident!("{}", name))
+    } else {
+        Err(format!("kernel `{}` has no output `{name}`", k.name))
+    }
+}
+
+fn s_lit(s: &str) -> TokenStream {
+    quote!(#s)
+}
+
+/// The model descriptor and the `crate::model::Model` implementation of a model with a
+/// `[runtime]` section: glue from the runtime's slices to the generated kernels.
+pub fn emit_runtime(
+    model: &Model,
+    kernels: &[KernelIr],
+    counts: &[(String, OpCount)],
+    kinds: &[&str],
+) -> Result<TokenStream, String> {
+    use crate::model::{derivative_name, velocity_name};
+    let Some(rt) = &model.runtime else {
+        return Ok(quote!());
+    };
+    let chart = &model.charts[rt.chart];
+    // descriptor
+    let coords = model
+        .coordinates
+        .iter()
+        .zip(&model.coordinate_units)
+        .map(|(q, u)| {
+            let d = format!("coordinate `{q}`");
+            quote!(crate::model::Quantity { name: #q, unit: #u, doc: #d },)
+        });
+    let vels = chart.velocities.iter().zip(&chart.units).map(|(v, u)| {
+        let d = format!("velocity `{v}` of chart `{}`", chart.name);
+        quote!(crate::model::Quantity { name: #v, unit: #u, doc: #d },)
+    });
+    let params = model.param_order.iter().map(|&i| {
+        let p = &model.parameters[i];
+        let (n, d, u) = (&p.name, &p.doc, &p.unit);
+        let t = lit(p.typical).unwrap_or_else(|_| quote!(0.0));
+        quote!(crate::model::ParamInfo { name: #n, doc: #d, unit: #u, typical: #t },)
+    });
+    let inputs = model.inputs.iter().map(|i| {
+        let (n, u, d) = (&i.name, &i.unit, &i.doc);
+        quote!(crate::model::Quantity { name: #n, unit: #u, doc: #d },)
+    });
+    let kinfo = kernels.iter().zip(counts).zip(kinds).map(|((k, (_, c)), kind)| {
+        let (n, d) = (&k.name, &k.doc);
+        let t = c.total();
+        quote!(crate::model::KernelInfo { name: #n, kind: #kind, doc: #d, ops: #t },)
+    });
+    let modes = rt.modes.iter().map(|m| {
+        let c: Vec<usize> = m.prescribed.iter().map(|p| p.0).collect();
+        let v: Vec<usize> = m.prescribed.iter().map(|p| p.1).collect();
+        let cp = m.coupling.is_some();
+        quote!(crate::model::ModeInfo { coordinates: &[#(#c),*], velocities: &[#(#v),*], coupling: #cp },)
+    });
+    let [px, py] = rt.position;
+    let heading = match rt.heading {
+        Some(h) => quote!(Some(#h)),
+        None => quote!(None),
+    };
+    let platform = rt.platform.is_some();
+    let energy = rt.energy.is_some();
+    let cons = model.constraints.iter().map(|(n, _)| s_lit(n));
+    // declaration-order index of each parameter
+    let decl_index = |i: usize| model.param_order.iter().position(|&j| j == i).unwrap_or(0);
+    let diss = rt.dissipation.iter().map(|&i| decl_index(i));
+    let (points, links, wheels): (Vec<String>, _, _) = match rt.draw {
+        Some(d) => match &model.kernels[d].kind {
+            crate::model::KernelKind::Points { points } => (
+                points.iter().map(|p| p.0.clone()).collect(),
+                rt.links.clone(),
+                rt.wheels.clone(),
+            ),
+            _ => (Vec::new(), Vec::new(), Vec::new()),
+        },
+        None => (Vec::new(), Vec::new(), Vec::new()),
+    };
+    let links = links.iter().map(|(a, b)| quote!((#a, #b),));
+    let wheels = wheels.iter().map(|(a, b)| quote!((#a, #b),));
+    let control = match &rt.control {
+        Some(c) => {
+            let (j, jv, s) = (c.joint, c.joint_velocity, c.speed);
+            quote!(Some(crate::model::ControlInfo { joint: #j, joint_velocity: #jv, speed: #s }))
+        }
+        None => quote!(None),
+    };
+    let (mname, mdoc, msrc, cname) = (&model.name, &model.doc, &model.path, &chart.name);
+
+    // Params::from_slice in declaration order
+    let from_fields = model.param_order.iter().enumerate().map(|(j, &i)| {
+        let id = format_ident!("{}", model.parameters[i].name);
+        quote!(#id: p[#j],)
+    });
+    let to_fields = model.param_order.iter().map(|&i| {
+        let id = format_ident!("{}", model.parameters[i].name);
+        quote!(self.#id,)
+    });
+    let np = model.parameters.len();
+
+    // rates and coupling, per mode
+    let mut rate_arms = Vec::new();
+    let mut coupling_arms = Vec::new();
+    for (mi, m) in rt.modes.iter().enumerate() {
+        let ak = &kernels[m.accelerations];
+        let call = kernel_call(model, rt, ak, true)?;
+        let mut sets = Vec::new();
+        for (kk, u) in chart.velocities.iter().enumerate() {
+            if m.prescribed.iter().any(|p| p.1 == kk) {
+                continue;
+            }
+            let f = out_field(ak, &derivative_name(u))?;
+            sets.push(quote!(udot[#kk] = o.#f;));
+        }
+        for (i, q) in model.coordinates.iter().enumerate() {
+            let f = out_field(ak, &velocity_name(q))?;
+            sets.push(quote!(qdot[#i] = o.#f;));
+        }
+        rate_arms.push(quote!(#mi => { let o = #call; #(#sets)* }));
+        if let (Some(ck), Some((vel, acc))) = (m.coupling, rt.platform) {
+            let ck = &kernels[ck];
+            let call = kernel_call(model, rt, ck, true)?;
+            let an: Vec<&str> = acc.iter().map(|&a| model.inputs[a].name.as_str()).collect();
+            let vn: Vec<&str> = vel.iter().map(|&a| model.inputs[a].name.as_str()).collect();
+            let mut sets = Vec::new();
+            for (kk, u) in chart.velocities.iter().enumerate() {
+                if m.prescribed.iter().any(|p| p.1 == kk) {
+                    sets.push(quote!(c.udot0[#kk] = ud[#kk];));
+                    continue;
+                }
+                let d = derivative_name(u);
+                let f0 = out_field(ck, &format!("{d}_0"))?;
+                let fx = out_field(ck, &format!("{d}_{}", an[0]))?;
+                let fy = out_field(ck, &format!("{d}_{}", an[1]))?;
+                sets.push(quote!(c.udot0[#kk] = o.#f0; c.udot_da[#kk] = [o.#fx, o.#fy];));
+            }
+            for a in 0..2 {
+                let pm = out_field(ck, &format!("p_{}", vn[a]))?;
+                let d0 = out_field(ck, &format!("dp_{}_0", vn[a]))?;
+                let dx = out_field(ck, &format!("dp_{}_{}", vn[a], an[0]))?;
+                let dy = out_field(ck, &format!("dp_{}_{}", vn[a], an[1]))?;
+                sets.push(quote!(c.momentum[#a] = o.#pm; c.dp0[#a] = o.#d0; c.dp_da[#a] = [o.#dx, o.#dy];));
+            }
+            for (i, q) in model.coordinates.iter().enumerate() {
+                let f = out_field(ck, &velocity_name(q))?;
+                sets.push(quote!(c.qdot[#i] = o.#f;));
+            }
+            coupling_arms.push(quote!(#mi => {
+                let o = #call;
+                let mut c = crate::model::Coupling::default();
+                #(#sets)*
+                Some(c)
+            }));
+        }
+    }
+    let energy_body = match rt.energy {
+        Some(e) => {
+            let k = &kernels[e];
+            let call = kernel_call(model, rt, k, false)?;
+            let kin = out_field(k, "kinetic")?;
+            let pot = if k.outputs.iter().any(|(n, _)| n == "potential") {
+                quote!(o.potential)
+            } else {
+                quote!(0.0)
+            };
+            quote!(let o = #call; Some((o.#kin, #pot)))
+        }
+        None => quote!(None),
+    };
+    let residual_body = match rt.residuals {
+        Some(r) => {
+            let k = &kernels[r];
+            let call = kernel_call(model, rt, k, false)?;
+            let sets = model.constraints.iter().enumerate().map(|(j, (n, _))| {
+                let f = format_ident!("{}", n);
+                quote!(out[#j] = o.#f;)
+            });
+            quote!(let o = #call; #(#sets)* true)
+        }
+        None => quote!(false),
+    };
+    let draw_body = match rt.draw {
+        Some(d) => {
+            let k = &kernels[d];
+            let call = kernel_call(model, rt, k, false)?;
+            let sets = points.iter().enumerate().map(|(j, n)| {
+                let fx = format_ident!("{}_x", n);
+                let fy = format_ident!("{}_y", n);
+                let (a, b) = (2 * j, 2 * j + 1);
+                quote!(out[#a] = o.#fx; out[#b] = o.#fy;)
+            });
+            quote!(let o = #call; #(#sets)* true)
+        }
+        None => quote!(false),
+    };
+    let reg_call = kernel_call(model, rt, &kernels[rt.regularity], true)?;
+    let (heading_body, turn_body) = match &rt.control {
+        Some(c) => {
+            let hk = &kernels[c.heading];
+            let hcall = kernel_call(model, rt, hk, true)?;
+            let h: Vec<_> = hk.outputs.iter().map(|(n, _)| format_ident!("{}", n)).collect();
+            let (h0, h1, h2) = (&h[0], &h[1], &h[2]);
+            let tk = &kernels[c.turn];
+            let tcall = kernel_call(model, rt, tk, true)?;
+            let t: Vec<_> = tk.outputs.iter().map(|(n, _)| format_ident!("{}", n)).collect();
+            let (t0, t1, t2, t3) = (&t[0], &t[1], &t[2], &t[3]);
+            (
+                quote!(let o = #hcall; Some([o.#h0, o.#h1, o.#h2])),
+                quote!(let o = #tcall; Some(crate::model::Turn { rate: o.#t0, d_joint: o.#t1, d_joint_rate: o.#t2, d_speed: o.#t3 })),
+            )
+        }
+        None => (quote!(None), quote!(None)),
+    };
+    let ndof = model.coordinates.len() + chart.velocities.len();
+    let _ = ndof;
+    Ok(quote! {
+        impl Params {
+            /// Parameters from a slice in declaration order (the order of [`DESCRIPTOR`]`.params`).
+            #[inline]
+            pub fn from_slice(p: &[f64]) -> Params { Params { #(#from_fields)* } }
+            /// The parameters as a slice in declaration order.
+            pub fn to_vec(&self) -> Vec<f64> { vec![#(#to_fields)*] }
+            /// Number of parameters.
+            pub const COUNT: usize = #np;
+        }
+        /// What the runtime knows about this model (generated from its model file).
+        pub static DESCRIPTOR: crate::model::Descriptor = crate::model::Descriptor {
+            name: #mname,
+            doc: #mdoc,
+            source: #msrc,
+            coordinates: &[#(#coords)*],
+            velocities: &[#(#vels)*],
+            chart: #cname,
+            params: &[#(#params)*],
+            inputs: &[#(#inputs)*],
+            kernels: &[#(#kinfo)*],
+            modes: &[#(#modes)*],
+            position: [#px, #py],
+            heading: #heading,
+            platform: #platform,
+            energy: #energy,
+            constraints: &[#(#cons),*],
+            dissipation: &[#(#diss),*],
+            points: &[#(#points),*],
+            links: &[#(#links)*],
+            wheels: &[#(#wheels)*],
+            control: #control,
+        };
+        /// This model, for the runtime (see `crate::model::Model`).
+        #[derive(Debug, Clone, Copy, Default)]
+        pub struct Runtime;
+        /// The instance the runtime's registry holds.
+        pub static MODEL: Runtime = Runtime;
+        #[allow(unused_variables)]
+        impl crate::model::Model for Runtime {
+            fn descriptor(&self) -> &'static crate::model::Descriptor { &DESCRIPTOR }
+            #[inline]
+            fn rates(&self, mode: usize, p: &[f64], q: &[f64], u: &[f64], ud: &[f64], vel: [f64; 2], acc: [f64; 2], qdot: &mut [f64], udot: &mut [f64]) {
+                match mode {
+                    #(#rate_arms)*
+                    _ => panic!("mode {mode} out of range"),
+                }
+            }
+            #[inline]
+            fn coupling(&self, mode: usize, p: &[f64], q: &[f64], u: &[f64], ud: &[f64], vel: [f64; 2]) -> Option<crate::model::Coupling> {
+                match mode {
+                    #(#coupling_arms)*
+                    _ => None,
+                }
+            }
+            fn energy(&self, p: &[f64], q: &[f64], qd: &[f64], vel: [f64; 2]) -> Option<(f64, f64)> { #energy_body }
+            fn residuals(&self, p: &[f64], q: &[f64], qd: &[f64], out: &mut [f64]) -> bool { #residual_body }
+            fn draw(&self, p: &[f64], q: &[f64], out: &mut [f64]) -> bool { #draw_body }
+            fn regularity(&self, p: &[f64], q: &[f64]) -> f64 { #reg_call.det }
+            fn heading_affine(&self, p: &[f64], q: &[f64], u: &[f64]) -> Option<[f64; 3]> { #heading_body }
+            fn turn(&self, p: &[f64], q: &[f64], u: &[f64]) -> Option<crate::model::Turn> { #turn_body }
+        }
+    })
 }

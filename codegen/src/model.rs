@@ -64,6 +64,49 @@ struct RawModel {
     constraints: Option<BTreeMap<Spanned<String>, Spanned<Vec<SExpr>>>>,
     charts: Option<BTreeMap<Spanned<String>, Spanned<RawChart>>>,
     kernels: Option<Vec<Spanned<RawKernel>>>,
+    runtime: Option<Spanned<RawRuntime>>,
+    drawing: Option<Spanned<RawDrawing>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawRuntime {
+    chart: Spanned<String>,
+    position: Spanned<Vec<Spanned<String>>>,
+    heading: Option<Spanned<String>>,
+    platform_velocity: Option<Spanned<Vec<Spanned<String>>>>,
+    modes: Vec<Spanned<RawMode>>,
+    energy: Option<Spanned<String>>,
+    residuals: Option<Spanned<String>>,
+    control: Option<Spanned<RawControl>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawMode {
+    #[serde(default)]
+    prescribed: Vec<Spanned<String>>,
+    accelerations: Spanned<String>,
+    coupling: Option<Spanned<String>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawControl {
+    heading: Spanned<String>,
+    turn: Spanned<String>,
+    joint: Spanned<String>,
+    speed: Spanned<String>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawDrawing {
+    points: BTreeMap<Spanned<String>, Spanned<Vec<SExpr>>>,
+    #[serde(default)]
+    links: Vec<Spanned<Vec<Spanned<String>>>>,
+    #[serde(default)]
+    wheels: Vec<Spanned<Vec<Spanned<String>>>>,
 }
 
 #[derive(Deserialize)]
@@ -94,6 +137,7 @@ struct RawEnergy {
 #[serde(deny_unknown_fields)]
 struct RawChart {
     velocities: Vec<Spanned<String>>,
+    units: Option<BTreeMap<Spanned<String>, String>>,
     forms: Spanned<Vec<Spanned<Vec<SExpr>>>>,
 }
 
@@ -122,6 +166,10 @@ struct RawKernel {
     expressions: BTreeMap<Spanned<String>, SExpr>,
     #[serde(default)]
     set: BTreeMap<Spanned<String>, SExpr>,
+    #[serde(default)]
+    of: Vec<Spanned<String>>,
+    #[serde(default)]
+    wrt: Vec<Spanned<String>>,
 }
 
 // ---------------------------------------------------------------- validated model
@@ -161,6 +209,9 @@ pub struct Chart {
     pub velocities: Vec<String>,
     /// One one-form per velocity: `u_k = forms[k] . qdot`.
     pub forms: Vec<Vec<Atom>>,
+    /// Unit of each velocity ("" where the model gives none; a coordinate velocity takes its
+    /// coordinate's unit per second).
+    pub units: Vec<String>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -204,6 +255,92 @@ pub enum KernelKind {
     Expressions { exprs: Vec<(String, Atom)> },
     /// The constraint one-forms applied to the velocities (the residuals).
     Constraints,
+    /// Reconstructed coordinate velocities `qdot_i = S_i u` and their partial derivatives with
+    /// respect to coordinates and chart velocities.
+    Partials {
+        chart: usize,
+        of: Vec<usize>,
+        wrt: Vec<Wrt>,
+    },
+    /// `det [A; C]` of a chart: the chart is regular where it is not zero.
+    Determinant { chart: usize },
+    /// Points to draw, `(name, x, y)`, functions of the configuration.
+    Points { points: Vec<(String, Atom, Atom)> },
+}
+
+impl KernelKind {
+    /// The `kind` key of this kernel kind.
+    pub fn name(&self) -> &'static str {
+        match self {
+            KernelKind::Momentum { .. } => "momentum",
+            KernelKind::MomentumEquation { .. } => "momentum_equation",
+            KernelKind::Accelerations { .. } => "accelerations",
+            KernelKind::ControlAffine { .. } => "control_affine",
+            KernelKind::Coupling { .. } => "coupling",
+            KernelKind::Expressions { .. } => "expressions",
+            KernelKind::Constraints => "constraints",
+            KernelKind::Partials { .. } => "partials",
+            KernelKind::Determinant { .. } => "determinant",
+            KernelKind::Points { .. } => "points",
+        }
+    }
+}
+
+/// A variable to differentiate by.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Wrt {
+    Coordinate(usize),
+    ChartVelocity(usize),
+}
+
+/// One joint mode of the runtime: which coordinates follow a prescribed gait, and the kernels
+/// that integrate it.
+#[derive(Debug, Clone)]
+pub struct Mode {
+    /// `(coordinate, chart velocity)` of each prescribed coordinate.
+    pub prescribed: Vec<(usize, usize)>,
+    /// Index into `kernels` of the `accelerations` kernel.
+    pub accelerations: usize,
+    /// Index into `kernels` of the `coupling` kernel, if the model rides a free platform.
+    pub coupling: Option<usize>,
+}
+
+/// What the heading controllers need of a model.
+#[derive(Debug, Clone)]
+pub struct Control {
+    /// `control_affine` kernel of the heading.
+    pub heading: usize,
+    /// `partials` kernel: the heading rate and its partials by joint, joint rate, speed.
+    pub turn: usize,
+    /// The joint coordinate and its chart velocity.
+    pub joint: usize,
+    pub joint_velocity: usize,
+    /// The forward-speed chart velocity.
+    pub speed: usize,
+}
+
+/// The `[runtime]` section: how `shoal` integrates this model.
+#[derive(Debug, Clone)]
+pub struct Runtime {
+    pub chart: usize,
+    /// Coordinates of the point whose path is reported and drawn.
+    pub position: [usize; 2],
+    pub heading: Option<usize>,
+    /// Inputs that are the platform's velocity; their declared derivatives are its acceleration.
+    pub platform: Option<([usize; 2], [usize; 2])>,
+    pub modes: Vec<Mode>,
+    pub energy: Option<usize>,
+    pub residuals: Option<usize>,
+    /// Index of the generated `regularity` kernel.
+    pub regularity: usize,
+    /// Index of the generated `draw` kernel, if the model has a `[drawing]`.
+    pub draw: Option<usize>,
+    pub links: Vec<(usize, usize)>,
+    pub wheels: Vec<(usize, usize)>,
+    pub control: Option<Control>,
+    /// Parameters (indices) that appear in the Lagrangian's non-conservative forces: energy is
+    /// conserved when they are all zero and nothing is prescribed.
+    pub dissipation: Vec<usize>,
 }
 
 #[derive(Debug, Clone)]
@@ -241,6 +378,37 @@ pub struct Model {
     pub constraints: Vec<(String, Vec<Atom>)>,
     pub charts: Vec<Chart>,
     pub kernels: Vec<KernelSpec>,
+    /// Parameters (indices into `parameters`) in the order the model file declares them.
+    pub param_order: Vec<usize>,
+    pub runtime: Option<Runtime>,
+}
+
+/// Names the emitted code uses for itself (function arguments and temporaries), and Rust
+/// keywords: a model may not use them for a name that becomes a Rust identifier.
+pub fn reserved_reason(s: &str) -> Option<String> {
+    const KEYWORDS: &[&str] = &[
+        "as", "async", "await", "break", "const", "continue", "crate", "dyn", "else", "enum",
+        "extern", "false", "fn", "for", "if", "impl", "in", "let", "loop", "match", "mod", "move",
+        "mut", "pub", "ref", "return", "self", "Self", "static", "struct", "super", "trait",
+        "true", "type", "unsafe", "use", "where", "while", "abstract", "become", "box", "do",
+        "final", "macro", "override", "priv", "typeof", "unsized", "virtual", "yield", "try",
+        "gen", "union",
+    ];
+    if KEYWORDS.contains(&s) {
+        return Some(format!("`{s}` is a Rust keyword; choose another name"));
+    }
+    if s == "params" || s == "input" {
+        return Some(format!(
+            "`{s}` is reserved: generated kernels take their arguments as `params` and `input`"
+        ));
+    }
+    let b = s.as_bytes();
+    if b.len() >= 2 && (b[0] == b't' || b[0] == b'o') && b[1..].iter().all(u8::is_ascii_digit) {
+        return Some(format!(
+            "`{s}` is reserved: generated kernels name their temporaries t<N> and outputs o<N>"
+        ));
+    }
+    None
 }
 
 /// Naming conventions: `q` has velocity `qdot` and acceleration `qddot`; a chart velocity `u`
@@ -533,6 +701,9 @@ pub fn load_str(file: &str, src: &str) -> Result<Model, ModelError> {
         if crate::expr::FUNCTIONS.contains(&s.as_str()) {
             return Err(ld.err(n.span().start, key, format!("`{s}` is a function name")));
         }
+        if let Some(why) = reserved_reason(s) {
+            return Err(ld.err(n.span().start, key, why));
+        }
         if kinds.insert(s.clone(), kind).is_some() {
             return Err(ld.err(n.span().start, key, format!("duplicate name `{s}`")));
         }
@@ -577,7 +748,11 @@ pub fn load_str(file: &str, src: &str) -> Result<Model, ModelError> {
         coordinate_units[i] = u;
     }
     let mut parameters = Vec::new();
-    for (i, (n, p)) in raw.parameters.unwrap_or_default().into_iter().enumerate() {
+    let raw_params = raw.parameters.unwrap_or_default();
+    let mut param_order: Vec<usize> = (0..raw_params.len()).collect();
+    let starts: Vec<usize> = raw_params.keys().map(|k| k.span().start).collect();
+    param_order.sort_by_key(|&i| starts[i]);
+    for (i, (n, p)) in raw_params.into_iter().enumerate() {
         declare(
             &n,
             NameKind::Parameter(i),
@@ -767,6 +942,9 @@ pub fn load_str(file: &str, src: &str) -> Result<Model, ModelError> {
                     format!("`{}` is not a valid name", v.get_ref()),
                 ));
             }
+            if let Some(why) = reserved_reason(v.get_ref()) {
+                return Err(ld.err(v.span().start, &format!("{key}.velocities[{k}]"), why));
+            }
             if !is_coord_vel && scope.kinds.contains_key(v.get_ref()) {
                 return Err(ld.err(
                     v.span().start,
@@ -797,11 +975,31 @@ pub fn load_str(file: &str, src: &str) -> Result<Model, ModelError> {
             }
             forms.push(row);
         }
+        let mut units: Vec<String> = velocities
+            .iter()
+            .map(|v| match scope.kinds.get(v) {
+                Some(NameKind::Velocity(i)) if !coordinate_units[*i].is_empty() => {
+                    format!("{}/s", coordinate_units[*i])
+                }
+                _ => String::new(),
+            })
+            .collect();
+        for (v, un) in c.units.clone().unwrap_or_default() {
+            let k = velocities.iter().position(|x| x == v.get_ref()).ok_or_else(|| {
+                ld.err(
+                    v.span().start,
+                    &format!("{key}.units.{}", v.get_ref()),
+                    format!("`{}` is not a velocity of this chart", v.get_ref()),
+                )
+            })?;
+            units[k] = un;
+        }
         chart_spans.push((ch.span().start, key.clone()));
         charts.push(Chart {
             name: cn.get_ref().clone(),
             velocities,
             forms,
+            units,
         });
     }
 
@@ -818,6 +1016,16 @@ pub fn load_str(file: &str, src: &str) -> Result<Model, ModelError> {
                 kr.name.span().start,
                 &key,
                 "kernel name must be a Rust identifier",
+            ));
+        }
+        if let Some(why) = reserved_reason(kr.name.get_ref()) {
+            return Err(ld.err(kr.name.span().start, &format!("{key}.name"), why));
+        }
+        if kr.name.get_ref() == "draw" || kr.name.get_ref() == "regularity" {
+            return Err(ld.err(
+                kr.name.span().start,
+                &format!("{key}.name"),
+                format!("kernel name `{}` is reserved: shoal generates it from [drawing] or [runtime]", kr.name.get_ref()),
             ));
         }
         if !kernel_names.insert(kr.name.get_ref().clone()) {
@@ -962,6 +1170,9 @@ pub fn load_str(file: &str, src: &str) -> Result<Model, ModelError> {
                     if !is_ident(n.get_ref()) {
                         return Err(ld.err(n.span().start, &ekey, "output name must be an identifier"));
                     }
+                    if let Some(why) = reserved_reason(n.get_ref()) {
+                        return Err(ld.err(n.span().start, &ekey, why));
+                    }
                     exprs.push((n.get_ref().clone(), ld.expr_in(&mut scope, e, &ekey)?));
                 }
                 if exprs.is_empty() {
@@ -970,11 +1181,36 @@ pub fn load_str(file: &str, src: &str) -> Result<Model, ModelError> {
                 KernelKind::Expressions { exprs }
             }
             "constraints" => KernelKind::Constraints,
+            "determinant" => KernelKind::Determinant { chart: chart_of(&ld)? },
+            "partials" => {
+                let c = chart_of(&ld)?;
+                let mut of = Vec::new();
+                for o in &kr.of {
+                    let i = coordinates.iter().position(|q| velocity_name(q) == *o.get_ref()).ok_or_else(|| {
+                        ld.err(o.span().start, &format!("{key}.of"), format!("`{}` is not a coordinate velocity (one of {})", o.get_ref(), coordinates.iter().map(|q| velocity_name(q)).collect::<Vec<_>>().join(", ")))
+                    })?;
+                    of.push(i);
+                }
+                if of.is_empty() {
+                    return Err(ld.err(at, &key, "`partials` needs `of`: the coordinate velocities to differentiate"));
+                }
+                let mut wrt = Vec::new();
+                for w in &kr.wrt {
+                    if let Some(i) = coordinates.iter().position(|q| q == w.get_ref()) {
+                        wrt.push(Wrt::Coordinate(i));
+                    } else if let Some(k) = charts[c].velocities.iter().position(|u| u == w.get_ref()) {
+                        wrt.push(Wrt::ChartVelocity(k));
+                    } else {
+                        return Err(ld.err(w.span().start, &format!("{key}.wrt"), format!("`{}` is neither a coordinate nor a velocity of chart `{}`", w.get_ref(), charts[c].name)));
+                    }
+                }
+                KernelKind::Partials { chart: c, of, wrt }
+            }
             other => {
                 return Err(ld.err(
                     kr.kind.span().start,
                     &format!("{key}.kind"),
-                    format!("unknown kernel kind `{other}` (momentum, momentum_equation, accelerations, control_affine, coupling, expressions, constraints)"),
+                    format!("unknown kernel kind `{other}` (momentum, momentum_equation, accelerations, control_affine, coupling, expressions, constraints, partials, determinant)"),
                 ))
             }
         };
@@ -1007,6 +1243,67 @@ pub fn load_str(file: &str, src: &str) -> Result<Model, ModelError> {
         return Err(ld.err(0, "kernels", "no kernels requested"));
     }
 
+    // --- drawing: a `draw` kernel of points, and the segments between them
+    let mut drawing = None;
+    if let Some(dr) = &raw.drawing {
+        let d = dr.get_ref();
+        let mut points = Vec::new();
+        let mut names = Vec::new();
+        for (pn, xy) in &d.points {
+            let key = format!("drawing.points.{}", pn.get_ref());
+            if !is_ident(pn.get_ref()) {
+                return Err(ld.err(pn.span().start, &key, "point name must be an identifier"));
+            }
+            if xy.get_ref().len() != 2 {
+                return Err(ld.err(xy.span().start, &key, format!("a point is [x, y]; this has {} entries", xy.get_ref().len())));
+            }
+            let x = ld.expr_in(&mut scope, &xy.get_ref()[0], &format!("{key}[0]"))?;
+            only_configuration(&ld, &x, &coordinates, &xy.get_ref()[0], &format!("{key}[0]"))?;
+            let y = ld.expr_in(&mut scope, &xy.get_ref()[1], &format!("{key}[1]"))?;
+            only_configuration(&ld, &y, &coordinates, &xy.get_ref()[1], &format!("{key}[1]"))?;
+            names.push(pn.get_ref().clone());
+            points.push((pn.get_ref().clone(), x, y));
+        }
+        if points.is_empty() {
+            return Err(ld.err(dr.span().start, "drawing.points", "no points to draw"));
+        }
+        let segs = |list: &[Spanned<Vec<Spanned<String>>>], what: &str| -> Result<Vec<(usize, usize)>, ModelError> {
+            let mut out = Vec::new();
+            for (j, sg) in list.iter().enumerate() {
+                let key = format!("drawing.{what}[{j}]");
+                if sg.get_ref().len() != 2 {
+                    return Err(ld.err(sg.span().start, &key, "a segment is [\"point\", \"point\"]"));
+                }
+                let mut ends = [0usize; 2];
+                for (e, nm) in sg.get_ref().iter().enumerate() {
+                    ends[e] = names.iter().position(|x| x == nm.get_ref()).ok_or_else(|| {
+                        ld.err(nm.span().start, &key, format!("`{}` is not a point of [drawing.points] ({})", nm.get_ref(), names.join(", ")))
+                    })?;
+                }
+                out.push((ends[0], ends[1]));
+            }
+            Ok(out)
+        };
+        let links = segs(&d.links, "links")?;
+        let wheels = segs(&d.wheels, "wheels")?;
+        kernels.push(KernelSpec {
+            name: "draw".into(),
+            doc: "Points to draw (from the model's [drawing] section), relative to the platform.".into(),
+            kind: KernelKind::Points { points },
+            set: Vec::new(),
+            outputs: Vec::new(),
+            keep: Vec::new(),
+            line: ld.loc(dr.span().start).0,
+        });
+        drawing = Some((kernels.len() - 1, links, wheels));
+    }
+
+    // --- runtime
+    let runtime = match &raw.runtime {
+        None => None,
+        Some(rt) => Some(load_runtime(&ld, rt, &coordinates, &inputs, &charts, &mut kernels, drawing, &forces, &parameters)?),
+    };
+
     let model = Model {
         name: name_str,
         doc: raw.doc.unwrap_or_default(),
@@ -1021,6 +1318,8 @@ pub fn load_str(file: &str, src: &str) -> Result<Model, ModelError> {
         constraints,
         charts,
         kernels,
+        param_order,
+        runtime,
     };
     // Charts must span the constraint distribution: [A; C] must be invertible.
     for (ci, (off, key)) in chart_spans.iter().enumerate() {
@@ -1109,4 +1408,409 @@ fn check_quadratic(
         }
     }
     Ok(())
+}
+
+/// Validate the `[runtime]` section against the kernels it names; adds the `regularity`
+/// kernel (the determinant of the runtime chart).
+#[allow(clippy::too_many_arguments)]
+fn load_runtime(
+    ld: &Loader,
+    rt: &Spanned<RawRuntime>,
+    coordinates: &[String],
+    inputs: &[Input],
+    charts: &[Chart],
+    kernels: &mut Vec<KernelSpec>,
+    drawing: Option<(usize, Vec<(usize, usize)>, Vec<(usize, usize)>)>,
+    forces: &[Atom],
+    parameters: &[Param],
+) -> Result<Runtime, ModelError> {
+    let r = rt.get_ref();
+    let at = rt.span().start;
+    let chart = charts
+        .iter()
+        .position(|c| &c.name == r.chart.get_ref())
+        .ok_or_else(|| {
+            ld.err(
+                r.chart.span().start,
+                "runtime.chart",
+                format!("no chart named `{}`", r.chart.get_ref()),
+            )
+        })?;
+    let coord = |s: &Spanned<String>, key: &str| -> Result<usize, ModelError> {
+        coordinates
+            .iter()
+            .position(|q| q == s.get_ref())
+            .ok_or_else(|| {
+                ld.err(
+                    s.span().start,
+                    key,
+                    format!(
+                        "`{}` is not a coordinate ({})",
+                        s.get_ref(),
+                        coordinates.join(", ")
+                    ),
+                )
+            })
+    };
+    let chart_vel = |s: &Spanned<String>, key: &str| -> Result<usize, ModelError> {
+        charts[chart]
+            .velocities
+            .iter()
+            .position(|u| u == s.get_ref())
+            .ok_or_else(|| {
+                ld.err(
+                    s.span().start,
+                    key,
+                    format!(
+                        "`{}` is not a velocity of chart `{}` ({})",
+                        s.get_ref(),
+                        charts[chart].name,
+                        charts[chart].velocities.join(", ")
+                    ),
+                )
+            })
+    };
+    let kernel = |s: &Spanned<String>, key: &str| -> Result<usize, ModelError> {
+        kernels
+            .iter()
+            .position(|k| &k.name == s.get_ref())
+            .ok_or_else(|| {
+                ld.err(
+                    s.span().start,
+                    key,
+                    format!("no kernel named `{}`", s.get_ref()),
+                )
+            })
+    };
+    let wrong = |s: &Spanned<String>, key: &str, want: &str| {
+        ld.err(
+            s.span().start,
+            key,
+            format!("kernel `{}` must be {want}", s.get_ref()),
+        )
+    };
+    let pos = r.position.get_ref();
+    if pos.len() != 2 {
+        return Err(ld.err(
+            r.position.span().start,
+            "runtime.position",
+            "`position` names two coordinates, [x, y]",
+        ));
+    }
+    let position = [
+        coord(&pos[0], "runtime.position")?,
+        coord(&pos[1], "runtime.position")?,
+    ];
+    let heading = match &r.heading {
+        None => None,
+        Some(h) => Some(coord(h, "runtime.heading")?),
+    };
+    let platform = match &r.platform_velocity {
+        None => None,
+        Some(pv) => {
+            let v = pv.get_ref();
+            if v.len() != 2 {
+                return Err(ld.err(
+                    pv.span().start,
+                    "runtime.platform_velocity",
+                    "`platform_velocity` names two inputs, [X velocity, Y velocity]",
+                ));
+            }
+            let mut vel = [0usize; 2];
+            let mut acc = [0usize; 2];
+            for a in 0..2 {
+                vel[a] = inputs
+                    .iter()
+                    .position(|i| &i.name == v[a].get_ref())
+                    .ok_or_else(|| {
+                        ld.err(
+                            v[a].span().start,
+                            "runtime.platform_velocity",
+                            format!("`{}` is not a declared input", v[a].get_ref()),
+                        )
+                    })?;
+                acc[a] = inputs[vel[a]].derivative.ok_or_else(|| {
+                    ld.err(
+                        v[a].span().start,
+                        "runtime.platform_velocity",
+                        format!(
+                            "input `{}` declares no `derivative` (the platform acceleration)",
+                            v[a].get_ref()
+                        ),
+                    )
+                })?;
+            }
+            Some((vel, acc))
+        }
+    };
+    if r.modes.is_empty() {
+        return Err(ld.err(
+            at,
+            "runtime.modes",
+            "at least one mode is needed (the kernels that integrate the model)",
+        ));
+    }
+    let mut modes = Vec::new();
+    for (mi, m) in r.modes.iter().enumerate() {
+        let mr = m.get_ref();
+        let key = format!("runtime.modes[{mi}]");
+        let mut prescribed = Vec::new();
+        for p in &mr.prescribed {
+            let i = coord(p, &format!("{key}.prescribed"))?;
+            let k = charts[chart]
+                .velocities
+                .iter()
+                .position(|u| *u == velocity_name(&coordinates[i]))
+                .ok_or_else(|| {
+                    ld.err(
+                        p.span().start,
+                        &format!("{key}.prescribed"),
+                        format!(
+                            "`{}` can be prescribed only if `{}` is a velocity of chart `{}`",
+                            p.get_ref(),
+                            velocity_name(&coordinates[i]),
+                            charts[chart].name
+                        ),
+                    )
+                })?;
+            prescribed.push((i, k));
+        }
+        let mut want_pres: Vec<usize> = prescribed.iter().map(|p| p.1).collect();
+        want_pres.sort();
+        let ak = kernel(&mr.accelerations, &format!("{key}.accelerations"))?;
+        match &kernels[ak].kind {
+            KernelKind::Accelerations {
+                chart: c,
+                prescribed: kp,
+                ..
+            } if *c == chart && {
+                let mut kp = kp.clone();
+                kp.sort();
+                kp == want_pres
+            } => {}
+            _ => {
+                return Err(wrong(
+                    &mr.accelerations,
+                    &format!("{key}.accelerations"),
+                    &format!(
+                        "an `accelerations` kernel of chart `{}` with prescribed = [{}]",
+                        charts[chart].name,
+                        want_pres
+                            .iter()
+                            .map(|&k| format!("\"{}\"", charts[chart].velocities[k]))
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ),
+                ))
+            }
+        }
+        if !kernels[ak].keep.is_empty() {
+            return Err(wrong(
+                &mr.accelerations,
+                &format!("{key}.accelerations"),
+                "a kernel with all its outputs (no `keep`)",
+            ));
+        }
+        let coupling = match &mr.coupling {
+            None => None,
+            Some(cn) => {
+                let ck = kernel(cn, &format!("{key}.coupling"))?;
+                let ok = match (&kernels[ck].kind, platform) {
+                    (
+                        KernelKind::Coupling {
+                            chart: c,
+                            prescribed: kp,
+                            momentum_of,
+                            affine_in,
+                            ..
+                        },
+                        Some((vel, acc)),
+                    ) => {
+                        let mut kp = kp.clone();
+                        kp.sort();
+                        *c == chart
+                            && kp == want_pres
+                            && momentum_of[..] == vel[..]
+                            && affine_in[..] == acc[..]
+                            && kernels[ck].keep.is_empty()
+                    }
+                    _ => false,
+                };
+                if !ok {
+                    return Err(wrong(
+                        cn,
+                        &format!("{key}.coupling"),
+                        "a `coupling` kernel of the runtime chart, with the mode's `prescribed`, momentum_of = runtime.platform_velocity, affine_in = their derivatives, and no `keep` (and [runtime] needs `platform_velocity`)",
+                    ));
+                }
+                Some(ck)
+            }
+        };
+        modes.push(Mode {
+            prescribed,
+            accelerations: ak,
+            coupling,
+        });
+    }
+    let energy = match &r.energy {
+        None => None,
+        Some(e) => {
+            let k = kernel(e, "runtime.energy")?;
+            match &kernels[k].kind {
+                KernelKind::Expressions { exprs }
+                    if exprs.iter().any(|(n, _)| n == "kinetic")
+                        && exprs.iter().all(|(n, _)| n == "kinetic" || n == "potential") => {}
+                _ => {
+                    return Err(wrong(
+                        e,
+                        "runtime.energy",
+                        "an `expressions` kernel with outputs `kinetic` and, optionally, `potential`",
+                    ))
+                }
+            }
+            Some(k)
+        }
+    };
+    let residuals = match &r.residuals {
+        None => None,
+        Some(e) => {
+            let k = kernel(e, "runtime.residuals")?;
+            if !matches!(kernels[k].kind, KernelKind::Constraints) || !kernels[k].keep.is_empty() {
+                return Err(wrong(
+                    e,
+                    "runtime.residuals",
+                    "a `constraints` kernel without `keep`",
+                ));
+            }
+            Some(k)
+        }
+    };
+    let control = match &r.control {
+        None => None,
+        Some(c) => {
+            let cr = c.get_ref();
+            let h = heading.ok_or_else(|| {
+                ld.err(
+                    c.span().start,
+                    "runtime.control",
+                    "heading control needs `runtime.heading`",
+                )
+            })?;
+            let (_, acc) = platform.ok_or_else(|| {
+                ld.err(
+                    c.span().start,
+                    "runtime.control",
+                    "heading control needs `runtime.platform_velocity` (the platform is the input)",
+                )
+            })?;
+            let joint = coord(&cr.joint, "runtime.control.joint")?;
+            let jv = charts[chart]
+                .velocities
+                .iter()
+                .position(|u| *u == velocity_name(&coordinates[joint]))
+                .ok_or_else(|| {
+                    ld.err(
+                        cr.joint.span().start,
+                        "runtime.control.joint",
+                        format!(
+                            "`{}` must be a velocity of chart `{}`",
+                            velocity_name(&coordinates[joint]),
+                            charts[chart].name
+                        ),
+                    )
+                })?;
+            let speed = chart_vel(&cr.speed, "runtime.control.speed")?;
+            let hk = kernel(&cr.heading, "runtime.control.heading")?;
+            match &kernels[hk].kind {
+                KernelKind::ControlAffine {
+                    chart: c,
+                    target,
+                    affine_in,
+                    ..
+                } if *c == chart && *target == h && affine_in[..] == acc[..] => {}
+                _ => {
+                    return Err(wrong(
+                        &cr.heading,
+                        "runtime.control.heading",
+                        "a `control_affine` kernel of the runtime chart, target = runtime.heading, affine_in = the platform acceleration",
+                    ))
+                }
+            }
+            let tk = kernel(&cr.turn, "runtime.control.turn")?;
+            match &kernels[tk].kind {
+                KernelKind::Partials { chart: c, of, wrt }
+                    if *c == chart
+                        && of[..] == [h]
+                        && wrt[..]
+                            == [
+                                Wrt::Coordinate(joint),
+                                Wrt::ChartVelocity(jv),
+                                Wrt::ChartVelocity(speed),
+                            ]
+                        && kernels[tk].keep.is_empty() => {}
+                _ => {
+                    return Err(wrong(
+                        &cr.turn,
+                        "runtime.control.turn",
+                        &format!(
+                            "a `partials` kernel of the runtime chart with of = [\"{}\"] and wrt = [\"{}\", \"{}\", \"{}\"]",
+                            velocity_name(&coordinates[h]),
+                            coordinates[joint],
+                            charts[chart].velocities[jv],
+                            charts[chart].velocities[speed]
+                        ),
+                    ))
+                }
+            }
+            Some(Control {
+                heading: hk,
+                turn: tk,
+                joint,
+                joint_velocity: jv,
+                speed,
+            })
+        }
+    };
+    kernels.push(KernelSpec {
+        name: "regularity".into(),
+        doc: format!(
+            "Determinant of [constraints; forms of chart `{}`]: the runtime chart is regular where it is not zero.",
+            charts[chart].name
+        ),
+        kind: KernelKind::Determinant { chart },
+        set: Vec::new(),
+        outputs: Vec::new(),
+        keep: Vec::new(),
+        line: ld.loc(at).0,
+    });
+    let regularity = kernels.len() - 1;
+    let dissipation = parameters
+        .iter()
+        .enumerate()
+        .filter(|(_, p)| {
+            forces
+                .iter()
+                .any(|f| !f.derivative(sym(&p.name)).is_zero())
+        })
+        .map(|(i, _)| i)
+        .collect();
+    let (draw, links, wheels) = match drawing {
+        Some((k, l, w)) => (Some(k), l, w),
+        None => (None, Vec::new(), Vec::new()),
+    };
+    Ok(Runtime {
+        chart,
+        position,
+        heading,
+        platform,
+        modes,
+        energy,
+        residuals,
+        regularity,
+        draw,
+        links,
+        wheels,
+        control,
+        dissipation,
+    })
 }

@@ -1,4 +1,4 @@
-//! Shared test helpers: the paper's closed forms (as corrected in shared/PHYSICS.md), random
+//! Shared test helpers: the paper's closed forms (as corrected in docs/physics.md), random
 //! parameter sets, and a deterministic RNG.
 #![allow(dead_code)]
 

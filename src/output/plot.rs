@@ -6,7 +6,7 @@ use std::path::Path;
 use plotters::prelude::*;
 
 use crate::sim::RunResult;
-use crate::system::{Joint, Platform, System, PLATFORM_DOF, ROBOT_DOF};
+use crate::system::{Platform, System};
 
 type Res = Result<(), String>;
 
@@ -59,28 +59,19 @@ fn square_bounds(pts: impl Iterator<Item = (f64, f64)>) -> ((f64, f64), (f64, f6
     )
 }
 
-/// Robot outline at one state: (tail link, head link, tail wheel, head wheel) segments.
-fn robot_segments(sys: &System, i: usize, y: &[f64]) -> Vec<[(f64, f64); 2]> {
-    let r = &sys.robots[i];
-    let o = PLATFORM_DOF + ROBOT_DOF * i;
-    let (x, yy, th, al) = (y[o], y[o + 1], y[o + 2], y[o + 3]);
-    let (lt, lh) = (r.tail.length, r.head.length);
-    let et = (th.cos(), th.sin());
-    let eh = ((th + al).cos(), (th + al).sin());
-    let tail_end = (x - lt / 2.0 * et.0, yy - lt / 2.0 * et.1);
-    let joint = (x + lt / 2.0 * et.0, yy + lt / 2.0 * et.1);
-    let head_end = (joint.0 + lh * eh.0, joint.1 + lh * eh.1);
-    let hw = (joint.0 + lh / 2.0 * eh.0, joint.1 + lh / 2.0 * eh.1);
-    let w = 0.15 * lt.min(lh);
-    vec![
-        [tail_end, joint],
-        [joint, head_end],
-        [(x - w * et.0, yy - w * et.1), (x + w * et.0, yy + w * et.1)],
-        [
-            (hw.0 - w * eh.0, hw.1 - w * eh.1),
-            (hw.0 + w * eh.0, hw.1 + w * eh.1),
-        ],
-    ]
+/// Robot outline at one state: the model's links, then its wheels, as segments between the
+/// points of its generated `draw` kernel.
+fn robot_segments(sys: &System, i: usize, t: f64, y: &[f64]) -> Vec<[(f64, f64); 2]> {
+    let d = sys.descriptor(i);
+    let pts = sys.points(t, y, i);
+    if pts.is_empty() {
+        return Vec::new();
+    }
+    d.links
+        .iter()
+        .chain(d.wheels.iter())
+        .map(|&(a, b)| [pts[a], pts[b]])
+        .collect()
 }
 
 /// Paths of all robots relative to the platform, with snapshots, the platform's path (free
@@ -95,10 +86,8 @@ pub fn paths(dir: &Path, name: &str, sys: &System, res: &RunResult, targets: &[[
     let all = res.samples.iter().flat_map(|s| {
         let mut v: Vec<(f64, f64)> = (0..n)
             .map(|i| {
-                (
-                    s.y[PLATFORM_DOF + ROBOT_DOF * i],
-                    s.y[PLATFORM_DOF + ROBOT_DOF * i + 1],
-                )
+                let p = sys.position(&s.y, i);
+                (p[0], p[1])
             })
             .collect();
         if moving {
@@ -124,18 +113,26 @@ pub fn paths(dir: &Path, name: &str, sys: &System, res: &RunResult, targets: &[[
         .map_err(e)?;
     for i in 0..n {
         let c = COLORS[i % COLORS.len()];
-        let o = PLATFORM_DOF + ROBOT_DOF * i;
+        let d = sys.descriptor(i);
+        let pname = format!(
+            "({}, {})",
+            d.coordinates[d.position[0]].name,
+            d.coordinates[d.position[1]].name
+        );
         ch.draw_series(LineSeries::new(
-            res.samples.iter().map(|s| (s.y[o], s.y[o + 1])),
+            res.samples.iter().map(|s| {
+                let p = sys.position(&s.y, i);
+                (p[0], p[1])
+            }),
             c.stroke_width(2),
         ))
         .map_err(e)?
-        .label(format!("robot {i} (tail wheel)"))
+        .label(format!("robot {i} {pname}"))
         .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
         let k = res.samples.len();
         for j in [0, k / 3, 2 * k / 3, k - 1] {
             let s = &res.samples[j.min(k - 1)];
-            for seg in robot_segments(sys, i, &s.y) {
+            for seg in robot_segments(sys, i, s.t, &s.y) {
                 ch.draw_series(std::iter::once(PathElement::new(
                     seg.to_vec(),
                     BLACK.stroke_width(2),
@@ -225,6 +222,10 @@ fn series(file: &Path, title: &str, ylabel: &str, t: &[f64], curves: &[(&str, Ve
     svg_to_png(file)
 }
 
+fn refs(v: &[(String, Vec<f64>)]) -> Vec<(&str, Vec<f64>)> {
+    v.iter().map(|(n, c)| (n.as_str(), c.clone())).collect()
+}
+
 /// Every figure that applies to this run.
 pub fn figures(dir: &Path, name: &str, sys: &System, res: &RunResult, targets: &[[f64; 2]]) -> Res {
     paths(dir, name, sys, res, targets)?;
@@ -247,10 +248,28 @@ pub fn figures(dir: &Path, name: &str, sys: &System, res: &RunResult, targets: &
             &[("X [m]", col(0)), ("Y [m]", col(1)), ("speed [m/s]", speed)],
         )?;
     }
-    let o = PLATFORM_DOF;
-    if res.samples.first().is_some_and(|s| s.command.is_some()) {
+    let o = sys.offset(0);
+    let d = sys.descriptor(0);
+    let nq = d.coordinates.len();
+    // the shape: coordinates other than the reference point and the heading
+    let shape: Vec<usize> = (0..nq)
+        .filter(|&c| !d.position.contains(&c) && d.heading != Some(c))
+        .collect();
+    let shape_curves = || -> Vec<(String, Vec<f64>)> {
+        shape
+            .iter()
+            .map(|&c| {
+                let q = &d.coordinates[c];
+                (format!("{} [{}]", q.name, q.unit), col(o + c))
+            })
+            .collect()
+    };
+    if let (true, Some(h)) = (
+        res.samples.first().is_some_and(|s| s.command.is_some()),
+        d.heading,
+    ) {
         let tau = std::f64::consts::TAU;
-        let th_raw = col(o + 2);
+        let th_raw = col(o + h);
         let des_raw: Vec<f64> = res
             .samples
             .iter()
@@ -269,50 +288,78 @@ pub fn figures(dir: &Path, name: &str, sys: &System, res: &RunResult, targets: &
         } else {
             format!("{name}: heading")
         };
+        let hn = d.coordinates[h].name;
+        let hdes = format!("{hn}_des");
         series(
             &dir.join("heading.svg"),
             &title,
             "angle [rad]",
             &t,
-            &[("theta", wrap(&th_raw)), ("theta_des", wrap(&des_raw))],
+            &[(hn, wrap(&th_raw)), (hdes.as_str(), wrap(&des_raw))],
         )?;
-        series(
-            &dir.join("joint.svg"),
-            &format!("{name}: joint angle"),
-            "alpha [rad]",
-            &t,
-            &[("alpha", col(o + 3))],
-        )?;
-    }
-    if let Joint::Spring {
-        stiffness, alpha0, ..
-    } = sys.robots[0].joint
-    {
-        let r = &sys.robots[0];
-        let v_inf = alpha0.abs() * (stiffness / (r.head.mass + r.tail.mass)).sqrt();
-        if sys.platform == Platform::Fixed {
+        if !shape.is_empty() {
             series(
-                &dir.join("spring.svg"),
-                &format!("{name}: joint decay and forward speed"),
-                "[rad], [m/s]",
+                &dir.join("joint.svg"),
+                &format!("{name}: joint angle"),
+                "shape",
                 &t,
-                &[
-                    ("alpha [rad]", col(o + 3)),
-                    ("v [m/s]", col(o + 5)),
-                    ("v_inf [m/s]", vec![v_inf; t.len()]),
-                ],
-            )?;
-            let spring: Vec<f64> = col(o + 3).iter().map(|a| 0.5 * stiffness * a * a).collect();
-            let total: Vec<f64> = res.samples.iter().map(|s| sys.energy(s.t, &s.y)).collect();
-            let kin: Vec<f64> = total.iter().zip(&spring).map(|(a, b)| a - b).collect();
-            series(
-                &dir.join("energy.svg"),
-                &format!("{name}: energy split"),
-                "energy [J]",
-                &t,
-                &[("kinetic", kin), ("spring", spring), ("total", total)],
+                &refs(&shape_curves()),
             )?;
         }
+    }
+    // A passive robot on a fixed platform: its joints decay as their energy becomes motion.
+    if sys.platform == Platform::Fixed && sys.robots[0].prescribed.is_empty() && d.energy {
+        let mut curves = shape_curves();
+        if let Some(c) = d.control {
+            let sp = &d.velocities[c.speed];
+            curves.push((format!("{} [{}]", sp.name, sp.unit), col(o + nq + c.speed)));
+            // the speed that holds all the initial energy at the final shape:
+            // v_inf = sqrt(E0 / T(v = 1)), T(v = 1) the kinetic energy at unit speed
+            if let (Some(first), Some(last)) = (res.samples.first(), res.samples.last()) {
+                let e0 = sys.energy(first.t, &first.y).unwrap_or(0.0);
+                let mut y1 = last.y.clone();
+                for k in 0..d.velocities.len() {
+                    y1[o + nq + k] = if k == c.speed { 1.0 } else { 0.0 };
+                }
+                if let Some((t1, _)) = sys.robot_energy(last.t, &y1, 0) {
+                    if t1 > 0.0 && e0 >= 0.0 && sys.robots.len() == 1 {
+                        curves.push((
+                            format!("{}_inf = sqrt(E0 / T({} = 1)) [{}]", sp.name, sp.name, sp.unit),
+                            vec![(e0 / t1).sqrt(); t.len()],
+                        ));
+                    }
+                }
+            }
+        }
+        series(
+            &dir.join("spring.svg"),
+            &format!("{name}: joint decay and forward speed"),
+            "[rad], [m/s]",
+            &t,
+            &refs(&curves),
+        )?;
+        let mut kin = Vec::new();
+        let mut pot = Vec::new();
+        let mut total = Vec::new();
+        for s in &res.samples {
+            let (mut k, mut p) = (0.0, 0.0);
+            for i in 0..sys.robots.len() {
+                if let Some((a, b)) = sys.robot_energy(s.t, &s.y, i) {
+                    k += a;
+                    p += b;
+                }
+            }
+            kin.push(k);
+            pot.push(p);
+            total.push(k + p);
+        }
+        series(
+            &dir.join("energy.svg"),
+            &format!("{name}: energy split"),
+            "energy [J]",
+            &t,
+            &[("kinetic", kin), ("potential", pot), ("total", total)],
+        )?;
     }
     Ok(())
 }
@@ -321,10 +368,13 @@ pub fn figures(dir: &Path, name: &str, sys: &System, res: &RunResult, targets: &
 pub fn overlay(file: &Path, title: &str, runs: &[(String, &RunResult)]) -> Res {
     let root = SVGBackend::new(file, (800, 800)).into_drawing_area();
     root.fill(&WHITE).map_err(e)?;
-    let o = PLATFORM_DOF;
+    let pos = |r: &RunResult, y: &[f64]| {
+        let [a, b] = r.positions[0];
+        (y[a], y[b])
+    };
     let ((x0, x1), (y0, y1)) = square_bounds(
         runs.iter()
-            .flat_map(|(_, r)| r.samples.iter().map(move |s| (s.y[o], s.y[o + 1]))),
+            .flat_map(|(_, r)| r.samples.iter().map(move |s| pos(r, &s.y))),
     );
     let mut ch = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 20))
@@ -341,7 +391,7 @@ pub fn overlay(file: &Path, title: &str, runs: &[(String, &RunResult)]) -> Res {
     for (k, (label, r)) in runs.iter().enumerate() {
         let c = COLORS[k % COLORS.len()];
         ch.draw_series(LineSeries::new(
-            r.samples.iter().map(|s| (s.y[o], s.y[o + 1])),
+            r.samples.iter().map(|s| pos(r, &s.y)),
             c.stroke_width(2),
         ))
         .map_err(e)?

@@ -5,12 +5,13 @@
 use std::fmt::Write as _;
 
 use crate::sim::RunResult;
-use crate::system::{System, PLATFORM_DOF, ROBOT_DOF};
+use crate::system::System;
 
-/// The HTML page for one run.
+/// The HTML page for one run. Each frame holds `t, X, Y`, then per robot its reference point and
+/// the points of its model's `draw` kernel (relative to the platform); the page draws the
+/// model's links and wheels between them.
 pub fn animation_html(name: &str, sys: &System, res: &RunResult) -> String {
     let n = sys.robots.len();
-    // frames: t, X, Y, then per robot x, y, theta, alpha (relative to the platform)
     let mut frames = String::from("[");
     for (k, s) in res.samples.iter().enumerate() {
         if k > 0 {
@@ -18,23 +19,33 @@ pub fn animation_html(name: &str, sys: &System, res: &RunResult) -> String {
         }
         let _ = write!(frames, "[{:.4},{:.5},{:.5}", s.t, s.y[0], s.y[1]);
         for i in 0..n {
-            let o = PLATFORM_DOF + ROBOT_DOF * i;
-            let _ = write!(
-                frames,
-                ",{:.5},{:.5},{:.5},{:.5}",
-                s.y[o],
-                s.y[o + 1],
-                s.y[o + 2],
-                s.y[o + 3]
-            );
+            let p = sys.position(&s.y, i);
+            let _ = write!(frames, ",{:.5},{:.5}", p[0], p[1]);
+            for (x, y) in sys.points(s.t, &s.y, i) {
+                let _ = write!(frames, ",{x:.5},{y:.5}");
+            }
         }
         frames.push(']');
     }
     frames.push(']');
-    let links: Vec<String> = sys
-        .robots
-        .iter()
-        .map(|r| format!("[{},{}]", r.tail.length, r.head.length))
+    let mut off = 3;
+    let robots: Vec<String> = (0..n)
+        .map(|i| {
+            let d = sys.descriptor(i);
+            let segs = |v: &[(usize, usize)]| {
+                v.iter()
+                    .map(|(a, b)| format!("[{a},{b}]"))
+                    .collect::<Vec<_>>()
+                    .join(",")
+            };
+            let r = format!(
+                "{{off:{off},links:[{}],wheels:[{}]}}",
+                segs(d.links),
+                segs(d.wheels)
+            );
+            off += 2 + 2 * d.points.len();
+            r
+        })
         .collect();
     let title = name.replace(['<', '>', '&', '"'], "_");
     format!(
@@ -48,17 +59,17 @@ pub fn animation_html(name: &str, sys: &System, res: &RunResult) -> String {
 speed <select id="speed"><option value="0.25">0.25x</option><option value="1" selected>1x</option><option value="4">4x</option><option value="16">16x</option></select>
 <input id="slider" type="range" min="0" max="1000" value="0" style="width:500px">
 <span id="time">t = 0.00 s</span></div>
-<p>Inertial frame. Grey rectangle: the platform; coloured: robots (tail link, head link, wheels) and their trails.</p>
+<p>Inertial frame. Grey rectangle: the platform; coloured: robots (links, and wheels in black, as their model files draw them) and their trails.</p>
 <script>
 const F = {frames};
-const L = [{links}];
-const N = L.length, T0 = F[0][0], T1 = F[F.length - 1][0];
+const R = [{robots}];
+const N = R.length, T0 = F[0][0], T1 = F[F.length - 1][0];
 const cv = document.getElementById('c'), g = cv.getContext('2d');
 const col = ['#1f77b4', '#d62728', '#2ca02c', '#9467bd', '#ff7f0e', '#17becf'];
 let xmin = 1e300, xmax = -1e300, ymin = 1e300, ymax = -1e300, rxmin = 1e300, rxmax = -1e300, rymin = 1e300, rymax = -1e300;
 for (const f of F) {{
   for (let i = 0; i < N; i++) {{
-    const x = f[3 + 4 * i], y = f[4 + 4 * i];
+    const x = f[R[i].off], y = f[R[i].off + 1];
     rxmin = Math.min(rxmin, x); rxmax = Math.max(rxmax, x); rymin = Math.min(rymin, y); rymax = Math.max(rymax, y);
     xmin = Math.min(xmin, f[1] + x); xmax = Math.max(xmax, f[1] + x); ymin = Math.min(ymin, f[2] + y); ymax = Math.max(ymax, f[2] + y);
   }}
@@ -81,17 +92,13 @@ function draw(t) {{
   g.fillRect(px(X + rxmin - pad), py(Y + rymax + pad), (rxmax - rxmin + 2 * pad) * sc, (rymax - rymin + 2 * pad) * sc);
   g.strokeRect(px(X + rxmin - pad), py(Y + rymax + pad), (rxmax - rxmin + 2 * pad) * sc, (rymax - rymin + 2 * pad) * sc);
   for (let i = 0; i < N; i++) {{
+    const o = R[i].off;
     g.strokeStyle = col[i % col.length]; g.globalAlpha = 0.5; g.lineWidth = 1; g.beginPath();
-    for (let j = 0; j <= k; j++) {{ const q = F[j]; const x = q[1] + q[3 + 4 * i], y = q[2] + q[4 + 4 * i]; if (j == 0) g.moveTo(px(x), py(y)); else g.lineTo(px(x), py(y)); }}
+    for (let j = 0; j <= k; j++) {{ const q = F[j]; const x = q[1] + q[o], y = q[2] + q[o + 1]; if (j == 0) g.moveTo(px(x), py(y)); else g.lineTo(px(x), py(y)); }}
     g.stroke(); g.globalAlpha = 1;
-    const x = X + f[3 + 4 * i], y = Y + f[4 + 4 * i], th = f[5 + 4 * i], al = f[6 + 4 * i];
-    const lt = L[i][0], lh = L[i][1], et = [Math.cos(th), Math.sin(th)], eh = [Math.cos(th + al), Math.sin(th + al)];
-    const j0 = [x + lt / 2 * et[0], y + lt / 2 * et[1]], t0 = [x - lt / 2 * et[0], y - lt / 2 * et[1]];
-    const h1 = [j0[0] + lh * eh[0], j0[1] + lh * eh[1]], hw = [j0[0] + lh / 2 * eh[0], j0[1] + lh / 2 * eh[1]];
-    seg(t0, j0, col[i % col.length], 3); seg(j0, h1, col[i % col.length], 3);
-    const w = 0.2 * Math.min(lt, lh);
-    seg([x - w * et[0], y - w * et[1]], [x + w * et[0], y + w * et[1]], '#000', 6);
-    seg([hw[0] - w * eh[0], hw[1] - w * eh[1]], [hw[0] + w * eh[0], hw[1] + w * eh[1]], '#000', 6);
+    const pt = a => [X + f[o + 2 + 2 * a], Y + f[o + 3 + 2 * a]];
+    for (const [a, b] of R[i].links) seg(pt(a), pt(b), col[i % col.length], 3);
+    for (const [a, b] of R[i].wheels) seg(pt(a), pt(b), '#000', 6);
   }}
   document.getElementById('time').textContent = 't = ' + f[0].toFixed(2) + ' s';
 }}
@@ -113,11 +120,11 @@ function tick(now) {{
 window.shoal = {{
   time: () => t, t0: T0, t1: T1, playing: () => playing,
   toCanvas: (x, y) => [px(x), py(y)],
-  tailWheel: i => {{ const f = F[frameAt(t)]; return [f[1] + f[3 + 4 * i], f[2] + f[4 + 4 * i]]; }},
+  tailWheel: i => {{ const f = F[frameAt(t)]; return [f[1] + f[R[i].off], f[2] + f[R[i].off + 1]]; }},
 }};
 draw(t); requestAnimationFrame(tick);
 </script></body></html>
 "#,
-        links = links.join(",")
+        robots = robots.join(",")
     )
 }

@@ -13,9 +13,50 @@
 //!   through the forward speed (a turn reverses through the sign of `v`).
 //! * [`Law::Pursuit`]: for reaching waypoints: joint angle and forward speed as the two tasks,
 //!   the heading by pure pursuit.
+//!
+//! Every physical quantity comes from the robot model's generated kernels: the heading's
+//! control-affine form (`heading_affine`), the reconstruction of the heading rate and its
+//! partial derivatives (`turn`), and the coupling kernel that makes the chart accelerations
+//! affine in the platform acceleration. The roles (heading, joint, forward speed) are named in
+//! the model file's `[runtime]` section.
 
-use crate::generated::two_link as tl;
+use crate::model::{ControlInfo, Turn};
 use crate::system::{RobotState, System};
+
+/// A robot's pose as the controller sees it: reference point and heading.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Pose {
+    pub x: f64,
+    pub y: f64,
+    pub theta: f64,
+}
+
+fn pose(sys: &System, s: &RobotState) -> Pose {
+    let d = sys.descriptor(0);
+    let q = s.q();
+    Pose {
+        x: q[d.position[0]],
+        y: q[d.position[1]],
+        theta: d.heading.map(|h| q[h]).unwrap_or(0.0),
+    }
+}
+
+fn roles(sys: &System) -> ControlInfo {
+    sys.descriptor(0)
+        .control
+        .expect("scenario setup checked that the model has [runtime.control]")
+}
+
+/// The heading rate of robot 0 with the joint at `alpha`, joint rate 0 and forward speed `v`
+/// (from the generated `turn` kernel): `thetadot = v kappa(alpha)` in steady rolling.
+fn turn_at(sys: &System, s: &RobotState, alpha: f64, v: f64) -> Turn {
+    let c = roles(sys);
+    let st = s.with_q(c.joint, alpha).with_u(c.joint_velocity, 0.0).with_u(c.speed, v);
+    let r = &sys.robots[0];
+    r.model
+        .turn(&r.params, st.q(), st.u())
+        .expect("scenario setup checked that the model has a turn kernel")
+}
 
 /// When the waypoint supervisor moves on to the next target.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -72,12 +113,13 @@ pub enum Law {
     },
     /// The heading through the forward speed: the joint is held at `alpha_hold` (on one side
     /// of 0, where the platform keeps its hold on it), and the heading is steered by `v`
-    /// through the reconstruction `thetadot = (2 v sin(alpha) - lambda_h alphadot) /
-    /// (lambda_h + lambda_t cos(alpha))`. Differentiating once, `thetaddot` is affine in
+    /// through the reconstruction `thetadot(alpha, alphadot, v)` (the model's generated `turn`
+    /// kernel gives it with its partial derivatives). Differentiating once, `thetaddot` is affine in
     /// `vdot` and `alphaddot`, both affine in the platform acceleration (generated coupling
     /// kernel): the 2x2 system for (alphaddot, vdot) gives the platform acceleration that makes
     /// `thetaddot = thetaddot_cmd` and `alphaddot = alphaddot_cmd` exactly, as long as
-    /// `sin(alpha) != 0`. A turn reverses through the sign of `v`, so `alpha` never crosses 0.
+    /// `d thetadot / d v != 0` (for the paper's robot, `sin(alpha) != 0`). A turn reverses
+    /// through the sign of `v`, so `alpha` never crosses 0.
     HeadingBySpeed {
         /// Joint angle to hold [rad], away from 0.
         alpha_hold: f64,
@@ -90,7 +132,7 @@ pub enum Law {
     /// tasks that the platform can always reach while `alpha` stays away from 0: the joint
     /// angle `alpha -> alpha_des` and the forward speed `v -> v_ref`. The heading follows
     /// kinematically, `thetadot = v kappa(alpha)` in steady rolling, with
-    /// `kappa(alpha) = 2 sin(alpha) / (lambda_h + lambda_t cos(alpha))`. `alpha_des` gives the
+    /// `kappa(alpha) = thetadot / v` at `alphadot = 0` (generated `turn` kernel). `alpha_des` gives the
     /// pure-pursuit curvature `2 sin(e) / d` to the current target (`e` bearing error, `d`
     /// distance), limited to one side of 0, `[alpha_min, alpha_max]` (the sign of `alpha_min`
     /// picks the side), so that the joint never straightens; a target on the other side is
@@ -157,8 +199,8 @@ impl HeadingController {
         }
     }
 
-    /// `(theta_des, thetadot_des, thetaddot_des)` at time `t` for the robot in state `s`.
-    pub fn desired(&self, t: f64, s: &RobotState) -> (f64, f64, f64) {
+    /// `(theta_des, thetadot_des, thetaddot_des)` at time `t` for the robot at pose `s`.
+    pub fn desired(&self, t: f64, s: &Pose) -> (f64, f64, f64) {
         match &self.target {
             Target::Ramp { rate, offset } => (offset + rate * t, *rate, 0.0),
             Target::Sinusoid {
@@ -194,41 +236,37 @@ impl HeadingController {
     /// The platform acceleration for robot 0 of `sys` at state `y`.
     pub fn command(&self, t: f64, sys: &System, y: &[f64]) -> Command {
         let s = sys.robot_state(t, y, 0);
+        let ps = pose(sys, &s);
         let vel = sys.platform_velocity(y);
-        let p = sys.params(0);
-        let h = tl::heading(
-            p,
-            &tl::HeadingIn {
-                x: s.x,
-                y: s.y,
-                theta: s.theta,
-                alpha: s.alpha,
-                alphadot: s.alphadot,
-                v: s.v,
-            },
-        );
-        let thetadot = sys.robot_qdot(t, y, 0)[2];
-        let (th_d, thd_d, thdd_d) = self.desired(t, &s);
+        let rob = &sys.robots[0];
+        let c = roles(sys);
+        let h = sys.descriptor(0).heading.expect("setup checked runtime.heading");
+        let [phi, c_x, c_y] = rob
+            .model
+            .heading_affine(&rob.params, s.q(), s.u())
+            .expect("setup checked the heading kernel");
+        let thetadot = sys.robot_qdot(t, y, 0)[h];
+        let (alpha, alphadot, speed) = (s.q()[c.joint], s.u()[c.joint_velocity], s.u()[c.speed]);
+        let (th_d, thd_d, thdd_d) = self.desired(t, &ps);
         if let Law::HeadingBySpeed {
             alpha_hold,
             k_alpha,
             d_alpha,
         } = self.law
         {
-            let cp = sys.coupling(t, &s, 0, vel);
-            let (sa, ca) = s.alpha.sin_cos();
-            let den = p.lambda_h + p.lambda_t * ca;
-            // thetadot = (2 v sin a - lh ad) / den and its partial derivatives
-            let num = 2.0 * s.v * sa - p.lambda_h * s.alphadot;
-            let d_v = 2.0 * sa / den;
-            let d_ad = -p.lambda_h / den;
-            let d_a = (2.0 * s.v * ca * den + p.lambda_t * sa * num) / (den * den);
-            let cmd = thdd_d - self.d1 * (thetadot - thd_d) - self.d2 * (s.theta - th_d);
-            let aldd_cmd = -d_alpha * s.alphadot - k_alpha * (s.alpha - alpha_hold);
-            let vd_cmd = (cmd - d_a * s.alphadot - d_ad * aldd_cmd) / d_v;
+            let cp = sys.coupling(&s, 0, vel);
+            // thetadot(alpha, alphadot, v) and its partial derivatives (generated turn kernel)
+            let tr = rob
+                .model
+                .turn(&rob.params, s.q(), s.u())
+                .expect("setup checked the turn kernel");
+            let cmd = thdd_d - self.d1 * (thetadot - thd_d) - self.d2 * (ps.theta - th_d);
+            let aldd_cmd = -d_alpha * alphadot - k_alpha * (alpha - alpha_hold);
+            let vd_cmd = (cmd - tr.d_joint * alphadot - tr.d_joint_rate * aldd_cmd) / tr.d_speed;
+            let (j, v) = (c.joint_velocity, c.speed);
             let accel = solve_tasks(
-                [[cp.alphaddot[1], cp.alphaddot[2]], [cp.vdot[1], cp.vdot[2]]],
-                [aldd_cmd - cp.alphaddot[0], vd_cmd - cp.vdot[0]],
+                [cp.udot_da[j], cp.udot_da[v]],
+                [aldd_cmd - cp.udot0[j], vd_cmd - cp.udot0[v]],
                 self.epsilon,
             );
             return Command {
@@ -246,14 +284,15 @@ impl HeadingController {
             k_v,
         } = self.law
         {
-            let alpha_des = self.pursuit_alpha(p, &s, alpha_min, alpha_max, thd_d);
-            let cp = sys.coupling(t, &s, 0, vel);
+            let alpha_des = self.pursuit_alpha(sys, &s, alpha_min, alpha_max, thd_d);
+            let cp = sys.coupling(&s, 0, vel);
+            let (j, v) = (c.joint_velocity, c.speed);
             // [alphaddot; vdot] = r0 + J a, solved for the two task accelerations.
             let accel = solve_tasks(
-                [[cp.alphaddot[1], cp.alphaddot[2]], [cp.vdot[1], cp.vdot[2]]],
+                [cp.udot_da[j], cp.udot_da[v]],
                 [
-                    -d_alpha * s.alphadot - k_alpha * (s.alpha - alpha_des) - cp.alphaddot[0],
-                    k_v * (v_ref - s.v) - cp.vdot[0],
+                    -d_alpha * alphadot - k_alpha * (alpha - alpha_des) - cp.udot0[j],
+                    k_v * (v_ref - speed) - cp.udot0[v],
                 ],
                 self.epsilon,
             );
@@ -263,9 +302,9 @@ impl HeadingController {
                 thetadot_des: thd_d,
             };
         }
-        let cmd = thdd_d - self.d1 * (thetadot - thd_d) - self.d2 * (s.theta - th_d);
-        let u = cmd - h.Phi_theta;
-        let c2 = h.c_x * h.c_x + h.c_y * h.c_y;
+        let cmd = thdd_d - self.d1 * (thetadot - thd_d) - self.d2 * (ps.theta - th_d);
+        let u = cmd - phi;
+        let c2 = c_x * c_x + c_y * c_y;
         // The paper regularizes by adding epsilon, which biases the achieved thetaddot; the
         // task-priority law uses epsilon only as a floor, so the primary task is exact while
         // |c|^2 > epsilon (which its joint task keeps true).
@@ -275,7 +314,7 @@ impl HeadingController {
                 c2.max(self.epsilon)
             }
         };
-        let mut a = [u * h.c_x / den, u * h.c_y / den];
+        let mut a = [u * c_x / den, u * c_y / den];
         if let Law::TaskPriority {
             v_ref,
             alpha_max,
@@ -289,16 +328,16 @@ impl HeadingController {
             let gait_rate = -gait_amplitude * gait_frequency * (gait_frequency * t).sin();
             let gait_acc =
                 -gait_amplitude * gait_frequency * gait_frequency * (gait_frequency * t).cos();
-            let alpha_ref = alpha_reference(p, v_ref, thd_d, alpha_max) + gait;
+            let alpha_ref = alpha_reference(sys, &s, v_ref, thd_d, alpha_max) + gait;
             // alphaddot = g0 + g . a (generated coupling kernel, same dynamics as `heading`)
-            let cp = sys.coupling(t, &s, 0, vel);
-            let g = [cp.alphaddot[1], cp.alphaddot[2]];
-            let g0 = cp.alphaddot[0];
+            let cp = sys.coupling(&s, 0, vel);
+            let g = cp.udot_da[c.joint_velocity];
+            let g0 = cp.udot0[c.joint_velocity];
             let cn = c2.sqrt().max(1e-12);
-            let n = [-h.c_y / cn, h.c_x / cn];
+            let n = [-c_y / cn, c_x / cn];
             let gn = g[0] * n[0] + g[1] * n[1];
             let want =
-                gait_acc - d_alpha * (s.alphadot - gait_rate) - k_alpha * (s.alpha - alpha_ref);
+                gait_acc - d_alpha * (alphadot - gait_rate) - k_alpha * (alpha - alpha_ref);
             let resid = want - (g0 + g[0] * a[0] + g[1] * a[1]);
             let sgain = gn * resid / (gn * gn + self.epsilon);
             a[0] += sgain * n[0];
@@ -315,7 +354,7 @@ impl HeadingController {
     /// than waypoints it turns at the desired rate `thetadot_des` at the design speed.
     fn pursuit_alpha(
         &self,
-        p: &tl::Params,
+        sys: &System,
         s: &RobotState,
         alpha_min: f64,
         alpha_max: f64,
@@ -323,21 +362,24 @@ impl HeadingController {
     ) -> f64 {
         let side = if alpha_min < 0.0 { -1.0 } else { 1.0 };
         let (amin, amax) = (alpha_min.abs(), alpha_max.abs().max(alpha_min.abs()));
-        let kappa = |a: f64| 2.0 * a.sin() / (p.lambda_h + p.lambda_t * a.cos());
+        // curvature of steady rolling, thetadot / v at joint rate 0 (generated turn kernel)
+        let kappa = |a: f64| turn_at(sys, s, a, 1.0).rate;
         let (kmin, kmax) = (kappa(amin), kappa(amax));
+        let ps = pose(sys, s);
+        let speed = s.u()[roles(sys).speed];
         let want = match &self.target {
             Target::Waypoints { points, .. } => {
                 let q = points[self.waypoint.min(points.len() - 1)];
-                let (dx, dy) = (q[0] - s.x, q[1] - s.y);
+                let (dx, dy) = (q[0] - ps.x, q[1] - ps.y);
                 let d = dx.hypot(dy).max(1e-9);
-                let e = side * wrap(dy.atan2(dx) - s.theta);
+                let e = side * wrap(dy.atan2(dx) - ps.theta);
                 if e < 0.0 {
                     kmax
                 } else {
                     (2.0 * e.sin() / d).clamp(kmin, kmax)
                 }
             }
-            _ => (side * thetadot_des / s.v.abs().max(1e-3)).clamp(kmin, kmax),
+            _ => (side * thetadot_des / speed.abs().max(1e-3)).clamp(kmin, kmax),
         };
         // kappa is increasing on [0, amax]: invert by bisection (straight-line, 40 halvings).
         let (mut lo, mut hi) = (amin, amax);
@@ -367,7 +409,7 @@ impl HeadingController {
         if self.waypoint >= points.len() {
             return false;
         }
-        let s = sys.robot_state(t, y, 0);
+        let s = pose(sys, &sys.robot_state(t, y, 0));
         let p = points[self.waypoint];
         let done = match advance {
             Advance::Heading => {
@@ -412,20 +454,28 @@ fn solve_tasks(j: [[f64; 2]; 2], r: [f64; 2], eps: f64) -> [f64; 2] {
     ]
 }
 
-/// The joint angle that turns the robot at `omega` [rad/s] in steady rolling at forward speed
-/// `v` [m/s]: from the reconstruction `thetadot = (2 v sin(alpha) - lambda_h alphadot) /
-/// (lambda_h + lambda_t cos(alpha))` with `alphadot = 0`, i.e.
-/// `2 v sin(alpha) - lambda_t omega cos(alpha) = lambda_h omega`. Its sign is that of
-/// `omega v`; its magnitude is at most `alpha_max`.
-pub fn alpha_reference(p: &tl::Params, v: f64, omega: f64, alpha_max: f64) -> f64 {
+/// The joint angle that turns robot 0 at `omega` [rad/s] in steady rolling at forward speed
+/// `v` [m/s]: the root of `|v| kappa(alpha) = |omega|` on `[0, alpha_max]`, with
+/// `kappa(alpha) = thetadot / v` at joint rate 0 from the generated `turn` kernel. Its sign is that of
+/// `omega v`; where no angle up to `alpha_max` turns that fast, it is `alpha_max`. Assumes
+/// `kappa` increases on `[0, alpha_max]`, as it does for a joint on one side of 0.
+pub fn alpha_reference(sys: &System, s: &RobotState, v: f64, omega: f64, alpha_max: f64) -> f64 {
     let sign = if omega * v >= 0.0 { 1.0 } else { -1.0 };
     let (v, om) = (v.abs(), omega.abs());
-    let r = (4.0 * v * v + (p.lambda_t * om).powi(2)).sqrt();
-    let mag = if r <= 1e-12 || p.lambda_h * om >= r {
+    let f = |a: f64| v * turn_at(sys, s, a, 1.0).rate;
+    let mag = if f(alpha_max) <= om {
         alpha_max
     } else {
-        let phi = (p.lambda_t * om).atan2(2.0 * v);
-        phi + (p.lambda_h * om / r).asin()
+        let (mut lo, mut hi) = (0.0f64, alpha_max);
+        for _ in 0..64 {
+            let mid = 0.5 * (lo + hi);
+            if f(mid) < om {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        0.5 * (lo + hi)
     };
     sign * mag.min(alpha_max)
 }

@@ -5,12 +5,12 @@ use std::path::Path;
 
 use serde_json::{json, Map, Value};
 
-use crate::sim::{state_names, RunResult};
+use crate::sim::RunResult;
 
-/// CSV header names for a run with `n_robots` robots.
-pub fn columns(n_robots: usize, controlled: bool) -> Vec<String> {
+/// CSV header names of a run.
+pub fn columns(res: &RunResult, controlled: bool) -> Vec<String> {
     let mut c = vec!["t".to_string()];
-    c.extend(state_names(n_robots));
+    c.extend(res.names.iter().cloned());
     if controlled {
         c.extend(["u_x", "u_y", "theta_des"].iter().map(|s| s.to_string()));
     }
@@ -34,9 +34,9 @@ pub fn rows(res: &RunResult) -> Vec<Vec<f64>> {
 
 /// `trajectory.csv` text. Numbers use Rust's shortest round-trip formatting, so the same run
 /// gives the same bytes.
-pub fn trajectory_csv(res: &RunResult, n_robots: usize) -> String {
+pub fn trajectory_csv(res: &RunResult) -> String {
     let controlled = res.samples.first().is_some_and(|s| s.command.is_some());
-    let mut out = columns(n_robots, controlled).join(",");
+    let mut out = columns(res, controlled).join(",");
     out.push('\n');
     for r in rows(res) {
         let line: Vec<String> = r.iter().map(|v| format!("{v}")).collect();
@@ -50,9 +50,9 @@ fn opt(v: Option<f64>) -> Value {
 }
 
 /// `summary.json` value.
-pub fn summary(name: &str, res: &RunResult, n_robots: usize) -> Value {
+pub fn summary(name: &str, res: &RunResult) -> Value {
     let controlled = res.samples.first().is_some_and(|s| s.command.is_some());
-    let cols = columns(n_robots, controlled);
+    let cols = columns(res, controlled);
     let mut fin = Map::new();
     if let Some(last) = rows(res).last() {
         for (c, v) in cols.iter().zip(last) {
@@ -85,10 +85,19 @@ pub fn summary(name: &str, res: &RunResult, n_robots: usize) -> Value {
     })
 }
 
+/// `summary.json` with the setup's notes (under `notes`, when there are any).
+pub fn summary_with_notes(name: &str, res: &RunResult, notes: &[String]) -> Value {
+    let mut s = summary(name, res);
+    if !notes.is_empty() {
+        s["notes"] = json!(notes);
+    }
+    s
+}
+
 /// Write both files into `dir`.
-pub fn write(dir: &Path, name: &str, res: &RunResult, n_robots: usize) -> std::io::Result<()> {
+pub fn write(dir: &Path, name: &str, res: &RunResult, notes: &[String]) -> std::io::Result<()> {
     std::fs::create_dir_all(dir)?;
-    std::fs::write(dir.join("trajectory.csv"), trajectory_csv(res, n_robots))?;
-    let s = serde_json::to_string_pretty(&summary(name, res, n_robots)).expect("json");
+    std::fs::write(dir.join("trajectory.csv"), trajectory_csv(res))?;
+    let s = serde_json::to_string_pretty(&summary_with_notes(name, res, notes)).expect("json");
     std::fs::write(dir.join("summary.json"), s + "\n")
 }

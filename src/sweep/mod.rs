@@ -13,7 +13,6 @@ use serde::Deserialize;
 
 use crate::scenario::Scenario;
 use crate::sim::{self, RunResult};
-use crate::system::{PLATFORM_DOF, ROBOT_DOF};
 
 /// A `[sweep]` section in a scenario file: the defaults of `shoal sweep`.
 #[derive(Debug, Clone, Deserialize, PartialEq)]
@@ -167,8 +166,8 @@ impl Metric {
         };
         match *self {
             Metric::Displacement(i) if i < n_robots => {
-                let o = PLATFORM_DOF + ROBOT_DOF * i;
-                Ok((last[o] - first[o]).hypot(last[o + 1] - first[o + 1]))
+                let [a, b] = res.positions[i];
+                Ok((last[a] - first[a]).hypot(last[b] - first[b]))
             }
             Metric::Displacement(i) => Err(format!(
                 "metric r{i}_displacement: the scenario has {n_robots} robot(s)"

@@ -1,18 +1,28 @@
 //! Scenario files (TOML, unknown keys rejected) and their conversion to a runnable setup.
 
 use serde::Deserialize;
+use std::collections::BTreeMap;
 use std::path::Path;
+use toml::Spanned;
 
 use crate::control::{Advance, HeadingController, Law, Target};
 use crate::integrator::Tolerances;
 use crate::sim::RunOptions;
-use crate::system::{Joint, Link, Platform, Robot, System};
+use crate::system::{Gait, Platform, Robot, System};
+
+pub mod shorthand;
+pub use shorthand::{Joint, Link};
+
+/// The model a scenario uses when it names none.
+pub const DEFAULT_MODEL: &str = "two_link";
 
 /// A scenario file.
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct Scenario {
     pub name: String,
+    /// The model of every robot that does not name its own (default `two_link`).
+    pub model: Option<Spanned<String>>,
     /// Simulated time [s].
     pub duration: f64,
     /// Time between rows of `trajectory.csv` [s].
@@ -29,6 +39,9 @@ pub struct Scenario {
     pub description: String,
     /// Defaults for `shoal sweep` (ignored by `shoal run`).
     pub sweep: Option<crate::sweep::SweepSpec>,
+    /// The file's text, for locating errors (not a key).
+    #[serde(skip)]
+    pub source: String,
 }
 
 fn default_rtol() -> f64 {
@@ -54,15 +67,39 @@ pub struct LinkSpec {
     pub inertia: f64,
 }
 
+/// One `[[robots]]` entry: in the model's own names (`params`, `initial`, `prescribed`), or
+/// with two_link's shorthand (`position`, `heading`, `head`, `tail`, `joint`).
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct RobotSpec {
-    pub position: [f64; 2],
+    /// This robot's model (default: the scenario's `model`).
+    pub model: Option<Spanned<String>>,
+    /// The model's `[parameters]`; missing ones take their typical values.
     #[serde(default)]
-    pub heading: f64,
-    pub head: LinkSpec,
-    pub tail: LinkSpec,
-    pub joint: JointSpec,
+    pub params: BTreeMap<Spanned<String>, f64>,
+    /// Initial coordinates and runtime-chart velocities (default 0).
+    #[serde(default)]
+    pub initial: BTreeMap<Spanned<String>, f64>,
+    /// Coordinates that follow `amplitude cos(frequency t + phase)`.
+    #[serde(default)]
+    pub prescribed: BTreeMap<Spanned<String>, GaitSpec>,
+    /// two_link shorthand: tail wheel `(x, y)` on the platform [m].
+    pub position: Option<[f64; 2]>,
+    /// two_link shorthand: `theta` [rad].
+    pub heading: Option<f64>,
+    pub head: Option<LinkSpec>,
+    pub tail: Option<LinkSpec>,
+    pub joint: Option<JointSpec>,
+}
+
+/// A prescribed gait.
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct GaitSpec {
+    pub amplitude: f64,
+    pub frequency: f64,
+    #[serde(default)]
+    pub phase: f64,
 }
 
 #[derive(Debug, Clone, Deserialize, PartialEq)]
@@ -211,6 +248,14 @@ pub enum ScenarioError {
     },
     #[error("{path}: {message}")]
     Invalid { path: String, message: String },
+    #[error("{path}:{line}:{column}: in `{key}`: {message}")]
+    InvalidAt {
+        path: String,
+        line: usize,
+        column: usize,
+        key: String,
+        message: String,
+    },
 }
 
 /// A scenario turned into things that run.
@@ -219,6 +264,19 @@ pub struct Setup {
     pub system: System,
     pub controller: Option<HeadingController>,
     pub options: RunOptions,
+    /// What the setup assumed (parameters left at their typical values); `summary.json`
+    /// lists them under `notes`.
+    pub notes: Vec<String>,
+}
+
+/// Line and column of a byte offset.
+fn line_col(src: &str, off: usize) -> (usize, usize) {
+    let off = off.min(src.len());
+    let before = &src[..off];
+    (
+        before.matches('\n').count() + 1,
+        off - before.rfind('\n').map(|i| i + 1).unwrap_or(0) + 1,
+    )
 }
 
 impl Scenario {
@@ -232,7 +290,7 @@ impl Scenario {
     }
 
     pub fn parse(path: &str, src: &str) -> Result<Scenario, ScenarioError> {
-        toml::from_str(src).map_err(|e| {
+        let mut sc: Scenario = toml::from_str(src).map_err(|e| {
             let off = e.span().map(|s| s.start).unwrap_or(0).min(src.len());
             let before = &src[..off];
             ScenarioError::Parse {
@@ -241,7 +299,101 @@ impl Scenario {
                 column: off - before.rfind('\n').map(|i| i + 1).unwrap_or(0) + 1,
                 message: e.message().to_string(),
             }
-        })
+        })?;
+        sc.source = src.to_string();
+        Ok(sc)
+    }
+
+    /// An error located at a span of this scenario's text.
+    fn at(&self, path: &str, span: std::ops::Range<usize>, key: &str, message: String) -> ScenarioError {
+        let (line, column) = line_col(&self.source, span.start);
+        ScenarioError::InvalidAt {
+            path: path.to_string(),
+            line,
+            column,
+            key: key.to_string(),
+            message,
+        }
+    }
+
+    /// The `[[robots]]` entry `i` as a runtime robot.
+    fn robot(&self, path: &str, i: usize, notes: &mut Vec<String>) -> Result<Robot, ScenarioError> {
+        let r = &self.robots[i];
+        let bad = |m: String| ScenarioError::Invalid {
+            path: path.to_string(),
+            message: m,
+        };
+        let (mname, mspan) = match (&r.model, &self.model) {
+            (Some(m), _) | (None, Some(m)) => (m.get_ref().clone(), Some(m.span())),
+            (None, None) => (DEFAULT_MODEL.to_string(), None),
+        };
+        let model = crate::model::find(&mname).ok_or_else(|| {
+            let have: Vec<&str> = crate::model::all().iter().map(|m| m.descriptor().name).collect();
+            let msg = format!(
+                "unknown model `{mname}` (models with a [runtime] section: {})",
+                have.join(", ")
+            );
+            match mspan {
+                Some(sp) => self.at(path, sp, "model", msg),
+                None => bad(msg),
+            }
+        })?;
+        let d = model.descriptor();
+        let mut robot = Robot::new(model).map_err(|e| bad(format!("robots[{i}]: {e}")))?;
+        let mut given: Vec<String> = Vec::new();
+        let key = |k: &str| format!("robots[{i}].{k}");
+        // two_link shorthand first; the model's own names override it
+        shorthand::apply(r, &mut robot, &mut given).map_err(|m| bad(format!("robots[{i}]: {m}")))?;
+        for (n, v) in &r.params {
+            let k = key(&format!("params.{}", n.get_ref()));
+            if !v.is_finite() {
+                return Err(self.at(path, n.span(), &k, format!("must be a finite number, got {v}")));
+            }
+            robot
+                .set_param(n.get_ref(), *v)
+                .map_err(|e| self.at(path, n.span(), &k, e.to_string()))?;
+            given.push(n.get_ref().clone());
+        }
+        for (n, g) in &r.prescribed {
+            let k = key(&format!("prescribed.{}", n.get_ref()));
+            if ![g.amplitude, g.frequency, g.phase].iter().all(|v| v.is_finite()) {
+                return Err(self.at(path, n.span(), &k, "amplitude, frequency and phase must be finite".into()));
+            }
+            robot
+                .prescribe(
+                    n.get_ref(),
+                    Gait {
+                        amplitude: g.amplitude,
+                        frequency: g.frequency,
+                        phase: g.phase,
+                    },
+                )
+                .map_err(|e| self.at(path, n.span(), &k, e.to_string()))?;
+        }
+        for (n, v) in &r.initial {
+            let k = key(&format!("initial.{}", n.get_ref()));
+            if !v.is_finite() {
+                return Err(self.at(path, n.span(), &k, format!("must be a finite number, got {v}")));
+            }
+            if robot.prescribed.iter().any(|p| {
+                d.coordinates[p.coordinate].name == n.get_ref()
+                    || d.velocities[p.velocity].name == n.get_ref()
+            }) {
+                return Err(self.at(path, n.span(), &k, format!("`{}` is prescribed; its initial value comes from the gait", n.get_ref())));
+            }
+            robot
+                .set_initial(n.get_ref(), *v)
+                .map_err(|e| self.at(path, n.span(), &k, e.to_string()))?;
+        }
+        for p in d.params {
+            if !given.iter().any(|g| g == p.name) {
+                notes.push(format!(
+                    "robots[{i}]: parameter `{}` ({}) not given; typical value {} used",
+                    p.name, p.doc, p.typical
+                ));
+            }
+        }
+        Ok(robot)
     }
 
     /// Validate and build the system, controller and run options.
@@ -277,53 +429,9 @@ impl Scenario {
             PlatformSpec::Driven => Platform::Driven,
         };
         let mut robots = Vec::new();
-        for (i, r) in self.robots.iter().enumerate() {
-            for (n, l) in [("head", r.head), ("tail", r.tail)] {
-                if !(l.mass > 0.0 && l.length > 0.0 && l.inertia > 0.0) {
-                    return Err(bad(format!(
-                        "robots[{i}].{n}: mass, length and inertia must be positive"
-                    )));
-                }
-            }
-            if r.head.length <= r.tail.length {
-                return Err(bad(format!(
-                    "robots[{i}]: the head must be the longer link (lambda_h > lambda_t), or the regular chart is singular at alpha = pi"
-                )));
-            }
-            let joint = match r.joint {
-                JointSpec::Prescribed {
-                    amplitude,
-                    frequency,
-                    phase,
-                } => Joint::Prescribed {
-                    amplitude,
-                    frequency,
-                    phase,
-                },
-                JointSpec::Spring {
-                    stiffness,
-                    damping,
-                    alpha0,
-                    alphadot0,
-                } => Joint::Spring {
-                    stiffness,
-                    damping,
-                    alpha0,
-                    alphadot0,
-                },
-            };
-            let link = |l: LinkSpec| Link {
-                mass: l.mass,
-                length: l.length,
-                inertia: l.inertia,
-            };
-            robots.push(Robot {
-                position: r.position,
-                heading: r.heading,
-                head: link(r.head),
-                tail: link(r.tail),
-                joint,
-            });
+        let mut notes = Vec::new();
+        for i in 0..self.robots.len() {
+            robots.push(self.robot(path, i, &mut notes)?);
         }
         let mut transient = 0.0;
         let controller = match &self.controller {
@@ -338,14 +446,19 @@ impl Scenario {
                 if platform != Platform::Driven {
                     return Err(bad("a [controller] needs platform.kind = \"driven\"".into()));
                 }
-                if self.robots.len() != 1
-                    || !matches!(self.robots[0].joint, JointSpec::Spring { .. })
-                {
+                if robots.len() != 1 || !robots[0].prescribed.is_empty() {
                     return Err(bad(
-                        "the heading controller drives exactly one robot with a spring joint"
+                        "the heading controller drives exactly one robot whose joints are all free (a spring joint, nothing prescribed)"
                             .into(),
                     ));
                 }
+                let d = robots[0].descriptor();
+                let Some(ci) = d.control else {
+                    return Err(bad(format!(
+                        "model `{}` has no [runtime.control] section (heading, turn, joint and speed): it cannot be steered by the heading controller",
+                        d.name
+                    )));
+                };
                 let law = match c.law.as_str() {
                     "paper" => Law::Paper,
                     "task_priority" => Law::TaskPriority {
@@ -365,10 +478,7 @@ impl Scenario {
                         k_v: c.k_v,
                     },
                     "heading_by_speed" => {
-                        let a0 = match self.robots[0].joint {
-                            JointSpec::Spring { alpha0, .. } => alpha0,
-                            JointSpec::Prescribed { .. } => 0.0,
-                        };
+                        let a0 = robots[0].initial[ci.joint];
                         let hold = c.alpha_hold.unwrap_or(a0);
                         if !(hold.abs() >= 1e-2 && hold.abs() < 3.0) {
                             return Err(bad(format!(
@@ -434,8 +544,10 @@ impl Scenario {
         if platform == Platform::Driven && controller.is_none() {
             return Err(bad("platform.kind = \"driven\" needs a [controller]".into()));
         }
+        let system = System::try_new(platform, robots).map_err(|e| bad(e.to_string()))?;
         Ok(Setup {
-            system: System::new(platform, robots),
+            notes,
+            system,
             controller,
             options: RunOptions {
                 duration: self.duration,

@@ -2,8 +2,8 @@
 //! a fixed output grid by dense output, and collects diagnostics.
 
 use crate::control::{Command, HeadingController};
-use crate::integrator::{Dopri5, IntegrationError, Stats, Tolerances};
-use crate::system::{Joint, Platform, System, PLATFORM_DOF, ROBOT_DOF};
+use crate::dynamics::integrator::{Dopri5, IntegrationError, Stats, Tolerances};
+use crate::dynamics::system::{Platform, System};
 
 /// Run settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -49,6 +49,10 @@ pub struct Diagnostics {
 /// A finished run.
 #[derive(Debug, Clone)]
 pub struct RunResult {
+    /// Names of the state entries (`platform_x`, ..., `r{i}_<coordinate>`, `r{i}_<velocity>`).
+    pub names: Vec<String>,
+    /// State-vector indices of each robot's reference point (its model's `position`).
+    pub positions: Vec<[usize; 2]>,
     pub samples: Vec<Sample>,
     pub stats: Stats,
     pub diagnostics: Diagnostics,
@@ -66,7 +70,19 @@ pub enum SimError {
     },
     #[error("invalid setup: {0}")]
     Setup(String),
+    #[error("the chart of robot {robot} (model `{model}`) is singular at t = {t}: det = {det:e} (it was {det0:e} at t = 0); the model's runtime chart cannot represent this configuration\nstate: {}", fmt_state(state))]
+    Singular {
+        t: f64,
+        robot: usize,
+        model: &'static str,
+        det: f64,
+        det0: f64,
+        state: Vec<(String, f64)>,
+    },
 }
+
+/// A chart whose determinant falls below this fraction of its value at t = 0 is singular.
+pub const SINGULAR_RATIO: f64 = 1e-8;
 
 fn fmt_state(s: &[(String, f64)]) -> String {
     s.iter()
@@ -76,17 +92,8 @@ fn fmt_state(s: &[(String, f64)]) -> String {
 }
 
 /// Names of the state entries, as in `trajectory.csv`.
-pub fn state_names(n_robots: usize) -> Vec<String> {
-    let mut v: Vec<String> = ["platform_x", "platform_y", "platform_vx", "platform_vy"]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
-    for i in 0..n_robots {
-        for f in ["x", "y", "theta", "alpha", "alphadot", "v"] {
-            v.push(format!("r{i}_{f}"));
-        }
-    }
-    v
+pub fn state_names(sys: &System) -> Vec<String> {
+    sys.state_names()
 }
 
 /// Run a simulation. `progress` is called with the simulated time after each accepted step.
@@ -110,8 +117,35 @@ pub fn run(
         ));
     }
     let start = std::time::Instant::now();
-    let names = state_names(sys.robots.len());
-    let y0 = sys.initial_state();
+    let names = sys.state_names();
+    let mut y0 = sys.initial_state();
+    sys.apply_prescribed(0.0, &mut y0);
+    let det0: Vec<f64> = (0..sys.robots.len())
+        .map(|i| {
+            let s = sys.robot_state(0.0, &y0, i);
+            let r = &sys.robots[i];
+            r.model.regularity(&r.params, s.q())
+        })
+        .collect();
+    let singular = |t: f64, y: &[f64]| -> Result<(), SimError> {
+        for (i, r) in sys.robots.iter().enumerate() {
+            let s = sys.robot_state(t, y, i);
+            let det = r.model.regularity(&r.params, s.q());
+            let scale = det0[i].abs();
+            if !(det.abs() > SINGULAR_RATIO * scale) || scale == 0.0 {
+                return Err(SimError::Singular {
+                    t,
+                    robot: i,
+                    model: r.descriptor().name,
+                    det,
+                    det0: det0[i],
+                    state: names.iter().cloned().zip(y.iter().copied()).collect(),
+                });
+            }
+        }
+        Ok(())
+    };
+    singular(0.0, &y0)?;
     let mut integ = Dopri5::new(0.0, y0.clone(), opts.tol);
     let mut samples = Vec::new();
     // the output grid k * output_interval, plus the final time if it is off the grid
@@ -128,14 +162,11 @@ pub fn run(
     let mut next_out = 0usize;
     let mut buf = vec![0.0; sys.dim()];
 
-    let passive = sys
-        .robots
-        .iter()
-        .all(|r| matches!(r.joint, Joint::Spring { damping, .. } if damping == 0.0))
-        && sys.platform != Platform::Driven;
+    let passive =
+        sys.robots.iter().all(|r| r.conservative()) && sys.platform != Platform::Driven;
     let free = matches!(sys.platform, Platform::Free { .. });
     let p0 = sys.momentum(0.0, &y0);
-    let e0 = sys.energy(0.0, &y0);
+    let e0 = sys.energy(0.0, &y0).unwrap_or(0.0);
     let mut diag = Diagnostics {
         max_momentum_error: free.then_some(0.0),
         max_energy_drift_rel: passive.then_some(0.0),
@@ -169,13 +200,7 @@ pub fn run(
                 integ.dense(t_out, &mut buf);
             }
             let mut y = buf.clone();
-            for (i, r) in sys.robots.iter().enumerate() {
-                if let Some((a, ad, _)) = r.joint.prescribed(t_out) {
-                    let o = PLATFORM_DOF + ROBOT_DOF * i;
-                    y[o + 3] = a;
-                    y[o + 4] = ad;
-                }
-            }
+            sys.apply_prescribed(t_out, &mut y);
             let command = controller.as_ref().map(|c| c.command(t_out, sys, &y));
             // diagnostics at the sample
             if free {
@@ -184,7 +209,7 @@ pub fn run(
                 diag.max_momentum_error = Some(diag.max_momentum_error.unwrap_or(0.0).max(e));
             }
             if passive {
-                let e = (sys.energy(t_out, &y) - e0).abs() / e0.abs().max(1e-300);
+                let e = (sys.energy(t_out, &y).unwrap_or(e0) - e0).abs() / e0.abs().max(1e-300);
                 diag.max_energy_drift_rel = Some(diag.max_energy_drift_rel.unwrap_or(0.0).max(e));
             }
             diag.max_constraint_residual = diag
@@ -195,7 +220,9 @@ pub fn run(
                 .max((y[2] * y[2] + y[3] * y[3]).sqrt());
             if let Some(c) = &command {
                 if t_out >= opts.transient {
-                    herr.push(y[PLATFORM_DOF + 2] - c.theta_des);
+                    if let Some(h) = sys.descriptor(0).heading {
+                        herr.push(y[sys.offset(0) + h] - c.theta_des);
+                    }
                 }
             }
             for (i, v) in y.iter().enumerate() {
@@ -225,6 +252,7 @@ pub fn run(
             Ok(())
         };
         integ.step(&mut rhs, t_end).map_err(to_err)?;
+        singular(integ.t, &integ.y)?;
         progress(integ.t);
         if let Some(c) = controller.as_mut() {
             if c.after_step(integ.t, sys, &integ.y) {
@@ -242,7 +270,15 @@ pub fn run(
             diag.waypoints_reached = Some(c.reached.clone());
         }
     }
+    let positions = (0..sys.robots.len())
+        .map(|i| {
+            let d = sys.descriptor(i);
+            [sys.offset(i) + d.position[0], sys.offset(i) + d.position[1]]
+        })
+        .collect();
     Ok(RunResult {
+        names,
+        positions,
         samples,
         stats: integ.stats,
         diagnostics: diag,

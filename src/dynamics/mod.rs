@@ -1,0 +1,4 @@
+//! The system (platform and robots), its right-hand side, the integrator and the driver.
+pub mod driver;
+pub mod integrator;
+pub mod system;

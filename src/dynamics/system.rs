@@ -1,0 +1,593 @@
+//! The physical system: a translating platform and N robots on it, each of any generated model.
+//!
+//! State layout (SI units): `[X, Y, Xdot, Ydot]` for the platform in the inertial frame, then
+//! per robot its model's coordinates followed by its runtime chart's velocities (for
+//! `two_link`: `[x, y, theta, alpha, alphadot, v]`), relative to the platform. The right-hand
+//! side calls only generated kernels (through [`Model`]) and a 2x2 solve; a free platform costs
+//! O(N) per evaluation. Prescribed coordinates hold their exact gait values.
+
+use crate::model::{Coupling, Descriptor, Model, MAX_Q, MAX_U};
+
+/// Platform state entries.
+pub const PLATFORM_DOF: usize = 4;
+
+/// A prescribed gait `amplitude cos(frequency t + phase)` [rad or m, rad/s, rad].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Gait {
+    pub amplitude: f64,
+    pub frequency: f64,
+    pub phase: f64,
+}
+
+impl Gait {
+    /// `(value, rate, acceleration)` at time `t`.
+    pub fn at(&self, t: f64) -> (f64, f64, f64) {
+        let s = self.frequency * t + self.phase;
+        (
+            self.amplitude * s.cos(),
+            -self.amplitude * self.frequency * s.sin(),
+            -self.amplitude * self.frequency * self.frequency * s.cos(),
+        )
+    }
+}
+
+/// A prescribed coordinate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Prescribed {
+    /// Coordinate index.
+    pub coordinate: usize,
+    /// Index of its velocity in the runtime chart.
+    pub velocity: usize,
+    pub gait: Gait,
+}
+
+/// Errors building a robot or a system.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SystemError {
+    #[error("model `{model}` has no {what} `{name}` (it has: {have})")]
+    UnknownName {
+        model: &'static str,
+        what: &'static str,
+        name: String,
+        have: String,
+    },
+    #[error("model `{model}` has no mode with prescribed = [{prescribed}] (its [runtime] modes: {modes})")]
+    NoMode {
+        model: &'static str,
+        prescribed: String,
+        modes: String,
+    },
+    #[error("model `{model}` does not ride a platform (its [runtime] has no platform_velocity), so the platform must be fixed")]
+    NoPlatform { model: &'static str },
+    #[error("robot {robot} (model `{model}`): a free platform needs a coupling kernel for its mode (prescribed = [{prescribed}]) in [runtime]")]
+    NoCoupling {
+        robot: usize,
+        model: &'static str,
+        prescribed: String,
+    },
+    #[error("robot {robot} has {got} parameters, model `{model}` needs {want}")]
+    ParamCount {
+        robot: usize,
+        model: &'static str,
+        got: usize,
+        want: usize,
+    },
+}
+
+/// One robot: a model, its parameters (declaration order), its initial state and its gaits.
+#[derive(Debug, Clone)]
+pub struct Robot {
+    pub model: &'static dyn Model,
+    /// Parameters in [`Descriptor::params`] order.
+    pub params: Vec<f64>,
+    /// Initial coordinates, then initial chart velocities.
+    pub initial: Vec<f64>,
+    pub prescribed: Vec<Prescribed>,
+    /// Index into [`Descriptor::modes`].
+    pub mode: usize,
+}
+
+fn names<'a>(it: impl Iterator<Item = &'a str>) -> String {
+    it.collect::<Vec<_>>().join(", ")
+}
+
+impl Robot {
+    /// A robot of `model` with typical parameters, at rest at the origin, all joints free.
+    pub fn new(model: &'static dyn Model) -> Result<Robot, SystemError> {
+        let d = model.descriptor();
+        let mut r = Robot {
+            model,
+            params: d.typical(),
+            initial: vec![0.0; d.dof()],
+            prescribed: Vec::new(),
+            mode: 0,
+        };
+        r.mode = r.find_mode()?;
+        Ok(r)
+    }
+
+    pub fn descriptor(&self) -> &'static Descriptor {
+        self.model.descriptor()
+    }
+
+    fn find_mode(&self) -> Result<usize, SystemError> {
+        let d = self.descriptor();
+        let coords: Vec<usize> = self.prescribed.iter().map(|p| p.coordinate).collect();
+        d.mode_for(&coords).ok_or_else(|| SystemError::NoMode {
+            model: d.name,
+            prescribed: names(coords.iter().map(|&i| d.coordinates[i].name)),
+            modes: d
+                .modes
+                .iter()
+                .map(|m| {
+                    format!(
+                        "[{}]",
+                        names(m.coordinates.iter().map(|&i| d.coordinates[i].name))
+                    )
+                })
+                .collect::<Vec<_>>()
+                .join(", "),
+        })
+    }
+
+    /// Set a parameter by name.
+    pub fn set_param(&mut self, name: &str, value: f64) -> Result<(), SystemError> {
+        let d = self.descriptor();
+        let i = d.param(name).ok_or_else(|| SystemError::UnknownName {
+            model: d.name,
+            what: "parameter",
+            name: name.to_string(),
+            have: names(d.params.iter().map(|p| p.name)),
+        })?;
+        self.params[i] = value;
+        Ok(())
+    }
+
+    /// A parameter by name.
+    pub fn param(&self, name: &str) -> Option<f64> {
+        self.descriptor().param(name).map(|i| self.params[i])
+    }
+
+    /// Set an initial coordinate or chart velocity by name.
+    pub fn set_initial(&mut self, name: &str, value: f64) -> Result<(), SystemError> {
+        let d = self.descriptor();
+        let i = d.state_names().position(|n| n == name).ok_or_else(|| {
+            SystemError::UnknownName {
+                model: d.name,
+                what: "coordinate or chart velocity",
+                name: name.to_string(),
+                have: names(d.state_names()),
+            }
+        })?;
+        self.initial[i] = value;
+        Ok(())
+    }
+
+    /// Prescribe a coordinate's gait (its initial value and rate follow the gait at t = 0).
+    pub fn prescribe(&mut self, coordinate: &str, gait: Gait) -> Result<(), SystemError> {
+        let d = self.descriptor();
+        let i = d
+            .coordinate(coordinate)
+            .ok_or_else(|| SystemError::UnknownName {
+                model: d.name,
+                what: "coordinate",
+                name: coordinate.to_string(),
+                have: names(d.coordinates.iter().map(|q| q.name)),
+            })?;
+        let vel = format!("{coordinate}dot");
+        let k = d.velocity(&vel);
+        self.prescribed.retain(|p| p.coordinate != i);
+        let Some(k) = k else {
+            return Err(SystemError::NoMode {
+                model: d.name,
+                prescribed: coordinate.to_string(),
+                modes: format!("`{vel}` is not a velocity of chart `{}`", d.chart),
+            });
+        };
+        self.prescribed.push(Prescribed {
+            coordinate: i,
+            velocity: k,
+            gait,
+        });
+        self.mode = self.find_mode()?;
+        let (a, ad, _) = gait.at(0.0);
+        self.initial[i] = a;
+        self.initial[d.coordinates.len() + k] = ad;
+        Ok(())
+    }
+
+    /// Whether energy is conserved by this robot alone: nothing prescribed and every
+    /// dissipative parameter zero.
+    pub fn conservative(&self) -> bool {
+        let d = self.descriptor();
+        d.energy && self.prescribed.is_empty() && d.dissipation.iter().all(|&i| self.params[i] == 0.0)
+    }
+}
+
+/// The platform.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Platform {
+    /// Stationary.
+    Fixed,
+    /// Free to translate, mass [kg]; coupled to the robots by conservation of linear momentum.
+    Free { mass: f64 },
+    /// Its acceleration is an input (the controller's).
+    Driven,
+}
+
+/// One robot's state read from the state vector, with prescribed coordinates at their gait
+/// values: coordinates `q`, chart velocities `u`, prescribed chart accelerations `ud`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RobotState {
+    q: [f64; MAX_Q],
+    u: [f64; MAX_U],
+    ud: [f64; MAX_U],
+    nq: usize,
+    nu: usize,
+}
+
+impl RobotState {
+    pub fn q(&self) -> &[f64] {
+        &self.q[..self.nq]
+    }
+    pub fn u(&self) -> &[f64] {
+        &self.u[..self.nu]
+    }
+    pub fn ud(&self) -> &[f64] {
+        &self.ud[..self.nu]
+    }
+    /// A copy with coordinate `i` set to `v`.
+    pub fn with_q(mut self, i: usize, v: f64) -> Self {
+        self.q[i] = v;
+        self
+    }
+    /// A copy with chart velocity `k` set to `v`.
+    pub fn with_u(mut self, k: usize, v: f64) -> Self {
+        self.u[k] = v;
+        self
+    }
+}
+
+/// What a right-hand-side evaluation found besides the derivative.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PlatformMotion {
+    /// Platform acceleration [m/s^2].
+    pub accel: [f64; 2],
+}
+
+/// Platform plus robots.
+#[derive(Debug, Clone)]
+pub struct System {
+    pub platform: Platform,
+    pub robots: Vec<Robot>,
+    offsets: Vec<usize>,
+    dim: usize,
+}
+
+impl System {
+    /// Build a system; panics where [`System::try_new`] fails.
+    pub fn new(platform: Platform, robots: Vec<Robot>) -> System {
+        System::try_new(platform, robots).unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    /// Build a system, checking that each robot's model supports the platform.
+    pub fn try_new(platform: Platform, robots: Vec<Robot>) -> Result<System, SystemError> {
+        let mut offsets = Vec::with_capacity(robots.len());
+        let mut o = PLATFORM_DOF;
+        for (i, r) in robots.iter().enumerate() {
+            let d = r.descriptor();
+            if r.params.len() != d.params.len() {
+                return Err(SystemError::ParamCount {
+                    robot: i,
+                    model: d.name,
+                    got: r.params.len(),
+                    want: d.params.len(),
+                });
+            }
+            if platform != Platform::Fixed && !d.platform {
+                return Err(SystemError::NoPlatform { model: d.name });
+            }
+            if matches!(platform, Platform::Free { .. }) && !d.modes[r.mode].coupling {
+                return Err(SystemError::NoCoupling {
+                    robot: i,
+                    model: d.name,
+                    prescribed: names(d.modes[r.mode].coordinates.iter().map(|&c| d.coordinates[c].name)),
+                });
+            }
+            offsets.push(o);
+            o += d.dof();
+        }
+        Ok(System {
+            platform,
+            robots,
+            offsets,
+            dim: o,
+        })
+    }
+
+    pub fn dim(&self) -> usize {
+        self.dim
+    }
+
+    /// Index of robot `i`'s first state entry.
+    pub fn offset(&self, i: usize) -> usize {
+        self.offsets[i]
+    }
+
+    /// Robot `i`'s model descriptor.
+    pub fn descriptor(&self, i: usize) -> &'static Descriptor {
+        self.robots[i].descriptor()
+    }
+
+    /// Robot `i`'s parameters.
+    pub fn params(&self, i: usize) -> &[f64] {
+        &self.robots[i].params
+    }
+
+    /// Names of the state entries, as in `trajectory.csv`.
+    pub fn state_names(&self) -> Vec<String> {
+        let mut v: Vec<String> = ["platform_x", "platform_y", "platform_vx", "platform_vy"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        for (i, r) in self.robots.iter().enumerate() {
+            for f in r.descriptor().state_names() {
+                v.push(format!("r{i}_{f}"));
+            }
+        }
+        v
+    }
+
+    /// Initial state: platform at rest at the origin, robots at their initial state.
+    pub fn initial_state(&self) -> Vec<f64> {
+        let mut y = vec![0.0; self.dim];
+        for (i, r) in self.robots.iter().enumerate() {
+            let o = self.offsets[i];
+            y[o..o + r.initial.len()].copy_from_slice(&r.initial);
+        }
+        y
+    }
+
+    /// Overwrite prescribed coordinates and their rates in `y` with the gait values at `t`.
+    pub fn apply_prescribed(&self, t: f64, y: &mut [f64]) {
+        for (i, r) in self.robots.iter().enumerate() {
+            let o = self.offsets[i];
+            let nq = r.descriptor().coordinates.len();
+            for p in &r.prescribed {
+                let (a, ad, _) = p.gait.at(t);
+                y[o + p.coordinate] = a;
+                y[o + nq + p.velocity] = ad;
+            }
+        }
+    }
+
+    /// Robot `i`'s state; prescribed coordinates take their exact value at `t`.
+    pub fn robot_state(&self, t: f64, y: &[f64], i: usize) -> RobotState {
+        let r = &self.robots[i];
+        let d = r.descriptor();
+        let (nq, nu) = (d.coordinates.len(), d.velocities.len());
+        let o = self.offsets[i];
+        let mut s = RobotState {
+            q: [0.0; MAX_Q],
+            u: [0.0; MAX_U],
+            ud: [0.0; MAX_U],
+            nq,
+            nu,
+        };
+        s.q[..nq].copy_from_slice(&y[o..o + nq]);
+        s.u[..nu].copy_from_slice(&y[o + nq..o + nq + nu]);
+        for p in &r.prescribed {
+            let (a, ad, add) = p.gait.at(t);
+            s.q[p.coordinate] = a;
+            s.u[p.velocity] = ad;
+            s.ud[p.velocity] = add;
+        }
+        s
+    }
+
+    /// Rates of robot `i` on a platform with given velocity and acceleration: `(qdot, udot)`.
+    pub fn robot_rates_given(
+        &self,
+        s: &RobotState,
+        i: usize,
+        vel: [f64; 2],
+        acc: [f64; 2],
+    ) -> ([f64; MAX_Q], [f64; MAX_U]) {
+        let r = &self.robots[i];
+        let mut qd = [0.0; MAX_Q];
+        let mut ud = s.ud;
+        r.model.rates(
+            r.mode,
+            &r.params,
+            s.q(),
+            s.u(),
+            s.ud(),
+            vel,
+            acc,
+            &mut qd[..s.nq],
+            &mut ud[..s.nu],
+        );
+        (qd, ud)
+    }
+
+    /// Coupling terms of robot `i` at platform velocity `vel`.
+    pub fn coupling(&self, s: &RobotState, i: usize, vel: [f64; 2]) -> Coupling {
+        let r = &self.robots[i];
+        r.model
+            .coupling(r.mode, &r.params, s.q(), s.u(), s.ud(), vel)
+            .expect("System::try_new checked that a coupling kernel exists")
+    }
+
+    fn write_rates(&self, dy: &mut [f64], i: usize, s: &RobotState, qd: &[f64], ud: &[f64]) {
+        let o = self.offsets[i];
+        dy[o..o + s.nq].copy_from_slice(&qd[..s.nq]);
+        dy[o + s.nq..o + s.nq + s.nu].copy_from_slice(&ud[..s.nu]);
+    }
+
+    /// Right-hand side. `control` is the platform acceleration for a driven platform
+    /// (ignored otherwise). Returns the platform acceleration used.
+    pub fn rhs(&self, t: f64, y: &[f64], dy: &mut [f64], control: [f64; 2]) -> PlatformMotion {
+        let vel = [y[2], y[3]];
+        dy[0] = vel[0];
+        dy[1] = vel[1];
+        let accel = match self.platform {
+            Platform::Fixed | Platform::Driven => {
+                let (vel, acc) = if self.platform == Platform::Fixed {
+                    dy[0] = 0.0;
+                    dy[1] = 0.0;
+                    ([0.0; 2], [0.0; 2])
+                } else {
+                    (vel, control)
+                };
+                for i in 0..self.robots.len() {
+                    let s = self.robot_state(t, y, i);
+                    let (qd, ud) = self.robot_rates_given(&s, i, vel, acc);
+                    self.write_rates(dy, i, &s, &qd, &ud);
+                }
+                acc
+            }
+            Platform::Free { mass } => {
+                // d/dt (M V + sum_i p_i) = 0 with dp_i/dt = dp0_i + G_i A: (M I + sum G_i) A = -sum dp0_i
+                let mut g = [[mass, 0.0], [0.0, mass]];
+                let mut f = [0.0; 2];
+                let mut cs = Vec::with_capacity(self.robots.len());
+                for i in 0..self.robots.len() {
+                    let s = self.robot_state(t, y, i);
+                    let c = self.coupling(&s, i, vel);
+                    for (a, (fa, ga)) in f.iter_mut().zip(g.iter_mut()).enumerate() {
+                        *fa -= c.dp0[a];
+                        ga[0] += c.dp_da[a][0];
+                        ga[1] += c.dp_da[a][1];
+                    }
+                    cs.push((s, c));
+                }
+                let det = g[0][0] * g[1][1] - g[0][1] * g[1][0];
+                let acc = [
+                    (f[0] * g[1][1] - g[0][1] * f[1]) / det,
+                    (g[0][0] * f[1] - g[1][0] * f[0]) / det,
+                ];
+                for (i, (s, c)) in cs.iter().enumerate() {
+                    let mut ud = [0.0; MAX_U];
+                    for (k, v) in ud.iter_mut().enumerate().take(s.nu) {
+                        *v = c.udot(k, acc);
+                    }
+                    self.write_rates(dy, i, s, &c.qdot, &ud);
+                }
+                acc
+            }
+        };
+        dy[2] = accel[0];
+        dy[3] = accel[1];
+        PlatformMotion { accel }
+    }
+
+    /// Total linear momentum of platform and robots [kg m/s] (inertial frame).
+    pub fn momentum(&self, t: f64, y: &[f64]) -> [f64; 2] {
+        let vel = self.platform_velocity(y);
+        let m = match self.platform {
+            Platform::Free { mass } => mass,
+            _ => 0.0,
+        };
+        let mut p = [m * vel[0], m * vel[1]];
+        for i in 0..self.robots.len() {
+            let s = self.robot_state(t, y, i);
+            let r = &self.robots[i];
+            if let Some(c) = r.model.coupling(r.mode, &r.params, s.q(), s.u(), s.ud(), vel) {
+                p[0] += c.momentum[0];
+                p[1] += c.momentum[1];
+            }
+        }
+        p
+    }
+
+    /// Platform velocity as the robots feel it.
+    pub fn platform_velocity(&self, y: &[f64]) -> [f64; 2] {
+        match self.platform {
+            Platform::Fixed => [0.0, 0.0],
+            _ => [y[2], y[3]],
+        }
+    }
+
+    /// Reconstructed coordinate velocities of robot `i` (they do not depend on the platform
+    /// acceleration).
+    pub fn robot_qdot(&self, t: f64, y: &[f64], i: usize) -> [f64; MAX_Q] {
+        let s = self.robot_state(t, y, i);
+        let vel = self.platform_velocity(y);
+        self.robot_rates_given(&s, i, vel, [0.0; 2]).0
+    }
+
+    /// Total energy: kinetic (inertial frame) of robots and platform plus potential energy [J];
+    /// `None` if a robot's model has no energy kernel.
+    pub fn energy(&self, t: f64, y: &[f64]) -> Option<f64> {
+        let vel = self.platform_velocity(y);
+        let mut e = match self.platform {
+            Platform::Free { mass } => 0.5 * mass * (vel[0] * vel[0] + vel[1] * vel[1]),
+            _ => 0.0,
+        };
+        for i in 0..self.robots.len() {
+            let (k, p) = self.robot_energy(t, y, i)?;
+            e += k + p;
+        }
+        Some(e)
+    }
+
+    /// Robot `i`'s `(kinetic, potential)` energy.
+    pub fn robot_energy(&self, t: f64, y: &[f64], i: usize) -> Option<(f64, f64)> {
+        let vel = self.platform_velocity(y);
+        let s = self.robot_state(t, y, i);
+        let qd = self.robot_qdot(t, y, i);
+        let r = &self.robots[i];
+        r.model.energy(&r.params, s.q(), &qd[..s.nq], vel)
+    }
+
+    /// Largest constraint residual (lateral wheel velocity) over all robots.
+    pub fn constraint_residual(&self, t: f64, y: &[f64]) -> f64 {
+        let mut worst: f64 = 0.0;
+        let mut out = [0.0; MAX_Q];
+        for i in 0..self.robots.len() {
+            let s = self.robot_state(t, y, i);
+            let qd = self.robot_qdot(t, y, i);
+            let r = &self.robots[i];
+            if r.model.residuals(&r.params, s.q(), &qd[..s.nq], &mut out) {
+                for v in &out[..r.descriptor().constraints.len()] {
+                    worst = worst.max(v.abs());
+                }
+            }
+        }
+        worst
+    }
+
+    /// The robot whose runtime chart is closest to singular: `(robot, det)` with the smallest
+    /// |det| (generated `regularity` kernel).
+    pub fn regularity(&self, t: f64, y: &[f64]) -> (usize, f64) {
+        let mut worst = (0, f64::INFINITY);
+        for i in 0..self.robots.len() {
+            let s = self.robot_state(t, y, i);
+            let r = &self.robots[i];
+            let det = r.model.regularity(&r.params, s.q());
+            if !(det.abs() >= worst.1.abs()) {
+                worst = (i, det);
+            }
+        }
+        worst
+    }
+
+    /// Robot `i`'s reference point (the model's `position` coordinates).
+    pub fn position(&self, y: &[f64], i: usize) -> [f64; 2] {
+        let d = self.descriptor(i);
+        let o = self.offsets[i];
+        [y[o + d.position[0]], y[o + d.position[1]]]
+    }
+
+    /// Robot `i`'s drawn points at state `y`, relative to the platform.
+    pub fn points(&self, t: f64, y: &[f64], i: usize) -> Vec<(f64, f64)> {
+        let s = self.robot_state(t, y, i);
+        let r = &self.robots[i];
+        let n = r.descriptor().points.len();
+        let mut out = vec![0.0; 2 * n];
+        if !r.model.draw(&r.params, s.q(), &mut out) {
+            return Vec::new();
+        }
+        out.chunks(2).map(|c| (c[0], c[1])).collect()
+    }
+}

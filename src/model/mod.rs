@@ -1,0 +1,236 @@
+//! The runtime's view of a model: a generated [`Descriptor`] (names, units, parameters, modes,
+//! what to draw) and the [`Model`] trait, which every generated module implements from its
+//! model file's `[runtime]` section. Everything above this layer (the system, the driver, the
+//! controllers, the outputs, the figures) is written against this trait, so that a model written
+//! only in `model/` runs from a scenario file.
+//!
+//! Slices are passed explicitly: `p` holds the parameters in [`Descriptor::params`] order,
+//! `q` the coordinates, `u` the runtime chart's velocities, `ud` the prescribed chart
+//! accelerations (indexed by chart velocity; entries of free velocities are ignored).
+
+/// Most coordinates a model may have (the size of the stack buffers the runtime uses).
+pub const MAX_Q: usize = 24;
+/// Most chart velocities a model may have.
+pub const MAX_U: usize = 24;
+/// Most points a model may draw.
+pub const MAX_POINTS: usize = 64;
+
+/// A named quantity.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Quantity {
+    pub name: &'static str,
+    pub unit: &'static str,
+    pub doc: &'static str,
+}
+
+/// A model parameter.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ParamInfo {
+    pub name: &'static str,
+    pub doc: &'static str,
+    pub unit: &'static str,
+    pub typical: f64,
+}
+
+/// A generated kernel.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct KernelInfo {
+    pub name: &'static str,
+    pub kind: &'static str,
+    pub doc: &'static str,
+    /// Operations after CSE.
+    pub ops: usize,
+}
+
+/// A joint mode: the coordinates that follow a prescribed gait.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ModeInfo {
+    /// Prescribed coordinates (indices into `coordinates`).
+    pub coordinates: &'static [usize],
+    /// Their chart velocities (indices into `velocities`).
+    pub velocities: &'static [usize],
+    /// Whether this mode has a coupling kernel (a free platform needs one).
+    pub coupling: bool,
+}
+
+/// What the heading controllers use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ControlInfo {
+    /// Joint coordinate and its chart velocity.
+    pub joint: usize,
+    pub joint_velocity: usize,
+    /// Forward-speed chart velocity.
+    pub speed: usize,
+}
+
+/// Everything the runtime knows about a model, generated from its model file.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Descriptor {
+    pub name: &'static str,
+    pub doc: &'static str,
+    /// The model file it was generated from.
+    pub source: &'static str,
+    pub coordinates: &'static [Quantity],
+    /// Velocities of the runtime chart (the robot's state is coordinates, then these).
+    pub velocities: &'static [Quantity],
+    pub chart: &'static str,
+    /// In the model file's declaration order.
+    pub params: &'static [ParamInfo],
+    pub inputs: &'static [Quantity],
+    pub kernels: &'static [KernelInfo],
+    pub modes: &'static [ModeInfo],
+    /// Coordinates of the reference point (paths, displacement, waypoints).
+    pub position: [usize; 2],
+    pub heading: Option<usize>,
+    /// The model rides a translating platform (its kernels take the platform's motion).
+    pub platform: bool,
+    pub energy: bool,
+    /// Names of the constraint residuals.
+    pub constraints: &'static [&'static str],
+    /// Parameters (indices) of the non-conservative forces.
+    pub dissipation: &'static [usize],
+    /// Points drawn, and the segments between them.
+    pub points: &'static [&'static str],
+    pub links: &'static [(usize, usize)],
+    pub wheels: &'static [(usize, usize)],
+    pub control: Option<ControlInfo>,
+}
+
+impl Descriptor {
+    /// Index of a parameter by name.
+    pub fn param(&self, name: &str) -> Option<usize> {
+        self.params.iter().position(|p| p.name == name)
+    }
+    /// Index of a coordinate by name.
+    pub fn coordinate(&self, name: &str) -> Option<usize> {
+        self.coordinates.iter().position(|p| p.name == name)
+    }
+    /// Index of a chart velocity by name.
+    pub fn velocity(&self, name: &str) -> Option<usize> {
+        self.velocities.iter().position(|p| p.name == name)
+    }
+    /// Entries of one robot's state: coordinates, then chart velocities.
+    pub fn dof(&self) -> usize {
+        self.coordinates.len() + self.velocities.len()
+    }
+    /// Names of one robot's state entries.
+    pub fn state_names(&self) -> impl Iterator<Item = &'static str> + '_ {
+        self.coordinates
+            .iter()
+            .chain(self.velocities.iter())
+            .map(|q| q.name)
+    }
+    /// Typical parameter values.
+    pub fn typical(&self) -> Vec<f64> {
+        self.params.iter().map(|p| p.typical).collect()
+    }
+    /// The mode whose prescribed coordinates are exactly `coords` (any order).
+    pub fn mode_for(&self, coords: &[usize]) -> Option<usize> {
+        let mut want = coords.to_vec();
+        want.sort();
+        self.modes.iter().position(|m| {
+            let mut have = m.coordinates.to_vec();
+            have.sort();
+            have == want
+        })
+    }
+}
+
+/// One robot's coupling to a translating platform: its linear momentum, and its momentum rate
+/// and chart accelerations as affine functions of the platform acceleration `a`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Coupling {
+    /// `dL/dXdot, dL/dYdot` [kg m/s].
+    pub momentum: [f64; 2],
+    /// Momentum rate at `a = 0` [N].
+    pub dp0: [f64; 2],
+    /// `dp_dot[i] / d a[j]` [kg].
+    pub dp_da: [[f64; 2]; 2],
+    /// Chart accelerations at `a = 0` (prescribed ones hold their prescribed value).
+    pub udot0: [f64; MAX_U],
+    /// Chart accelerations per unit platform acceleration.
+    pub udot_da: [[f64; 2]; MAX_U],
+    /// Reconstructed coordinate velocities.
+    pub qdot: [f64; MAX_Q],
+}
+
+impl Default for Coupling {
+    fn default() -> Self {
+        Coupling {
+            momentum: [0.0; 2],
+            dp0: [0.0; 2],
+            dp_da: [[0.0; 2]; 2],
+            udot0: [0.0; MAX_U],
+            udot_da: [[0.0; 2]; MAX_U],
+            qdot: [0.0; MAX_Q],
+        }
+    }
+}
+
+impl Coupling {
+    /// Chart acceleration `k` at platform acceleration `a`.
+    pub fn udot(&self, k: usize, a: [f64; 2]) -> f64 {
+        self.udot0[k] + self.udot_da[k][0] * a[0] + self.udot_da[k][1] * a[1]
+    }
+}
+
+/// `thetadot` of the heading and its partials by the joint angle, the joint rate and the speed.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Turn {
+    pub rate: f64,
+    pub d_joint: f64,
+    pub d_joint_rate: f64,
+    pub d_speed: f64,
+}
+
+/// A model the runtime can integrate, implemented by each generated module with a `[runtime]`.
+pub trait Model: Send + Sync + std::fmt::Debug {
+    fn descriptor(&self) -> &'static Descriptor;
+    /// Rates on a platform with velocity `vel` and acceleration `acc` (ignored by models
+    /// without a platform): writes `qdot` (coordinates) and the free entries of `udot`.
+    #[allow(clippy::too_many_arguments)]
+    fn rates(
+        &self,
+        mode: usize,
+        p: &[f64],
+        q: &[f64],
+        u: &[f64],
+        ud: &[f64],
+        vel: [f64; 2],
+        acc: [f64; 2],
+        qdot: &mut [f64],
+        udot: &mut [f64],
+    );
+    /// Coupling terms on a platform moving at `vel`; `None` if the mode has no coupling kernel.
+    fn coupling(
+        &self,
+        mode: usize,
+        p: &[f64],
+        q: &[f64],
+        u: &[f64],
+        ud: &[f64],
+        vel: [f64; 2],
+    ) -> Option<Coupling>;
+    /// `(kinetic, potential)` energy, inertial frame.
+    fn energy(&self, p: &[f64], q: &[f64], qdot: &[f64], vel: [f64; 2]) -> Option<(f64, f64)>;
+    /// Constraint residuals (one per constraint) into `out`; false if the model has none.
+    fn residuals(&self, p: &[f64], q: &[f64], qdot: &[f64], out: &mut [f64]) -> bool;
+    /// Drawn points, `[x0, y0, x1, y1, ...]`, relative to the platform; false if none.
+    fn draw(&self, p: &[f64], q: &[f64], out: &mut [f64]) -> bool;
+    /// Determinant of the runtime chart (zero where it is singular).
+    fn regularity(&self, p: &[f64], q: &[f64]) -> f64;
+    /// Heading acceleration affine in the platform acceleration: `[Phi, c_x, c_y]`.
+    fn heading_affine(&self, p: &[f64], q: &[f64], u: &[f64]) -> Option<[f64; 3]>;
+    /// Heading rate and its partials (see [`Turn`]).
+    fn turn(&self, p: &[f64], q: &[f64], u: &[f64]) -> Option<Turn>;
+}
+
+/// Every generated model with a `[runtime]` section.
+pub fn all() -> &'static [&'static dyn Model] {
+    crate::generated::RUNTIME_MODELS
+}
+
+/// The generated model named `name`.
+pub fn find(name: &str) -> Option<&'static dyn Model> {
+    all().iter().copied().find(|m| m.descriptor().name == name)
+}

@@ -1,0 +1,8 @@
+//! What a run leaves behind: `trajectory.csv` and `summary.json`, figures, the animation and
+//! reports over several runs.
+pub mod animate;
+pub mod files;
+pub mod plot;
+pub mod report;
+
+pub use files::*;

@@ -1,0 +1,202 @@
+//! two_link's scenario shorthand: `position`, `heading`, `head`, `tail` and `joint` are names
+//! for the model's own keys. They map to the parameters `m_h, lambda_h, J_h` (head),
+//! `m_t, lambda_t, J_t` (tail), `k, c` (spring joint) and the coordinates `x, y, theta, alpha`
+//! with the chart velocity `alphadot`. Any model that declares those names accepts the
+//! shorthand (two_link and its variants); no physics is implied here, only names.
+
+use super::{JointSpec, LinkSpec, RobotSpec};
+use crate::system::{Gait, Robot, SystemError};
+
+/// One rigid link, in the shorthand's terms.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Link {
+    /// Mass [kg].
+    pub mass: f64,
+    /// Length [m].
+    pub length: f64,
+    /// Inertia about the midpoint [kg m^2].
+    pub inertia: f64,
+}
+
+/// How the joint angle `alpha` evolves, in the shorthand's terms.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Joint {
+    /// `alpha = amplitude cos(frequency t + phase)` [rad, rad/s, rad].
+    Prescribed {
+        amplitude: f64,
+        frequency: f64,
+        phase: f64,
+    },
+    /// Passive torsional spring `k` [N m/rad] with damping `c` [N m s/rad].
+    Spring {
+        stiffness: f64,
+        damping: f64,
+        alpha0: f64,
+        alphadot0: f64,
+    },
+}
+
+const HEAD: [&str; 3] = ["m_h", "lambda_h", "J_h"];
+const TAIL: [&str; 3] = ["m_t", "lambda_t", "J_t"];
+
+/// Set a robot's link parameters, placement and joint from the shorthand.
+pub fn set(
+    robot: &mut Robot,
+    position: Option<[f64; 2]>,
+    heading: Option<f64>,
+    head: Option<Link>,
+    tail: Option<Link>,
+    joint: Option<Joint>,
+    given: &mut Vec<String>,
+) -> Result<(), SystemError> {
+    let mut put = |robot: &mut Robot, n: &str, v: f64| -> Result<(), SystemError> {
+        robot.set_param(n, v)?;
+        given.push(n.to_string());
+        Ok(())
+    };
+    for (names, link) in [(HEAD, head), (TAIL, tail)] {
+        if let Some(l) = link {
+            put(robot, names[0], l.mass)?;
+            put(robot, names[1], l.length)?;
+            put(robot, names[2], l.inertia)?;
+        }
+    }
+    if let Some(p) = position {
+        robot.set_initial("x", p[0])?;
+        robot.set_initial("y", p[1])?;
+    }
+    if let Some(h) = heading {
+        robot.set_initial("theta", h)?;
+    }
+    match joint {
+        None => {}
+        Some(Joint::Prescribed {
+            amplitude,
+            frequency,
+            phase,
+        }) => {
+            put(robot, "k", 0.0)?;
+            put(robot, "c", 0.0)?;
+            robot.prescribe(
+                "alpha",
+                Gait {
+                    amplitude,
+                    frequency,
+                    phase,
+                },
+            )?;
+        }
+        Some(Joint::Spring {
+            stiffness,
+            damping,
+            alpha0,
+            alphadot0,
+        }) => {
+            put(robot, "k", stiffness)?;
+            put(robot, "c", damping)?;
+            robot.set_initial("alpha", alpha0)?;
+            robot.set_initial("alphadot", alphadot0)?;
+        }
+    }
+    Ok(())
+}
+
+/// A two_link robot from the shorthand.
+pub fn two_link(
+    position: [f64; 2],
+    heading: f64,
+    head: Link,
+    tail: Link,
+    joint: Joint,
+) -> Result<Robot, SystemError> {
+    let model = crate::model::find("two_link").expect("model/two_link.toml has a [runtime]");
+    let mut r = Robot::new(model)?;
+    set(
+        &mut r,
+        Some(position),
+        Some(heading),
+        Some(head),
+        Some(tail),
+        Some(joint),
+        &mut Vec::new(),
+    )?;
+    Ok(r)
+}
+
+/// The paper's robot (two_link's typical parameters) at the origin with the given joint.
+pub fn paper(joint: Joint) -> Robot {
+    let model = crate::model::find("two_link").expect("model/two_link.toml has a [runtime]");
+    let mut r = Robot::new(model).expect("two_link has a free mode");
+    set(&mut r, None, None, None, None, Some(joint), &mut Vec::new())
+        .expect("two_link has the shorthand's names");
+    r
+}
+
+/// Apply a `[[robots]]` entry's shorthand keys.
+pub(super) fn apply(r: &RobotSpec, robot: &mut Robot, given: &mut Vec<String>) -> Result<(), String> {
+    let any = r.position.is_some()
+        || r.heading.is_some()
+        || r.head.is_some()
+        || r.tail.is_some()
+        || r.joint.is_some();
+    if !any {
+        return Ok(());
+    }
+    let d = robot.descriptor();
+    for (n, l) in [("head", r.head), ("tail", r.tail)] {
+        if let Some(l) = l {
+            if !(l.mass > 0.0 && l.length > 0.0 && l.inertia > 0.0)
+                || ![l.mass, l.length, l.inertia].iter().all(|v| v.is_finite())
+            {
+                return Err(format!(
+                    "{n}: mass, length and inertia must be positive and finite, got mass = {}, length = {}, inertia = {}",
+                    l.mass, l.length, l.inertia
+                ));
+            }
+        }
+    }
+    let link = |l: Option<LinkSpec>| {
+        l.map(|l| Link {
+            mass: l.mass,
+            length: l.length,
+            inertia: l.inertia,
+        })
+    };
+    let joint = r.joint.as_ref().map(|j| match *j {
+        JointSpec::Prescribed {
+            amplitude,
+            frequency,
+            phase,
+        } => Joint::Prescribed {
+            amplitude,
+            frequency,
+            phase,
+        },
+        JointSpec::Spring {
+            stiffness,
+            damping,
+            alpha0,
+            alphadot0,
+        } => Joint::Spring {
+            stiffness,
+            damping,
+            alpha0,
+            alphadot0,
+        },
+    });
+    set(
+        robot,
+        r.position,
+        r.heading,
+        link(r.head),
+        link(r.tail),
+        joint,
+        given,
+    )
+    .map_err(|e| {
+        format!(
+            "the shorthand position/heading/head/tail/joint is for two_link-style models; model `{}` does not have its names ({e}); use params, initial and prescribed",
+            d.name
+        )
+    })
+}
