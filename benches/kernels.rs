@@ -3,8 +3,8 @@
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use shoal::generated::two_link as tl;
 use shoal::integrator::{Dopri5, Tolerances};
-use shoal::scenario::Scenario;
 use shoal::scenario::shorthand::{paper, Joint};
+use shoal::scenario::Scenario;
 use shoal::system::{Platform, System};
 
 fn kernels(c: &mut Criterion) {

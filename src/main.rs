@@ -98,7 +98,10 @@ fn run_file(file: &Path, out: &Path) -> Result<(serde_json::Value, sim::RunResul
         shoal::animate::animation_html(&sc.name, &setup.system, &res),
     )
     .map_err(|e| format!("{}: {e}", out.display()))?;
-    Ok((output::summary_with_notes(&sc.name, &res, &setup.notes), res))
+    Ok((
+        output::summary_with_notes(&sc.name, &res, &setup.notes),
+        res,
+    ))
 }
 
 fn main() -> ExitCode {

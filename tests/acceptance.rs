@@ -19,9 +19,9 @@
 use shoal::generated::two_link as tl;
 use shoal::integrator::Tolerances;
 use shoal::output::trajectory_csv;
+use shoal::scenario::shorthand::{two_link, Joint, Link};
 use shoal::scenario::Scenario;
 use shoal::sim::{run, RunOptions, RunResult};
-use shoal::scenario::shorthand::{two_link, Joint, Link};
 use shoal::system::{Platform, System, PLATFORM_DOF};
 use std::f64::consts::PI;
 use std::path::Path;
@@ -69,7 +69,8 @@ fn spring_release_conserves_energy_and_reaches_v_inf() {
     assert!(drift <= 1e-8, "energy drift {drift:e}");
     let r = &setup.system.robots[0];
     let (stiffness, alpha0) = (r.param("k").unwrap(), r.initial[3]);
-    let v_inf = alpha0.abs() * (stiffness / (r.param("m_h").unwrap() + r.param("m_t").unwrap())).sqrt();
+    let v_inf =
+        alpha0.abs() * (stiffness / (r.param("m_h").unwrap() + r.param("m_t").unwrap())).sqrt();
     let v = res.samples.last().unwrap().y[PLATFORM_DOF + 5];
     assert!((v - v_inf).abs() <= 1e-3, "final speed {v} vs {v_inf}");
     assert!(res.diagnostics.max_constraint_residual <= 1e-9);
@@ -154,10 +155,7 @@ fn same_file_gives_identical_csv() {
     assert_eq!(trajectory_csv(&a), trajectory_csv(&b));
     let (setup, a) = run_file("circle");
     let (_, b) = run_file("circle");
-    assert_eq!(
-        trajectory_csv(&a),
-        trajectory_csv(&b)
-    );
+    assert_eq!(trajectory_csv(&a), trajectory_csv(&b));
 }
 
 #[test]

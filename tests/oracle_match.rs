@@ -9,8 +9,8 @@
 mod oracle;
 use oracle::{OJoint, OParams, Oracle};
 use shoal::integrator::Tolerances;
-use shoal::sim::{run, RunOptions};
 use shoal::scenario::shorthand::{paper, Joint};
+use shoal::sim::{run, RunOptions};
 use shoal::system::{Platform, System};
 use std::f64::consts::PI;
 

@@ -119,14 +119,20 @@ pub fn lower_kernel(k: &KernelIr) -> Result<Lowered, String> {
         let st = match inst {
             Instruction::Add(o, args, _) => {
                 ops.adds += args.len().saturating_sub(1);
-                let a: Vec<TokenStream> = args.iter().map(|a| slot(a, &temp_name, &out_name)).collect::<Result<_, _>>()?;
+                let a: Vec<TokenStream> = args
+                    .iter()
+                    .map(|a| slot(a, &temp_name, &out_name))
+                    .collect::<Result<_, _>>()?;
                 let o = target(o, &mut temp_name, &mut out_name)?;
                 let e = join(&a, quote!(+));
                 quote!(let #o = #e;)
             }
             Instruction::Mul(o, args, _) => {
                 ops.muls += args.len().saturating_sub(1);
-                let a: Vec<TokenStream> = args.iter().map(|a| slot(a, &temp_name, &out_name)).collect::<Result<_, _>>()?;
+                let a: Vec<TokenStream> = args
+                    .iter()
+                    .map(|a| slot(a, &temp_name, &out_name))
+                    .collect::<Result<_, _>>()?;
                 let o = target(o, &mut temp_name, &mut out_name)?;
                 let e = join(&a, quote!(*));
                 quote!(let #o = #e;)
@@ -157,7 +163,10 @@ pub fn lower_kernel(k: &KernelIr) -> Result<Lowered, String> {
             }
             Instruction::Powf(o, b, e, _) => {
                 ops.pows += 1;
-                let (b, e) = (slot(b, &temp_name, &out_name)?, slot(e, &temp_name, &out_name)?);
+                let (b, e) = (
+                    slot(b, &temp_name, &out_name)?,
+                    slot(e, &temp_name, &out_name)?,
+                );
                 let o = target(o, &mut temp_name, &mut out_name)?;
                 quote!(let #o = #b.powf(#e);)
             }
@@ -231,21 +240,29 @@ pub fn emit_model(
     let mut counts = Vec::new();
 
     // Params struct.
-    let pfields = model.param_order.iter().map(|&i| &model.parameters[i]).map(|p| {
-        let id = format_ident!("{}", p.name);
-        let d = format!(
-            " {} [{}], typical value {}.",
-            p.doc,
-            if p.unit.is_empty() { "-" } else { &p.unit },
-            p.typical
-        );
-        quote!(#[doc = #d] pub #id: f64,)
-    });
-    let ptyp = model.param_order.iter().map(|&i| &model.parameters[i]).map(|p| {
-        let id = format_ident!("{}", p.name);
-        let v = lit(p.typical).unwrap_or_else(|_| quote!(0.0));
-        quote!(#id: #v,)
-    });
+    let pfields = model
+        .param_order
+        .iter()
+        .map(|&i| &model.parameters[i])
+        .map(|p| {
+            let id = format_ident!("{}", p.name);
+            let d = format!(
+                " {} [{}], typical value {}.",
+                p.doc,
+                if p.unit.is_empty() { "-" } else { &p.unit },
+                p.typical
+            );
+            quote!(#[doc = #d] pub #id: f64,)
+        });
+    let ptyp = model
+        .param_order
+        .iter()
+        .map(|&i| &model.parameters[i])
+        .map(|p| {
+            let id = format_ident!("{}", p.name);
+            let v = lit(p.typical).unwrap_or_else(|_| quote!(0.0));
+            quote!(#id: #v,)
+        });
     let pdoc = format!(" Parameters of model `{}`. {}", model.name, model.doc);
     items.push(quote! {
         #[doc = #pdoc]
@@ -398,7 +415,10 @@ fn glue_input(
         let id = format_ident!("{}", n);
         let coord = model.coordinates.iter().position(|q| q == n);
         let cvel = chart.velocities.iter().position(|u| u == n);
-        let cacc = chart.velocities.iter().position(|u| derivative_name(u) == n);
+        let cacc = chart
+            .velocities
+            .iter()
+            .position(|u| derivative_name(u) == n);
         let qvel = model.coordinates.iter().position(|q| velocity_name(q) == n);
         let inp = model.inputs.iter().position(|i| i.name == n);
         let plat = |i: usize| -> Option<TokenStream> {
@@ -492,11 +512,15 @@ pub fn emit_runtime(
         let (n, u, d) = (&i.name, &i.unit, &i.doc);
         quote!(crate::model::Quantity { name: #n, unit: #u, doc: #d },)
     });
-    let kinfo = kernels.iter().zip(counts).zip(kinds).map(|((k, (_, c)), kind)| {
-        let (n, d) = (&k.name, &k.doc);
-        let t = c.total();
-        quote!(crate::model::KernelInfo { name: #n, kind: #kind, doc: #d, ops: #t },)
-    });
+    let kinfo = kernels
+        .iter()
+        .zip(counts)
+        .zip(kinds)
+        .map(|((k, (_, c)), kind)| {
+            let (n, d) = (&k.name, &k.doc);
+            let t = c.total();
+            quote!(crate::model::KernelInfo { name: #n, kind: #kind, doc: #d, ops: #t },)
+        });
     let modes = rt.modes.iter().map(|m| {
         let c: Vec<usize> = m.prescribed.iter().map(|p| p.0).collect();
         let v: Vec<usize> = m.prescribed.iter().map(|p| p.1).collect();
@@ -647,11 +671,19 @@ pub fn emit_runtime(
         Some(c) => {
             let hk = &kernels[c.heading];
             let hcall = kernel_call(model, rt, hk, true)?;
-            let h: Vec<_> = hk.outputs.iter().map(|(n, _)| format_ident!("{}", n)).collect();
+            let h: Vec<_> = hk
+                .outputs
+                .iter()
+                .map(|(n, _)| format_ident!("{}", n))
+                .collect();
             let (h0, h1, h2) = (&h[0], &h[1], &h[2]);
             let tk = &kernels[c.turn];
             let tcall = kernel_call(model, rt, tk, true)?;
-            let t: Vec<_> = tk.outputs.iter().map(|(n, _)| format_ident!("{}", n)).collect();
+            let t: Vec<_> = tk
+                .outputs
+                .iter()
+                .map(|(n, _)| format_ident!("{}", n))
+                .collect();
             let (t0, t1, t2, t3) = (&t[0], &t[1], &t[2], &t[3]);
             (
                 quote!(let o = #hcall; Some([o.#h0, o.#h1, o.#h2])),

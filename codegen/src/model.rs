@@ -985,13 +985,16 @@ pub fn load_str(file: &str, src: &str) -> Result<Model, ModelError> {
             })
             .collect();
         for (v, un) in c.units.clone().unwrap_or_default() {
-            let k = velocities.iter().position(|x| x == v.get_ref()).ok_or_else(|| {
-                ld.err(
-                    v.span().start,
-                    &format!("{key}.units.{}", v.get_ref()),
-                    format!("`{}` is not a velocity of this chart", v.get_ref()),
-                )
-            })?;
+            let k = velocities
+                .iter()
+                .position(|x| x == v.get_ref())
+                .ok_or_else(|| {
+                    ld.err(
+                        v.span().start,
+                        &format!("{key}.units.{}", v.get_ref()),
+                        format!("`{}` is not a velocity of this chart", v.get_ref()),
+                    )
+                })?;
             units[k] = un;
         }
         chart_spans.push((ch.span().start, key.clone()));
@@ -1025,7 +1028,10 @@ pub fn load_str(file: &str, src: &str) -> Result<Model, ModelError> {
             return Err(ld.err(
                 kr.name.span().start,
                 &format!("{key}.name"),
-                format!("kernel name `{}` is reserved: shoal generates it from [drawing] or [runtime]", kr.name.get_ref()),
+                format!(
+                    "kernel name `{}` is reserved: shoal generates it from [drawing] or [runtime]",
+                    kr.name.get_ref()
+                ),
             ));
         }
         if !kernel_names.insert(kr.name.get_ref().clone()) {
@@ -1255,30 +1261,63 @@ pub fn load_str(file: &str, src: &str) -> Result<Model, ModelError> {
                 return Err(ld.err(pn.span().start, &key, "point name must be an identifier"));
             }
             if xy.get_ref().len() != 2 {
-                return Err(ld.err(xy.span().start, &key, format!("a point is [x, y]; this has {} entries", xy.get_ref().len())));
+                return Err(ld.err(
+                    xy.span().start,
+                    &key,
+                    format!("a point is [x, y]; this has {} entries", xy.get_ref().len()),
+                ));
             }
             let x = ld.expr_in(&mut scope, &xy.get_ref()[0], &format!("{key}[0]"))?;
-            only_configuration(&ld, &x, &coordinates, &xy.get_ref()[0], &format!("{key}[0]"))?;
+            only_configuration(
+                &ld,
+                &x,
+                &coordinates,
+                &xy.get_ref()[0],
+                &format!("{key}[0]"),
+            )?;
             let y = ld.expr_in(&mut scope, &xy.get_ref()[1], &format!("{key}[1]"))?;
-            only_configuration(&ld, &y, &coordinates, &xy.get_ref()[1], &format!("{key}[1]"))?;
+            only_configuration(
+                &ld,
+                &y,
+                &coordinates,
+                &xy.get_ref()[1],
+                &format!("{key}[1]"),
+            )?;
             names.push(pn.get_ref().clone());
             points.push((pn.get_ref().clone(), x, y));
         }
         if points.is_empty() {
             return Err(ld.err(dr.span().start, "drawing.points", "no points to draw"));
         }
-        let segs = |list: &[Spanned<Vec<Spanned<String>>>], what: &str| -> Result<Vec<(usize, usize)>, ModelError> {
+        let segs = |list: &[Spanned<Vec<Spanned<String>>>],
+                    what: &str|
+         -> Result<Vec<(usize, usize)>, ModelError> {
             let mut out = Vec::new();
             for (j, sg) in list.iter().enumerate() {
                 let key = format!("drawing.{what}[{j}]");
                 if sg.get_ref().len() != 2 {
-                    return Err(ld.err(sg.span().start, &key, "a segment is [\"point\", \"point\"]"));
+                    return Err(ld.err(
+                        sg.span().start,
+                        &key,
+                        "a segment is [\"point\", \"point\"]",
+                    ));
                 }
                 let mut ends = [0usize; 2];
                 for (e, nm) in sg.get_ref().iter().enumerate() {
-                    ends[e] = names.iter().position(|x| x == nm.get_ref()).ok_or_else(|| {
-                        ld.err(nm.span().start, &key, format!("`{}` is not a point of [drawing.points] ({})", nm.get_ref(), names.join(", ")))
-                    })?;
+                    ends[e] = names
+                        .iter()
+                        .position(|x| x == nm.get_ref())
+                        .ok_or_else(|| {
+                            ld.err(
+                                nm.span().start,
+                                &key,
+                                format!(
+                                    "`{}` is not a point of [drawing.points] ({})",
+                                    nm.get_ref(),
+                                    names.join(", ")
+                                ),
+                            )
+                        })?;
                 }
                 out.push((ends[0], ends[1]));
             }
@@ -1288,7 +1327,8 @@ pub fn load_str(file: &str, src: &str) -> Result<Model, ModelError> {
         let wheels = segs(&d.wheels, "wheels")?;
         kernels.push(KernelSpec {
             name: "draw".into(),
-            doc: "Points to draw (from the model's [drawing] section), relative to the platform.".into(),
+            doc: "Points to draw (from the model's [drawing] section), relative to the platform."
+                .into(),
             kind: KernelKind::Points { points },
             set: Vec::new(),
             outputs: Vec::new(),
@@ -1301,7 +1341,17 @@ pub fn load_str(file: &str, src: &str) -> Result<Model, ModelError> {
     // --- runtime
     let runtime = match &raw.runtime {
         None => None,
-        Some(rt) => Some(load_runtime(&ld, rt, &coordinates, &inputs, &charts, &mut kernels, drawing, &forces, &parameters)?),
+        Some(rt) => Some(load_runtime(
+            &ld,
+            rt,
+            &coordinates,
+            &inputs,
+            &charts,
+            &mut kernels,
+            drawing,
+            &forces,
+            &parameters,
+        )?),
     };
 
     let model = Model {
@@ -1659,14 +1709,14 @@ fn load_runtime(
             match &kernels[k].kind {
                 KernelKind::Expressions { exprs }
                     if exprs.iter().any(|(n, _)| n == "kinetic")
-                        && exprs.iter().all(|(n, _)| n == "kinetic" || n == "potential") => {}
-                _ => {
-                    return Err(wrong(
-                        e,
-                        "runtime.energy",
-                        "an `expressions` kernel with outputs `kinetic` and, optionally, `potential`",
-                    ))
-                }
+                        && exprs
+                            .iter()
+                            .all(|(n, _)| n == "kinetic" || n == "potential") => {}
+                _ => return Err(wrong(
+                    e,
+                    "runtime.energy",
+                    "an `expressions` kernel with outputs `kinetic` and, optionally, `potential`",
+                )),
             }
             Some(k)
         }
@@ -1787,11 +1837,7 @@ fn load_runtime(
     let dissipation = parameters
         .iter()
         .enumerate()
-        .filter(|(_, p)| {
-            forces
-                .iter()
-                .any(|f| !f.derivative(sym(&p.name)).is_zero())
-        })
+        .filter(|(_, p)| forces.iter().any(|f| !f.derivative(sym(&p.name)).is_zero()))
         .map(|(i, _)| i)
         .collect();
     let (draw, links, wheels) = match drawing {

@@ -33,6 +33,23 @@ const CASES: &[(&str, usize, &str)] = &[
     ("unknown_key", 20, "unknown field `velocity`"),
     ("definition_cycle", 11, "definition cycle"),
     ("unknown_chart", 26, "no chart named `bodie`"),
+    (
+        "reserved_temp_name",
+        7,
+        "`t3` is reserved: generated kernels name their temporaries",
+    ),
+    ("keyword_name", 7, "`type` is a Rust keyword"),
+    (
+        "reserved_argument_name",
+        7,
+        "`params` is reserved: generated kernels take their arguments",
+    ),
+    ("runtime_wrong_kernel", 31, "no kernel named `nonesuch`"),
+    (
+        "drawing_unknown_point",
+        30,
+        "`d` is not a point of [drawing.points]",
+    ),
 ];
 
 #[test]

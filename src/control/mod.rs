@@ -51,7 +51,10 @@ fn roles(sys: &System) -> ControlInfo {
 /// (from the generated `turn` kernel): `thetadot = v kappa(alpha)` in steady rolling.
 fn turn_at(sys: &System, s: &RobotState, alpha: f64, v: f64) -> Turn {
     let c = roles(sys);
-    let st = s.with_q(c.joint, alpha).with_u(c.joint_velocity, 0.0).with_u(c.speed, v);
+    let st = s
+        .with_q(c.joint, alpha)
+        .with_u(c.joint_velocity, 0.0)
+        .with_u(c.speed, v);
     let r = &sys.robots[0];
     r.model
         .turn(&r.params, st.q(), st.u())
@@ -240,7 +243,10 @@ impl HeadingController {
         let vel = sys.platform_velocity(y);
         let rob = &sys.robots[0];
         let c = roles(sys);
-        let h = sys.descriptor(0).heading.expect("setup checked runtime.heading");
+        let h = sys
+            .descriptor(0)
+            .heading
+            .expect("setup checked runtime.heading");
         let [phi, c_x, c_y] = rob
             .model
             .heading_affine(&rob.params, s.q(), s.u())
@@ -336,8 +342,7 @@ impl HeadingController {
             let cn = c2.sqrt().max(1e-12);
             let n = [-c_y / cn, c_x / cn];
             let gn = g[0] * n[0] + g[1] * n[1];
-            let want =
-                gait_acc - d_alpha * (alphadot - gait_rate) - k_alpha * (alpha - alpha_ref);
+            let want = gait_acc - d_alpha * (alphadot - gait_rate) - k_alpha * (alpha - alpha_ref);
             let resid = want - (g0 + g[0] * a[0] + g[1] * a[1]);
             let sgain = gn * resid / (gn * gn + self.epsilon);
             a[0] += sgain * n[0];

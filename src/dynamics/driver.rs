@@ -162,8 +162,7 @@ pub fn run(
     let mut next_out = 0usize;
     let mut buf = vec![0.0; sys.dim()];
 
-    let passive =
-        sys.robots.iter().all(|r| r.conservative()) && sys.platform != Platform::Driven;
+    let passive = sys.robots.iter().all(|r| r.conservative()) && sys.platform != Platform::Driven;
     let free = matches!(sys.platform, Platform::Free { .. });
     let p0 = sys.momentum(0.0, &y0);
     let e0 = sys.energy(0.0, &y0).unwrap_or(0.0);

@@ -151,14 +151,15 @@ impl Robot {
     /// Set an initial coordinate or chart velocity by name.
     pub fn set_initial(&mut self, name: &str, value: f64) -> Result<(), SystemError> {
         let d = self.descriptor();
-        let i = d.state_names().position(|n| n == name).ok_or_else(|| {
-            SystemError::UnknownName {
-                model: d.name,
-                what: "coordinate or chart velocity",
-                name: name.to_string(),
-                have: names(d.state_names()),
-            }
-        })?;
+        let i =
+            d.state_names()
+                .position(|n| n == name)
+                .ok_or_else(|| SystemError::UnknownName {
+                    model: d.name,
+                    what: "coordinate or chart velocity",
+                    name: name.to_string(),
+                    have: names(d.state_names()),
+                })?;
         self.initial[i] = value;
         Ok(())
     }
@@ -200,7 +201,9 @@ impl Robot {
     /// dissipative parameter zero.
     pub fn conservative(&self) -> bool {
         let d = self.descriptor();
-        d.energy && self.prescribed.is_empty() && d.dissipation.iter().all(|&i| self.params[i] == 0.0)
+        d.energy
+            && self.prescribed.is_empty()
+            && d.dissipation.iter().all(|&i| self.params[i] == 0.0)
     }
 }
 
@@ -291,7 +294,12 @@ impl System {
                 return Err(SystemError::NoCoupling {
                     robot: i,
                     model: d.name,
-                    prescribed: names(d.modes[r.mode].coordinates.iter().map(|&c| d.coordinates[c].name)),
+                    prescribed: names(
+                        d.modes[r.mode]
+                            .coordinates
+                            .iter()
+                            .map(|&c| d.coordinates[c].name),
+                    ),
                 });
             }
             offsets.push(o);
@@ -492,7 +500,10 @@ impl System {
         for i in 0..self.robots.len() {
             let s = self.robot_state(t, y, i);
             let r = &self.robots[i];
-            if let Some(c) = r.model.coupling(r.mode, &r.params, s.q(), s.u(), s.ud(), vel) {
+            if let Some(c) = r
+                .model
+                .coupling(r.mode, &r.params, s.q(), s.u(), s.ud(), vel)
+            {
                 p[0] += c.momentum[0];
                 p[1] += c.momentum[1];
             }

@@ -116,8 +116,7 @@ pub fn paths(dir: &Path, name: &str, sys: &System, res: &RunResult, targets: &[[
         let d = sys.descriptor(i);
         let pname = format!(
             "({}, {})",
-            d.coordinates[d.position[0]].name,
-            d.coordinates[d.position[1]].name
+            d.coordinates[d.position[0]].name, d.coordinates[d.position[1]].name
         );
         ch.draw_series(LineSeries::new(
             res.samples.iter().map(|s| {
@@ -178,10 +177,14 @@ fn series(file: &Path, title: &str, ylabel: &str, t: &[f64], curves: &[(&str, Ve
     root.fill(&WHITE).map_err(e)?;
     let (mut lo, mut hi) = (f64::MAX, f64::MIN);
     for (_, c) in curves {
-        for v in c {
+        for v in c.iter().filter(|v| v.is_finite()) {
             lo = lo.min(*v);
             hi = hi.max(*v);
         }
+    }
+    if lo > hi {
+        // nothing finite to draw: an empty frame rather than an unbounded axis
+        (lo, hi) = (-1.0, 1.0);
     }
     if lo >= hi {
         lo -= 1.0;
@@ -324,20 +327,25 @@ pub fn figures(dir: &Path, name: &str, sys: &System, res: &RunResult, targets: &
                 if let Some((t1, _)) = sys.robot_energy(last.t, &y1, 0) {
                     if t1 > 0.0 && e0 >= 0.0 && sys.robots.len() == 1 {
                         curves.push((
-                            format!("{}_inf = sqrt(E0 / T({} = 1)) [{}]", sp.name, sp.name, sp.unit),
+                            format!(
+                                "{}_inf = sqrt(E0 / T({} = 1)) [{}]",
+                                sp.name, sp.name, sp.unit
+                            ),
                             vec![(e0 / t1).sqrt(); t.len()],
                         ));
                     }
                 }
             }
         }
-        series(
-            &dir.join("spring.svg"),
-            &format!("{name}: joint decay and forward speed"),
-            "[rad], [m/s]",
-            &t,
-            &refs(&curves),
-        )?;
+        if !curves.is_empty() {
+            series(
+                &dir.join("spring.svg"),
+                &format!("{name}: joint decay and forward speed"),
+                "[rad], [m/s]",
+                &t,
+                &refs(&curves),
+            )?;
+        }
         let mut kin = Vec::new();
         let mut pot = Vec::new();
         let mut total = Vec::new();

@@ -305,7 +305,13 @@ impl Scenario {
     }
 
     /// An error located at a span of this scenario's text.
-    fn at(&self, path: &str, span: std::ops::Range<usize>, key: &str, message: String) -> ScenarioError {
+    fn at(
+        &self,
+        path: &str,
+        span: std::ops::Range<usize>,
+        key: &str,
+        message: String,
+    ) -> ScenarioError {
         let (line, column) = line_col(&self.source, span.start);
         ScenarioError::InvalidAt {
             path: path.to_string(),
@@ -328,7 +334,10 @@ impl Scenario {
             (None, None) => (DEFAULT_MODEL.to_string(), None),
         };
         let model = crate::model::find(&mname).ok_or_else(|| {
-            let have: Vec<&str> = crate::model::all().iter().map(|m| m.descriptor().name).collect();
+            let have: Vec<&str> = crate::model::all()
+                .iter()
+                .map(|m| m.descriptor().name)
+                .collect();
             let msg = format!(
                 "unknown model `{mname}` (models with a [runtime] section: {})",
                 have.join(", ")
@@ -343,11 +352,17 @@ impl Scenario {
         let mut given: Vec<String> = Vec::new();
         let key = |k: &str| format!("robots[{i}].{k}");
         // two_link shorthand first; the model's own names override it
-        shorthand::apply(r, &mut robot, &mut given).map_err(|m| bad(format!("robots[{i}]: {m}")))?;
+        shorthand::apply(r, &mut robot, &mut given)
+            .map_err(|m| bad(format!("robots[{i}]: {m}")))?;
         for (n, v) in &r.params {
             let k = key(&format!("params.{}", n.get_ref()));
             if !v.is_finite() {
-                return Err(self.at(path, n.span(), &k, format!("must be a finite number, got {v}")));
+                return Err(self.at(
+                    path,
+                    n.span(),
+                    &k,
+                    format!("must be a finite number, got {v}"),
+                ));
             }
             robot
                 .set_param(n.get_ref(), *v)
@@ -356,8 +371,16 @@ impl Scenario {
         }
         for (n, g) in &r.prescribed {
             let k = key(&format!("prescribed.{}", n.get_ref()));
-            if ![g.amplitude, g.frequency, g.phase].iter().all(|v| v.is_finite()) {
-                return Err(self.at(path, n.span(), &k, "amplitude, frequency and phase must be finite".into()));
+            if ![g.amplitude, g.frequency, g.phase]
+                .iter()
+                .all(|v| v.is_finite())
+            {
+                return Err(self.at(
+                    path,
+                    n.span(),
+                    &k,
+                    "amplitude, frequency and phase must be finite".into(),
+                ));
             }
             robot
                 .prescribe(
@@ -373,13 +396,26 @@ impl Scenario {
         for (n, v) in &r.initial {
             let k = key(&format!("initial.{}", n.get_ref()));
             if !v.is_finite() {
-                return Err(self.at(path, n.span(), &k, format!("must be a finite number, got {v}")));
+                return Err(self.at(
+                    path,
+                    n.span(),
+                    &k,
+                    format!("must be a finite number, got {v}"),
+                ));
             }
             if robot.prescribed.iter().any(|p| {
                 d.coordinates[p.coordinate].name == n.get_ref()
                     || d.velocities[p.velocity].name == n.get_ref()
             }) {
-                return Err(self.at(path, n.span(), &k, format!("`{}` is prescribed; its initial value comes from the gait", n.get_ref())));
+                return Err(self.at(
+                    path,
+                    n.span(),
+                    &k,
+                    format!(
+                        "`{}` is prescribed; its initial value comes from the gait",
+                        n.get_ref()
+                    ),
+                ));
             }
             robot
                 .set_initial(n.get_ref(), *v)

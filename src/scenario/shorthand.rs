@@ -133,7 +133,11 @@ pub fn paper(joint: Joint) -> Robot {
 }
 
 /// Apply a `[[robots]]` entry's shorthand keys.
-pub(super) fn apply(r: &RobotSpec, robot: &mut Robot, given: &mut Vec<String>) -> Result<(), String> {
+pub(super) fn apply(
+    r: &RobotSpec,
+    robot: &mut Robot,
+    given: &mut Vec<String>,
+) -> Result<(), String> {
     let any = r.position.is_some()
         || r.heading.is_some()
         || r.head.is_some()
