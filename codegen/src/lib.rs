@@ -51,6 +51,10 @@ pub struct Generated {
     pub model: String,
     /// The model has a `[runtime]` section (a descriptor and a `Model` implementation).
     pub runtime: bool,
+    /// Wall time of the whole pipeline for this model [s] (reported, never used for a choice).
+    pub seconds: f64,
+    /// What the build should tell the user (kernels over the normal-form budget).
+    pub notes: Vec<String>,
     pub source: String,
     pub ops: Vec<(String, emit::OpCount)>,
 }
@@ -67,26 +71,45 @@ pub fn generate_file(path: &Path, display_path: &str) -> Result<Generated, Codeg
 
 /// Generate from model text.
 pub fn generate_str(display_path: &str, src: &str) -> Result<Generated, CodegenError> {
+    let start = std::time::Instant::now();
     let model = model::load_str(display_path, src)?;
+    if verbose() {
+        eprintln!(
+            "{display_path}: parsed in {:.3} s",
+            start.elapsed().as_secs_f64()
+        );
+    }
     let mut irs = Vec::new();
+    let mut notes = Vec::new();
     for spec in &model.kernels {
+        let t_derive = std::time::Instant::now();
         let ir = derive::derive_kernel(&model, spec).map_err(|message| CodegenError::Derive {
             file: display_path.to_string(),
             line: spec.line,
             kernel: spec.name.clone(),
             message,
         })?;
+        if verbose() {
+            eprintln!(
+                "{display_path}: kernel `{}` derived in {:.3} s",
+                spec.name,
+                t_derive.elapsed().as_secs_f64()
+            );
+        }
         let t0 = std::time::Instant::now();
-        let ir = choose_form(ir).map_err(|message| CodegenError::Emit {
+        let ir = choose_form(ir, budget()).map_err(|message| CodegenError::Emit {
             file: display_path.to_string(),
             message: format!("kernel `{}`: {message}", spec.name),
         })?;
-        if std::env::var_os("SHOAL_CODEGEN_TIMING").is_some() {
+        if std::env::var_os("SHOAL_CODEGEN_TIMING").is_some() || verbose() {
             eprintln!(
-                "{}: form chosen in {:.3} s",
+                "{display_path}: kernel `{}`: form chosen in {:.3} s",
                 spec.name,
                 t0.elapsed().as_secs_f64()
             );
+        }
+        if let Some(f) = ir.formula.iter().find(|f| f.contains("exceed the normal-form budget")) {
+            notes.push(format!("{display_path}: kernel `{}`: {}", spec.name, f));
         }
         irs.push(ir);
     }
@@ -95,7 +118,15 @@ pub fn generate_str(display_path: &str, src: &str) -> Result<Generated, CodegenE
             file: display_path.to_string(),
             message,
         })?;
+    if verbose() {
+        eprintln!(
+            "{display_path}: emitted and formatted; {:.3} s in all",
+            start.elapsed().as_secs_f64()
+        );
+    }
     Ok(Generated {
+        seconds: start.elapsed().as_secs_f64(),
+        notes,
         model: model.name.clone(),
         runtime: model.runtime.is_some(),
         source,
@@ -110,7 +141,7 @@ pub fn generate_str(display_path: &str, src: &str) -> Result<Generated, CodegenE
 /// with factored parameter coefficients ([`trig::normalize_grouped`]), or per output the
 /// smaller (by symbolica's operation count) of the derived and either normal form. Ties go to
 /// the earlier candidate, so the choice is deterministic.
-fn choose_form(ir: derive::KernelIr) -> Result<derive::KernelIr, String> {
+fn choose_form(ir: derive::KernelIr, budget: usize) -> Result<derive::KernelIr, String> {
     use symbolica::atom::AtomCore;
     let size = |e: &symbolica::atom::Atom| {
         let c = e.count_operations();
@@ -123,6 +154,17 @@ fn choose_form(ir: derive::KernelIr) -> Result<derive::KernelIr, String> {
         .map(|a| a.name.as_str())
         .collect();
     let is_param = |s: &str| params.contains(s);
+    let total: usize = ir.exprs.iter().map(size).sum();
+    if verbose() {
+        eprintln!("  {}: {} operations as derived", ir.name, total);
+    }
+    if total > budget {
+        let mut cand = ir.clone();
+        cand.formula.push(format!(
+            "form: as derived, with CSE (its {total} operations exceed the normal-form budget of {budget}; raise SHOAL_CODEGEN_BUDGET to try the trigonometric normal form)"
+        ));
+        return Ok(cand);
+    }
     let normal: Vec<_> = ir.exprs.iter().map(trig::normalize).collect();
     let grouped: Vec<_> = ir
         .exprs
@@ -170,6 +212,28 @@ fn choose_form(ir: derive::KernelIr) -> Result<derive::KernelIr, String> {
         }
     }
     Ok(best.expect("five candidates").1)
+}
+
+/// Operation count (as derived, before CSE, summed over a kernel's outputs) above which a
+/// kernel is emitted as derived, with CSE, without trying the trigonometric normal form.
+/// Deterministic: it counts operations, not seconds. `SHOAL_CODEGEN_BUDGET` overrides it.
+///
+/// Measured on this project's 2-core machine: every `two_link` kernel is below it (the largest,
+/// `coupling_spring`, has 58087 operations as derived and goes through the form choice in
+/// 1.2 s), while `three_link`'s `spring` kernel (132705 operations) took 96 s in the form
+/// choice and its coupling kernel (498149) did not finish in minutes; as derived with CSE they
+/// emit in 711 and 894 operations, and the whole model in under 3 s.
+pub const DEFAULT_BUDGET: usize = 100_000;
+
+fn budget() -> usize {
+    std::env::var("SHOAL_CODEGEN_BUDGET")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(DEFAULT_BUDGET)
+}
+
+fn verbose() -> bool {
+    std::env::var_os("SHOAL_CODEGEN_VERBOSE").is_some_and(|v| v != "0")
 }
 
 /// The result of [`generate_dir`].

@@ -1,0 +1,209 @@
+//! The three-link robot of `model/three_link.toml`, written only in `model/`, run through the
+//! generic runtime and compared with an independent full-coordinate Lagrange-multiplier
+//! simulation (`tests/oracle/chain.rs`: link kinematics and nalgebra, no generated kernel).
+//!
+//! Claim: over 8 periods of the gait (8 x 2 pi s) the coordinates agree to 1e-7. The bound:
+//! the runtime integrates at rtol 1e-12 and the oracle with RK4 at h = 2 pi / 8000, whose global error
+//! scales as h^4; halving h changes the oracle's final coordinates by less than 1e-9 here (see
+//! `oracle_step_is_converged`), so two correct solutions differ by far less than 1e-7, while a
+//! wrong term in the dynamics (a missing coupling, a wrong inertia) moves them by 1e-3 or more
+//! within a period. Momentum (free platform) and energy (passive joints) are checked too.
+
+#[path = "oracle/chain.rs"]
+mod chain;
+
+use chain::{CJoint, CLink, CRobot, Chain};
+use shoal::integrator::Tolerances;
+use shoal::sim::{run, RunOptions};
+use shoal::system::{Gait, Platform, Robot, System};
+use std::f64::consts::PI;
+
+const T_END: f64 = 8.0 * 2.0 * PI;
+/// 8000 RK4 steps per period, 16 samples per period.
+const H: f64 = 2.0 * PI / 8000.0;
+const SAMPLE: f64 = PI / 8.0;
+
+fn model() -> &'static dyn shoal::model::Model {
+    shoal::model::find("three_link").expect("model/three_link.toml has a [runtime]")
+}
+
+fn links(r: &Robot) -> Vec<CLink> {
+    (0..3)
+        .map(|i| CLink {
+            m: r.param(&format!("m{i}")).unwrap(),
+            l: r.param(&format!("l{i}")).unwrap(),
+            j: r.param(&format!("J{i}")).unwrap(),
+        })
+        .collect()
+}
+
+fn joints(r: &Robot) -> Vec<CJoint> {
+    (1..3)
+        .map(|j| {
+            let d = r.descriptor();
+            match r
+                .prescribed
+                .iter()
+                .find(|p| d.coordinates[p.coordinate].name == format!("a{j}"))
+            {
+                Some(p) => CJoint::Prescribed(p.gait.amplitude, p.gait.frequency, p.gait.phase),
+                None => CJoint::Spring {
+                    k: r.param(&format!("k{j}")).unwrap(),
+                    c: r.param(&format!("c{j}")).unwrap(),
+                },
+            }
+        })
+        .collect()
+}
+
+fn opts() -> RunOptions {
+    RunOptions {
+        duration: T_END,
+        output_interval: SAMPLE,
+        tol: Tolerances {
+            rtol: 1e-12,
+            atol: 1e-14,
+            ..Tolerances::default()
+        },
+        transient: 0.0,
+    }
+}
+
+/// Run both and return the worst coordinate deviation.
+fn compare(platform: Platform, robots: Vec<Robot>) -> (f64, shoal::sim::RunResult) {
+    let chain = Chain {
+        robots: robots
+            .iter()
+            .map(|r| CRobot {
+                links: links(r),
+                joints: joints(r),
+            })
+            .collect(),
+        platform_mass: match platform {
+            Platform::Free { mass } => Some(mass),
+            _ => None,
+        },
+    };
+    let sys = System::new(platform, robots);
+    let res = run(&sys, None, &opts(), |_| {}).expect("kernels run");
+    // the oracle starts from the same configuration, at rest (all the robots start at rest)
+    let mut y0 = sys.initial_state();
+    sys.apply_prescribed(0.0, &mut y0);
+    let mut q0 = vec![0.0; chain.n()];
+    let mut qd0 = vec![0.0; chain.n()];
+    for i in 0..sys.robots.len() {
+        let o = sys.offset(i);
+        let co = 2 + 5 * i;
+        q0[co..co + 5].copy_from_slice(&y0[o..o + 5]);
+        // prescribed joints start with their gait rate; the body is then at rest only if the
+        // gait starts at rest, which the scenarios below ensure (phase 0: rate 0)
+        qd0[co + 3] = y0[o + 5 + 1];
+    }
+    let every = (SAMPLE / H).round() as usize;
+    let ora = chain.simulate(q0, qd0, T_END, H, every);
+    assert_eq!(res.samples.len(), ora.len());
+    let mut worst: f64 = 0.0;
+    for (s, (t, q, _)) in res.samples.iter().zip(&ora) {
+        assert!((s.t - t).abs() < 1e-9);
+        if chain.platform_mass.is_some() {
+            worst = worst.max((s.y[0] - q[0]).abs()).max((s.y[1] - q[1]).abs());
+        }
+        for i in 0..sys.robots.len() {
+            let o = sys.offset(i);
+            let co = 2 + 5 * i;
+            for j in 0..5 {
+                let e = (s.y[o + j] - q[co + j]).abs();
+                assert!(
+                    e <= 1e-7,
+                    "t = {t}: robot {i} coordinate {j}: kernels {} vs oracle {} (err {e:e})",
+                    s.y[o + j],
+                    q[co + j]
+                );
+                worst = worst.max(e);
+            }
+        }
+    }
+    assert!(res.diagnostics.max_constraint_residual <= 1e-9);
+    (worst, res)
+}
+
+fn robot(x: f64, y: f64, a1: f64, a2: f64) -> Robot {
+    let mut r = Robot::new(model()).unwrap();
+    r.set_initial("x", x).unwrap();
+    r.set_initial("y", y).unwrap();
+    r.set_initial("a1", a1).unwrap();
+    r.set_initial("a2", a2).unwrap();
+    r
+}
+
+#[test]
+fn passive_release_matches_oracle_and_conserves_energy() {
+    let (w, res) = compare(Platform::Fixed, vec![robot(0.0, 0.0, 0.6, -0.4)]);
+    eprintln!("three-link spring release: worst deviation {w:e}");
+    let drift = res.diagnostics.max_energy_drift_rel.expect("passive run");
+    assert!(drift <= 1e-8, "energy drift {drift:e}");
+    // the joints swing through 0 (a1 starts at 0.6)
+    assert!(res.samples.iter().any(|s| s.y[4 + 3] < -0.1));
+}
+
+#[test]
+fn gait_on_one_joint_matches_oracle() {
+    let mut r = robot(0.0, 0.0, 0.0, 0.3);
+    r.prescribe(
+        "a1",
+        Gait {
+            amplitude: 0.5,
+            frequency: 1.0,
+            phase: 0.0,
+        },
+    )
+    .unwrap();
+    let (w, res) = compare(Platform::Fixed, vec![r]);
+    eprintln!("three-link gait: worst deviation {w:e}");
+    let (a, b) = (&res.samples[0].y, &res.samples.last().unwrap().y);
+    assert!((b[4] - a[4]).hypot(b[5] - a[5]) > 0.1, "the gait propels it");
+}
+
+#[test]
+fn school_of_two_on_free_platform_matches_oracle_and_conserves_momentum() {
+    let mut r1 = robot(0.0, 1.5, 0.0, 0.3);
+    r1.prescribe(
+        "a1",
+        Gait {
+            amplitude: 0.5,
+            frequency: 1.0,
+            phase: 0.0,
+        },
+    )
+    .unwrap();
+    let r2 = robot(0.0, -1.5, 0.5, -0.5);
+    let (w, res) = compare(Platform::Free { mass: 1.0 }, vec![r1, r2]);
+    eprintln!("three-link school of two: worst deviation {w:e}");
+    let m = res.diagnostics.max_momentum_error.expect("free platform");
+    assert!(m <= 1e-9, "momentum error {m:e}");
+    let last = res.samples.last().unwrap();
+    assert!(last.y[0].hypot(last.y[1]) > 1e-3, "the platform moves");
+}
+
+#[test]
+fn oracle_step_is_converged() {
+    // the oracle's own error: RK4 at h and h/2 agree far inside the 1e-7 bound
+    let chain = Chain {
+        robots: vec![CRobot {
+            links: links(&robot(0.0, 0.0, 0.0, 0.0)),
+            joints: vec![
+                CJoint::Spring { k: 1.0, c: 0.0 },
+                CJoint::Spring { k: 1.0, c: 0.0 },
+            ],
+        }],
+        platform_mass: Some(1.0),
+    };
+    let q0 = vec![0.0, 0.0, 0.0, 0.0, 0.0, 0.6, -0.4];
+    let t = 2.0 * PI;
+    let a = chain.simulate(q0.clone(), vec![0.0; 7], t, H, 1000000);
+    let b = chain.simulate(q0, vec![0.0; 7], t, H / 2.0, 1000000);
+    let (qa, qb) = (&a.last().unwrap().1, &b.last().unwrap().1);
+    let d = qa.iter().zip(qb).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+    eprintln!("oracle h vs h/2 over one period: {d:e}");
+    assert!(d <= 1e-9, "{d:e}");
+}
