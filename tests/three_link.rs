@@ -199,10 +199,14 @@ fn oracle_step_is_converged() {
         platform_mass: Some(1.0),
     };
     let q0 = vec![0.0, 0.0, 0.0, 0.0, 0.0, 0.6, -0.4];
+    let q0c = q0.clone();
     let t = 2.0 * PI;
-    let a = chain.simulate(q0.clone(), vec![0.0; 7], t, H, 1000000);
-    let b = chain.simulate(q0, vec![0.0; 7], t, H / 2.0, 1000000);
-    let (qa, qb) = (&a.last().unwrap().1, &b.last().unwrap().1);
+    let a = chain.simulate(q0.clone(), vec![0.0; 7], t, H, 8000);
+    let b = chain.simulate(q0, vec![0.0; 7], t, H / 2.0, 16000);
+    assert_eq!((a.len(), b.len()), (2, 2), "the final state is sampled");
+    assert!((a[1].0 - t).abs() < 1e-9 && (b[1].0 - t).abs() < 1e-9);
+    let (qa, qb) = (&a[1].1, &b[1].1);
+    assert!(qa.iter().zip(&q0c).any(|(x, y)| (x - y).abs() > 1e-2), "the robot moved");
     let d = qa.iter().zip(qb).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
     eprintln!("oracle h vs h/2 over one period: {d:e}");
     assert!(d <= 1e-9, "{d:e}");
