@@ -149,18 +149,17 @@ fn symmetric_robot_scissors_without_rolling() {
 
 #[test]
 fn same_file_gives_identical_csv() {
-    let (setup, a) = run_file("school_of_two");
+    let (_, a) = run_file("school_of_two");
     let (_, b) = run_file("school_of_two");
-    let n = setup.system.robots.len();
     assert_eq!(trajectory_csv(&a), trajectory_csv(&b));
-    let (setup, a) = run_file("circle");
+    let (_, a) = run_file("circle");
     let (_, b) = run_file("circle");
     assert_eq!(trajectory_csv(&a), trajectory_csv(&b));
 }
 
 #[test]
 fn csv_columns_are_the_contract() {
-    let (setup, res) = run_file("circle");
+    let (_, res) = run_file("circle");
     let csv = trajectory_csv(&res);
     let header = csv.lines().next().unwrap();
     assert_eq!(

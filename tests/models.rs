@@ -51,7 +51,13 @@ fn circle(law: &str, d_h: f64, eps: f64) -> shoal::sim::RunResult {
     let sc = scenario(&src);
     let setup = sc.setup("test.toml").expect("valid");
     assert!(setup.notes.is_empty(), "{:?}", setup.notes);
-    run(&setup.system, setup.controller.clone(), &setup.options, |_| {}).expect("runs")
+    run(
+        &setup.system,
+        setup.controller.clone(),
+        &setup.options,
+        |_| {},
+    )
+    .expect("runs")
 }
 
 #[test]
@@ -61,7 +67,10 @@ fn heading_laws_track_with_the_head_wheel_off_the_midpoint() {
         let rms = res.diagnostics.heading_rms_error.unwrap();
         let max = res.diagnostics.heading_max_error.unwrap();
         eprintln!("two_link_offset, d_h = 0.6, {law}: heading RMS {rms:e}, max {max:e}");
-        assert!(rms <= 1e-6 && max <= 1e-6, "{law}: rms {rms:e}, max {max:e}");
+        assert!(
+            rms <= 1e-6 && max <= 1e-6,
+            "{law}: rms {rms:e}, max {max:e}"
+        );
         assert!(res.diagnostics.max_constraint_residual <= 1e-9);
     }
 }
@@ -72,7 +81,13 @@ fn offset_model_at_the_midpoint_is_the_paper_robot() {
     let file = "scenarios/paper/circle_by_speed.toml";
     let sc = Scenario::load(std::path::Path::new(file)).unwrap();
     let setup = sc.setup(file).unwrap();
-    let b = run(&setup.system, setup.controller.clone(), &setup.options, |_| {}).unwrap();
+    let b = run(
+        &setup.system,
+        setup.controller.clone(),
+        &setup.options,
+        |_| {},
+    )
+    .unwrap();
     assert_eq!(a.names, b.names);
     let (ya, yb) = (&a.samples.last().unwrap().y, &b.samples.last().unwrap().y);
     // different derivations of the same dynamics: equal to roundoff amplified over 40 s
@@ -197,12 +212,24 @@ fn new_models_run_and_sweep_from_the_cli() {
             .arg(&out)
             .output()
             .unwrap();
-        assert!(st.status.success(), "{}", String::from_utf8_lossy(&st.stderr));
-        for file in ["trajectory.csv", "summary.json", "paths.svg", "animation.html"] {
+        assert!(
+            st.status.success(),
+            "{}",
+            String::from_utf8_lossy(&st.stderr)
+        );
+        for file in [
+            "trajectory.csv",
+            "summary.json",
+            "paths.svg",
+            "animation.html",
+        ] {
             assert!(out.join(file).is_file(), "{f}: no {file}");
         }
         let html = std::fs::read_to_string(out.join("animation.html")).unwrap();
-        assert!(html.contains("wheels:[["), "{f}: the animation draws the model's wheels");
+        assert!(
+            html.contains("wheels:[["),
+            "{f}: the animation draws the model's wheels"
+        );
     }
     let out = dir.join("sweep");
     let st = std::process::Command::new(exe)
@@ -218,7 +245,11 @@ fn new_models_run_and_sweep_from_the_cli() {
         .arg(&out)
         .output()
         .unwrap();
-    assert!(st.status.success(), "{}", String::from_utf8_lossy(&st.stderr));
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
     let csv = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
     assert_eq!(csv.lines().count(), 4, "{csv}");
     assert!(csv.lines().skip(1).all(|l| l.ends_with(",ok")), "{csv}");

@@ -161,7 +161,10 @@ fn gait_on_one_joint_matches_oracle() {
     let (w, res) = compare(Platform::Fixed, vec![r]);
     eprintln!("three-link gait: worst deviation {w:e}");
     let (a, b) = (&res.samples[0].y, &res.samples.last().unwrap().y);
-    assert!((b[4] - a[4]).hypot(b[5] - a[5]) > 0.1, "the gait propels it");
+    assert!(
+        (b[4] - a[4]).hypot(b[5] - a[5]) > 0.1,
+        "the gait propels it"
+    );
 }
 
 #[test]
@@ -206,8 +209,15 @@ fn oracle_step_is_converged() {
     assert_eq!((a.len(), b.len()), (2, 2), "the final state is sampled");
     assert!((a[1].0 - t).abs() < 1e-9 && (b[1].0 - t).abs() < 1e-9);
     let (qa, qb) = (&a[1].1, &b[1].1);
-    assert!(qa.iter().zip(&q0c).any(|(x, y)| (x - y).abs() > 1e-2), "the robot moved");
-    let d = qa.iter().zip(qb).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+    assert!(
+        qa.iter().zip(&q0c).any(|(x, y)| (x - y).abs() > 1e-2),
+        "the robot moved"
+    );
+    let d = qa
+        .iter()
+        .zip(qb)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max);
     eprintln!("oracle h vs h/2 over one period: {d:e}");
     assert!(d <= 1e-9, "{d:e}");
 }

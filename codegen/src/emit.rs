@@ -430,8 +430,7 @@ fn glue_input(
         };
         let e = if let Some(i) = coord {
             quote!(q[#i])
-        } else if chart_first && cvel.is_some() {
-            let k = cvel.unwrap();
+        } else if let (true, Some(k)) = (chart_first, cvel) {
             quote!(u[#k])
         } else if let Some(i) = qvel {
             quote!(qd[#i])
@@ -607,11 +606,11 @@ pub fn emit_runtime(
                 let fy = out_field(ck, &format!("{d}_{}", an[1]))?;
                 sets.push(quote!(c.udot0[#kk] = o.#f0; c.udot_da[#kk] = [o.#fx, o.#fy];));
             }
-            for a in 0..2 {
-                let pm = out_field(ck, &format!("p_{}", vn[a]))?;
-                let d0 = out_field(ck, &format!("dp_{}_0", vn[a]))?;
-                let dx = out_field(ck, &format!("dp_{}_{}", vn[a], an[0]))?;
-                let dy = out_field(ck, &format!("dp_{}_{}", vn[a], an[1]))?;
+            for (a, vname) in vn.iter().enumerate() {
+                let pm = out_field(ck, &format!("p_{vname}"))?;
+                let d0 = out_field(ck, &format!("dp_{vname}_0"))?;
+                let dx = out_field(ck, &format!("dp_{vname}_{}", an[0]))?;
+                let dy = out_field(ck, &format!("dp_{vname}_{}", an[1]))?;
                 sets.push(quote!(c.momentum[#a] = o.#pm; c.dp0[#a] = o.#d0; c.dp_da[#a] = [o.#dx, o.#dy];));
             }
             for (i, q) in model.coordinates.iter().enumerate() {

@@ -108,7 +108,11 @@ pub fn generate_str(display_path: &str, src: &str) -> Result<Generated, CodegenE
                 t0.elapsed().as_secs_f64()
             );
         }
-        if let Some(f) = ir.formula.iter().find(|f| f.contains("exceed the normal-form budget")) {
+        if let Some(f) = ir
+            .formula
+            .iter()
+            .find(|f| f.contains("exceed the normal-form budget"))
+        {
             notes.push(format!("{display_path}: kernel `{}`: {}", spec.name, f));
         }
         irs.push(ir);

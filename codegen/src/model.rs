@@ -1460,6 +1460,9 @@ fn check_quadratic(
     Ok(())
 }
 
+/// The `draw` kernel's index, and the links and wheels between its points.
+type Drawing = (usize, Vec<(usize, usize)>, Vec<(usize, usize)>);
+
 /// Validate the `[runtime]` section against the kernels it names; adds the `regularity`
 /// kernel (the determinant of the runtime chart).
 #[allow(clippy::too_many_arguments)]
@@ -1470,7 +1473,7 @@ fn load_runtime(
     inputs: &[Input],
     charts: &[Chart],
     kernels: &mut Vec<KernelSpec>,
-    drawing: Option<(usize, Vec<(usize, usize)>, Vec<(usize, usize)>)>,
+    drawing: Option<Drawing>,
     forces: &[Atom],
     parameters: &[Param],
 ) -> Result<Runtime, ModelError> {

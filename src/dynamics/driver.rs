@@ -132,7 +132,8 @@ pub fn run(
             let s = sys.robot_state(t, y, i);
             let det = r.model.regularity(&r.params, s.q());
             let scale = det0[i].abs();
-            if !(det.abs() > SINGULAR_RATIO * scale) || scale == 0.0 {
+            let regular = det.abs() > SINGULAR_RATIO * scale;
+            if !regular || scale == 0.0 {
                 return Err(SimError::Singular {
                     t,
                     robot: i,

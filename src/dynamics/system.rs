@@ -576,7 +576,8 @@ impl System {
             let s = self.robot_state(t, y, i);
             let r = &self.robots[i];
             let det = r.model.regularity(&r.params, s.q());
-            if !(det.abs() >= worst.1.abs()) {
+            let no_worse = det.abs() >= worst.1.abs();
+            if !no_worse {
                 worst = (i, det);
             }
         }

@@ -149,9 +149,10 @@ pub(super) fn apply(
     let d = robot.descriptor();
     for (n, l) in [("head", r.head), ("tail", r.tail)] {
         if let Some(l) = l {
-            if !(l.mass > 0.0 && l.length > 0.0 && l.inertia > 0.0)
-                || ![l.mass, l.length, l.inertia].iter().all(|v| v.is_finite())
-            {
+            let ok = [l.mass, l.length, l.inertia]
+                .iter()
+                .all(|v| v.is_finite() && *v > 0.0);
+            if !ok {
                 return Err(format!(
                     "{n}: mass, length and inertia must be positive and finite, got mass = {}, length = {}, inertia = {}",
                     l.mass, l.length, l.inertia
