@@ -433,6 +433,7 @@ fn chart_vel_doc(model: &Model, chart: usize, k: usize) -> String {
 
 /// Derive one kernel.
 pub fn derive_kernel(model: &Model, spec: &KernelSpec) -> Result<KernelIr, String> {
+    model::enter(&format!("shoal_model_{}", model.name));
     let mut args = param_args(model);
     let mut outputs = Vec::new();
     let mut formula = Vec::new();

@@ -236,6 +236,7 @@ pub fn emit_model(
     kernels: &[KernelIr],
     rel_path: &str,
 ) -> Result<(String, Vec<(String, OpCount)>), String> {
+    crate::model::enter(&format!("shoal_model_{}", model.name));
     let mut items = Vec::new();
     let mut counts = Vec::new();
 
@@ -558,6 +559,17 @@ pub fn emit_runtime(
         None => quote!(None),
     };
     let (mname, mdoc, msrc, cname) = (&model.name, &model.doc, &model.path, &chart.name);
+    let shorthand = match &rt.shorthand {
+        Some(sh) => {
+            let h = sh.head.map(decl_index);
+            let t = sh.tail.map(decl_index);
+            let sp = sh.spring.map(decl_index);
+            let j = sh.joint;
+            let (h0, h1, h2, t0, t1, t2, s0, s1) = (h[0], h[1], h[2], t[0], t[1], t[2], sp[0], sp[1]);
+            quote!(Some(crate::model::ShorthandInfo { head: [#h0, #h1, #h2], tail: [#t0, #t1, #t2], spring: [#s0, #s1], joint: #j }))
+        }
+        None => quote!(None),
+    };
 
     // Params::from_slice in declaration order
     let from_fields = model.param_order.iter().enumerate().map(|(j, &i)| {
@@ -725,6 +737,7 @@ pub fn emit_runtime(
             links: &[#(#links)*],
             wheels: &[#(#wheels)*],
             control: #control,
+            shorthand: #shorthand,
         };
         /// This model, for the runtime (see `crate::model::Model`).
         #[derive(Debug, Clone, Copy, Default)]

@@ -79,6 +79,16 @@ struct RawRuntime {
     energy: Option<Spanned<String>>,
     residuals: Option<Spanned<String>>,
     control: Option<Spanned<RawControl>>,
+    shorthand: Option<Spanned<RawShorthand>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawShorthand {
+    head: Vec<Spanned<String>>,
+    tail: Vec<Spanned<String>>,
+    spring: Vec<Spanned<String>>,
+    joint: Spanned<String>,
 }
 
 #[derive(Deserialize)]
@@ -341,6 +351,17 @@ pub struct Runtime {
     /// Parameters (indices) that appear in the Lagrangian's non-conservative forces: energy is
     /// conserved when they are all zero and nothing is prescribed.
     pub dissipation: Vec<usize>,
+    pub shorthand: Option<Shorthand>,
+}
+
+/// The scenario shorthand `head`/`tail`/`joint` (two_link's): which parameters are a link's
+/// mass, length and inertia, which are the joint's stiffness and damping, and the joint.
+#[derive(Debug, Clone)]
+pub struct Shorthand {
+    pub head: [usize; 3],
+    pub tail: [usize; 3],
+    pub spring: [usize; 2],
+    pub joint: usize,
 }
 
 #[derive(Debug, Clone)]
@@ -426,9 +447,31 @@ pub fn derivative_name(u: &str) -> String {
     }
 }
 
-/// The symbolica symbol for a model name. All model symbols live in shoal's namespace.
+thread_local! {
+    static NAMESPACE: std::cell::RefCell<String> = const { std::cell::RefCell::new(String::new()) };
+}
+
+/// Make `model` the namespace of the symbols [`sym`] creates from now on (on this thread).
+///
+/// symbolica orders terms by the order in which symbols were first created, and that order
+/// shapes CSE and so the rounding of the emitted code. Giving each model its own namespace
+/// makes a model's symbols, and its generated code, independent of which other models were
+/// derived before it in the same process (the build script derives all of `model/`).
+pub fn enter(model: &str) {
+    NAMESPACE.with(|n| *n.borrow_mut() = model.to_string());
+}
+
+/// The symbolica symbol for a model name, in the current model's namespace (see [`enter`]).
 pub fn sym(name: &str) -> Symbol {
-    symbol!(name)
+    NAMESPACE.with(|n| {
+        let n = n.borrow();
+        if n.is_empty() {
+            symbol!(name)
+        } else {
+            let full = format!("{}::{name}", n);
+            symbol!(full.as_str())
+        }
+    })
 }
 pub fn var(name: &str) -> Atom {
     Atom::var(sym(name))
@@ -690,6 +733,7 @@ pub fn load_str(file: &str, src: &str) -> Result<Model, ModelError> {
             "model name must be a Rust identifier",
         ));
     }
+    enter(&format!("shoal_model_{name_str}"));
 
     // --- names and duplicates
     let mut kinds: HashMap<String, NameKind> = HashMap::new();
@@ -1843,6 +1887,41 @@ fn load_runtime(
         .filter(|(_, p)| forces.iter().any(|f| !f.derivative(sym(&p.name)).is_zero()))
         .map(|(i, _)| i)
         .collect();
+    let shorthand = match &r.shorthand {
+        None => None,
+        Some(sh) => {
+            let shr = sh.get_ref();
+            let params_of = |list: &[Spanned<String>], key: &str, n: usize| -> Result<Vec<usize>, ModelError> {
+                if list.len() != n {
+                    return Err(ld.err(sh.span().start, key, format!("`{key}` names {n} parameters")));
+                }
+                list.iter()
+                    .map(|p| {
+                        parameters.iter().position(|q| &q.name == p.get_ref()).ok_or_else(|| {
+                            ld.err(p.span().start, key, format!("`{}` is not a parameter", p.get_ref()))
+                        })
+                    })
+                    .collect()
+            };
+            let h = params_of(&shr.head, "runtime.shorthand.head", 3)?;
+            let t = params_of(&shr.tail, "runtime.shorthand.tail", 3)?;
+            let sp = params_of(&shr.spring, "runtime.shorthand.spring", 2)?;
+            let joint = coord(&shr.joint, "runtime.shorthand.joint")?;
+            if !charts[chart].velocities.contains(&velocity_name(&coordinates[joint])) {
+                return Err(ld.err(
+                    shr.joint.span().start,
+                    "runtime.shorthand.joint",
+                    format!("`{}` must be a velocity of chart `{}`", velocity_name(&coordinates[joint]), charts[chart].name),
+                ));
+            }
+            Some(Shorthand {
+                head: [h[0], h[1], h[2]],
+                tail: [t[0], t[1], t[2]],
+                spring: [sp[0], sp[1]],
+                joint,
+            })
+        }
+    };
     let (draw, links, wheels) = match drawing {
         Some((k, l, w)) => (Some(k), l, w),
         None => (None, Vec::new(), Vec::new()),
@@ -1861,5 +1940,6 @@ fn load_runtime(
         wheels,
         control,
         dissipation,
+        shorthand,
     })
 }

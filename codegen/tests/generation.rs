@@ -7,7 +7,7 @@
 use shoal_codegen::generate_file;
 use std::path::Path;
 
-const MODELS: &[&str] = &["two_link", "chaplygin_sleigh"];
+const MODELS: &[&str] = &["two_link", "chaplygin_sleigh", "three_link", "two_link_offset"];
 
 fn generate(name: &str) -> String {
     std::env::set_var("SYMBOLICA_HIDE_BANNER", "1");
@@ -126,4 +126,14 @@ fn generated_header_and_docs() {
         order.windows(2).all(|w| w[0] < w[1]),
         "parameters out of declaration order"
     );
+}
+
+/// A model's code does not depend on which models were derived before it in the same process
+/// (the build script derives all of `model/`): each model's symbols live in its own namespace.
+#[test]
+fn generation_does_not_depend_on_other_models() {
+    let alone = std::fs::read_to_string("tests/golden/two_link.rs.golden").expect("golden");
+    let _ = generate("three_link");
+    let _ = generate("chaplygin_sleigh");
+    assert!(generate("two_link") == alone, "two_link changed after deriving other models");
 }

@@ -63,6 +63,20 @@ pub struct ControlInfo {
     pub speed: usize,
 }
 
+/// Which parameters and coordinate the scenario shorthand `head`, `tail` and `joint` sets
+/// (declared in the model file's `[runtime.shorthand]`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ShorthandInfo {
+    /// Parameters (declaration-order indices): the head link's mass, length, inertia.
+    pub head: [usize; 3],
+    /// The tail link's mass, length, inertia.
+    pub tail: [usize; 3],
+    /// The joint spring's stiffness and damping.
+    pub spring: [usize; 2],
+    /// The joint coordinate.
+    pub joint: usize,
+}
+
 /// Everything the runtime knows about a model, generated from its model file.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Descriptor {
@@ -94,6 +108,8 @@ pub struct Descriptor {
     pub links: &'static [(usize, usize)],
     pub wheels: &'static [(usize, usize)],
     pub control: Option<ControlInfo>,
+    /// The scenario shorthand's meaning, if the model declares one.
+    pub shorthand: Option<ShorthandInfo>,
 }
 
 impl Descriptor {

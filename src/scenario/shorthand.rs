@@ -1,8 +1,8 @@
 //! two_link's scenario shorthand: `position`, `heading`, `head`, `tail` and `joint` are names
-//! for the model's own keys. They map to the parameters `m_h, lambda_h, J_h` (head),
-//! `m_t, lambda_t, J_t` (tail), `k, c` (spring joint) and the coordinates `x, y, theta, alpha`
-//! with the chart velocity `alphadot`. Any model that declares those names accepts the
-//! shorthand (two_link and its variants); no physics is implied here, only names.
+//! for the model's own keys. The model file says what they mean (`[runtime.shorthand]`: which
+//! parameters are each link's mass, length and inertia, which are the joint's stiffness and
+//! damping, and which coordinate is the joint); `position` and `heading` are the runtime's
+//! reference point and heading. Any model that declares a shorthand accepts it.
 
 use super::{JointSpec, LinkSpec, RobotSpec};
 use crate::system::{Gait, Robot, SystemError};
@@ -36,9 +36,6 @@ pub enum Joint {
     },
 }
 
-const HEAD: [&str; 3] = ["m_h", "lambda_h", "J_h"];
-const TAIL: [&str; 3] = ["m_t", "lambda_t", "J_t"];
-
 /// Set a robot's link parameters, placement and joint from the shorthand.
 pub fn set(
     robot: &mut Robot,
@@ -49,25 +46,35 @@ pub fn set(
     joint: Option<Joint>,
     given: &mut Vec<String>,
 ) -> Result<(), SystemError> {
-    let mut put = |robot: &mut Robot, n: &str, v: f64| -> Result<(), SystemError> {
-        robot.set_param(n, v)?;
-        given.push(n.to_string());
-        Ok(())
+    let d = robot.descriptor();
+    let Some(sh) = d.shorthand else {
+        return Err(SystemError::UnknownName {
+            model: d.name,
+            what: "[runtime.shorthand] for",
+            name: "head/tail/joint".into(),
+            have: "params, initial, prescribed".into(),
+        });
     };
-    for (names, link) in [(HEAD, head), (TAIL, tail)] {
+    let mut put = |robot: &mut Robot, i: usize, v: f64| {
+        robot.params[i] = v;
+        given.push(d.params[i].name.to_string());
+    };
+    for (idx, link) in [(sh.head, head), (sh.tail, tail)] {
         if let Some(l) = link {
-            put(robot, names[0], l.mass)?;
-            put(robot, names[1], l.length)?;
-            put(robot, names[2], l.inertia)?;
+            put(robot, idx[0], l.mass);
+            put(robot, idx[1], l.length);
+            put(robot, idx[2], l.inertia);
         }
     }
+    let nq = d.coordinates.len();
     if let Some(p) = position {
-        robot.set_initial("x", p[0])?;
-        robot.set_initial("y", p[1])?;
+        robot.initial[d.position[0]] = p[0];
+        robot.initial[d.position[1]] = p[1];
     }
-    if let Some(h) = heading {
-        robot.set_initial("theta", h)?;
+    if let (Some(h), Some(hc)) = (heading, d.heading) {
+        robot.initial[hc] = h;
     }
+    let jname = d.coordinates[sh.joint].name;
     match joint {
         None => {}
         Some(Joint::Prescribed {
@@ -75,10 +82,10 @@ pub fn set(
             frequency,
             phase,
         }) => {
-            put(robot, "k", 0.0)?;
-            put(robot, "c", 0.0)?;
+            put(robot, sh.spring[0], 0.0);
+            put(robot, sh.spring[1], 0.0);
             robot.prescribe(
-                "alpha",
+                jname,
                 Gait {
                     amplitude,
                     frequency,
@@ -92,10 +99,13 @@ pub fn set(
             alpha0,
             alphadot0,
         }) => {
-            put(robot, "k", stiffness)?;
-            put(robot, "c", damping)?;
-            robot.set_initial("alpha", alpha0)?;
-            robot.set_initial("alphadot", alphadot0)?;
+            put(robot, sh.spring[0], stiffness);
+            put(robot, sh.spring[1], damping);
+            robot.initial[sh.joint] = alpha0;
+            let jv = d
+                .velocity(&format!("{jname}dot"))
+                .expect("codegen checked the joint velocity is in the chart");
+            robot.initial[nq + jv] = alphadot0;
         }
     }
     Ok(())
