@@ -54,9 +54,11 @@ fn default_atol() -> f64 {
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
 pub enum PlatformSpec {
-    Fixed,
+    // struct variants, so that `deny_unknown_fields` applies to them too (a key written after
+    // `[platform]` that belongs at the top is an error, not silently dropped)
+    Fixed {},
     Free { mass: f64 },
-    Driven,
+    Driven {},
 }
 
 #[derive(Debug, Clone, Copy, Deserialize, PartialEq)]
@@ -457,12 +459,12 @@ impl Scenario {
             return Err(bad("at least one [[robots]] entry is needed".into()));
         }
         let platform = match self.platform {
-            PlatformSpec::Fixed => Platform::Fixed,
+            PlatformSpec::Fixed {} => Platform::Fixed,
             PlatformSpec::Free { mass } if mass > 0.0 => Platform::Free { mass },
             PlatformSpec::Free { mass } => {
                 return Err(bad(format!("platform mass must be positive, got {mass}")))
             }
-            PlatformSpec::Driven => Platform::Driven,
+            PlatformSpec::Driven {} => Platform::Driven,
         };
         let mut robots = Vec::new();
         let mut notes = Vec::new();
