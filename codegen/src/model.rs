@@ -1156,6 +1156,48 @@ pub fn load_str(file: &str, src: &str) -> Result<Model, ModelError> {
                     })
                     .collect()
             };
+        // Keys that do not belong to this kind are errors, not silently ignored.
+        let present: Vec<(&str, Option<usize>)> = [
+            ("chart", kr.chart.as_ref().map(|v| v.span().start)),
+            ("route", kr.route.as_ref().map(|v| v.span().start)),
+            ("field", kr.field.as_ref().map(|v| v.span().start)),
+            ("momentum", kr.momentum.as_ref().map(|v| v.span().start)),
+            ("prescribed", kr.prescribed.first().map(|v| v.span().start)),
+            ("target", kr.target.as_ref().map(|v| v.span().start)),
+            ("affine_in", kr.affine_in.first().map(|v| v.span().start)),
+            ("momentum_of", kr.momentum_of.first().map(|v| v.span().start)),
+            ("outputs", kr.outputs.first().map(|v| v.span().start)),
+            ("expressions", kr.expressions.keys().next().map(|v| v.span().start)),
+            ("of", kr.of.first().map(|v| v.span().start)),
+            ("wrt", kr.wrt.first().map(|v| v.span().start)),
+        ]
+        .into_iter()
+        .filter(|(_, at)| at.is_some())
+        .collect();
+        let allowed: &[&str] = match kr.kind.get_ref().as_str() {
+            "momentum" => &["chart", "field"],
+            "momentum_equation" => &["chart", "field", "momentum"],
+            "accelerations" => &["chart", "route", "prescribed"],
+            "coupling" => &["chart", "route", "prescribed", "momentum_of", "affine_in"],
+            "control_affine" => &["chart", "route", "target", "affine_in", "outputs"],
+            "expressions" => &["expressions"],
+            "constraints" => &[],
+            "determinant" => &["chart"],
+            "partials" => &["chart", "of", "wrt"],
+            _ => &["chart", "route", "field", "momentum", "prescribed", "target", "affine_in", "momentum_of", "outputs", "expressions", "of", "wrt"],
+        };
+        if let Some((k, at)) = present.iter().find(|(k, _)| !allowed.contains(k)) {
+            return Err(ld.err(
+                at.unwrap_or(0),
+                &format!("{key}.{k}"),
+                format!(
+                    "`{k}` does not belong to the kernel kind `{}` (its keys: name, kind, doc, set, keep{}{})",
+                    kr.kind.get_ref(),
+                    if allowed.is_empty() { "" } else { ", " },
+                    allowed.join(", ")
+                ),
+            ));
+        }
         let kind = match kr.kind.get_ref().as_str() {
             "momentum" | "momentum_equation" => {
                 let c = chart_of(&ld)?;
