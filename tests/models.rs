@@ -199,7 +199,10 @@ fn bad_names_are_located_errors() {
     // a top-level key written after [platform] belongs to the platform table: an error
     let src = "name = \"x\"\nduration = 1.0\noutput_interval = 0.1\n[platform]\nkind = \"fixed\"\nmodel = \"two_link\"\n[[robots]]\n";
     let msg = error_of(src);
-    assert!(msg.contains("test.toml:4:1") && msg.contains("unknown field `model`"), "{msg}");
+    assert!(
+        msg.contains("test.toml:4:1") && msg.contains("unknown field `model`"),
+        "{msg}"
+    );
     // a model without a platform cannot ride a free one
     let src = "name = \"x\"\nmodel = \"chaplygin_sleigh\"\nduration = 1.0\noutput_interval = 0.1\n[platform]\nkind = \"free\"\nmass = 1.0\n[[robots]]\n";
     assert!(error_of(src).contains("does not ride a platform"));

@@ -13,12 +13,30 @@
 //!   `p = <dL/dqdot, F>`, `pdot = <dL/dq + Q, F> + <dL/dqdot, dF/dt>`.
 
 use symbolica::atom::{Atom, AtomCore};
-use symbolica::evaluate::OptimizationSettings;
+
+use crate::linalg::mat_det;
+pub use crate::linalg::{eval_numeric, Lcg};
 
 use crate::model::{
     self, acceleration_name, derivative_name, sym, var, velocity_name, KernelKind, KernelSpec,
     Model, Route,
 };
+
+/// Why a kernel could not be derived.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum DeriveError {
+    #[error("{free} free chart velocities: at most 3 are supported (Cramer's rule)")]
+    TooManyFree { free: usize },
+    #[error("route `appell` needs an [appellian] section")]
+    NoAppellian,
+    #[error("input `{input}` has no declared derivative")]
+    NoDerivative { input: String },
+    #[error("`keep` names `{name}`, which is not an output of this kernel (outputs: {outputs})")]
+    Keep { name: String, outputs: String },
+    /// A total time derivative that the model cannot take (see [`model::dt`]).
+    #[error("{0}")]
+    TimeDerivative(String),
+}
 
 /// Where a kernel argument comes from.
 #[derive(Debug, Clone, PartialEq)]
@@ -44,35 +62,6 @@ pub struct KernelIr {
     pub args: Vec<Arg>,
     pub outputs: Vec<(String, String)>,
     pub exprs: Vec<Atom>,
-}
-
-fn mat_det(m: &[Vec<Atom>]) -> Atom {
-    let n = m.len();
-    if n == 1 {
-        return m[0][0].clone();
-    }
-    if n == 2 {
-        return &m[0][0] * &m[1][1] - &m[0][1] * &m[1][0];
-    }
-    let mut out = Atom::num(0);
-    for (j, a) in m[0].iter().enumerate() {
-        if a.is_zero() {
-            continue;
-        }
-        let minor: Vec<Vec<Atom>> = m[1..]
-            .iter()
-            .map(|row| {
-                row.iter()
-                    .enumerate()
-                    .filter(|(c, _)| *c != j)
-                    .map(|(_, x)| x.clone())
-                    .collect()
-            })
-            .collect();
-        let term = a * mat_det(&minor);
-        out = if j % 2 == 0 { out + term } else { out - term };
-    }
-    out
 }
 
 fn minor(m: &[Vec<Atom>], row: usize, col: usize) -> Vec<Vec<Atom>> {
@@ -124,53 +113,17 @@ pub fn chart_fields(model: &Model, chart: usize) -> Vec<Vec<Atom>> {
         .collect()
 }
 
-/// Numeric evaluation at one point, for validation (not for emitted code).
-pub fn eval_numeric(exprs: &[Atom], vars: &[Atom], vals: &[f64]) -> Option<Vec<f64>> {
-    let ev = Atom::evaluator_multiple(exprs, vars)
-        .optimization_settings(
-            OptimizationSettings::default()
-                .horner_iterations(0)
-                .cores(1),
-        )
-        .build()
-        .ok()?;
-    let mut ev = ev.map_coeff(&|c| c.re.to_f64());
-    let mut out = vec![0.0; exprs.len()];
-    ev.evaluate(vals, &mut out);
-    Some(out)
-}
-
-/// A small deterministic generator for sample points.
-pub struct Lcg(pub u64);
-impl Lcg {
-    pub fn sample(&mut self) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((self.0 >> 11) as f64) / ((1u64 << 53) as f64)
-    }
-}
-
 /// Does `[A; C]` have full rank at some sampled configuration (typical parameters)?
 pub fn chart_is_regular_somewhere(model: &Model, chart: usize) -> bool {
-    let det = mat_det(&chart_matrix(model, chart));
     let mut vars: Vec<Atom> = model.coordinates.iter().map(|q| var(q)).collect();
     vars.extend(model.parameters.iter().map(|p| var(&p.name)));
-    let mut rng = Lcg(0x5eed);
-    for _ in 0..8 {
-        let mut vals: Vec<f64> = model
-            .coordinates
-            .iter()
-            .map(|_| rng.sample() * 6.0 - 3.0)
-            .collect();
-        vals.extend(model.parameters.iter().map(|p| p.typical));
-        match eval_numeric(std::slice::from_ref(&det), &vars, &vals) {
-            Some(v) if v[0].is_finite() && v[0].abs() > 1e-9 => return true,
-            _ => {}
-        }
-    }
-    false
+    let fixed: Vec<f64> = model.parameters.iter().map(|p| p.typical).collect();
+    crate::linalg::regular_somewhere(
+        &chart_matrix(model, chart),
+        &vars,
+        model.coordinates.len(),
+        &fixed,
+    )
 }
 
 /// The substitution `qdot = S u`, `qddot = S udot + Sdot u` for one chart.
@@ -183,7 +136,7 @@ struct ChartSubs {
 }
 
 impl ChartSubs {
-    fn new(model: &Model, chart: usize) -> Result<Self, String> {
+    fn new(model: &Model, chart: usize) -> Result<Self, DeriveError> {
         let s = chart_fields(model, chart);
         let u: Vec<String> = model.charts[chart].velocities.clone();
         let udot: Vec<String> = u.iter().map(|x| derivative_name(x)).collect();
@@ -205,7 +158,8 @@ impl ChartSubs {
                 if this.s[i][k].is_zero() {
                     continue;
                 }
-                let ds = model::dt(&this.s[i][k], &model.coordinates, &model.inputs)?;
+                let ds = model::dt(&this.s[i][k], &model.coordinates, &model.inputs)
+                    .map_err(DeriveError::TimeDerivative)?;
                 let ds = this.sub_qdot(model, &ds);
                 acc = acc + &this.s[i][k] * var(&this.udot[k]) + ds * var(&this.u[k]);
             }
@@ -247,7 +201,11 @@ fn subst(e: &Atom, name: &str, with: &Atom) -> Atom {
 }
 
 /// Reduced equations `R_k` (k over all chart velocities), linear in the chart accelerations.
-fn reduced_equations(model: &Model, cs: &ChartSubs, route: Route) -> Result<Vec<Atom>, String> {
+fn reduced_equations(
+    model: &Model,
+    cs: &ChartSubs,
+    route: Route,
+) -> Result<Vec<Atom>, DeriveError> {
     let n = model.coordinates.len();
     let m = cs.u.len();
     match route {
@@ -256,7 +214,8 @@ fn reduced_equations(model: &Model, cs: &ChartSubs, route: Route) -> Result<Vec<
             let mut e = Vec::with_capacity(n);
             for (i, q) in model.coordinates.iter().enumerate() {
                 let dldv = l.derivative(sym(&velocity_name(q)));
-                let ddt = model::dt(&dldv, &model.coordinates, &model.inputs)?;
+                let ddt = model::dt(&dldv, &model.coordinates, &model.inputs)
+                    .map_err(DeriveError::TimeDerivative)?;
                 let ei = ddt - l.derivative(sym(q)) - &model.forces[i];
                 e.push(cs.sub_all(model, &ei));
             }
@@ -269,7 +228,7 @@ fn reduced_equations(model: &Model, cs: &ChartSubs, route: Route) -> Result<Vec<
                 .collect())
         }
         Route::Appell => {
-            let (sa, qa) = model.appellian.as_ref().ok_or("no appellian")?;
+            let (sa, qa) = model.appellian.as_ref().ok_or(DeriveError::NoAppellian)?;
             let sa = cs.sub_all(model, sa);
             Ok((0..m)
                 .map(|k| {
@@ -283,12 +242,9 @@ fn reduced_equations(model: &Model, cs: &ChartSubs, route: Route) -> Result<Vec<
 
 /// Solve the reduced equations for the free chart accelerations (Cramer's rule).
 /// Returns one expression per free index, in order.
-fn solve_free(cs: &ChartSubs, r: &[Atom], free: &[usize]) -> Result<Vec<Atom>, String> {
+fn solve_free(cs: &ChartSubs, r: &[Atom], free: &[usize]) -> Result<Vec<Atom>, DeriveError> {
     if free.len() > 3 {
-        return Err(format!(
-            "{} free chart velocities: at most 3 are supported",
-            free.len()
-        ));
+        return Err(DeriveError::TooManyFree { free: free.len() });
     }
     let zero = Atom::num(0);
     let kmat: Vec<Vec<Atom>> = free
@@ -323,7 +279,7 @@ fn solve_free(cs: &ChartSubs, r: &[Atom], free: &[usize]) -> Result<Vec<Atom>, S
 
 /// Time derivative along solutions: coordinates through `S u`, chart velocities through the
 /// solved accelerations (or the prescribed ones), inputs through their declared derivatives.
-fn flow_dt(model: &Model, cs: &ChartSubs, e: &Atom, udot: &[Atom]) -> Result<Atom, String> {
+fn flow_dt(model: &Model, cs: &ChartSubs, e: &Atom, udot: &[Atom]) -> Result<Atom, DeriveError> {
     let mut out = Atom::num(0);
     for (i, q) in model.coordinates.iter().enumerate() {
         let d = e.derivative(sym(q));
@@ -344,7 +300,11 @@ fn flow_dt(model: &Model, cs: &ChartSubs, e: &Atom, udot: &[Atom]) -> Result<Ato
         }
         match inp.derivative {
             Some(j) => out += d * var(&model.inputs[j].name),
-            None => return Err(format!("input `{}` has no declared derivative", inp.name)),
+            None => {
+                return Err(DeriveError::NoDerivative {
+                    input: inp.name.clone(),
+                })
+            }
         }
     }
     Ok(out)
@@ -431,337 +391,514 @@ fn chart_vel_doc(model: &Model, chart: usize, k: usize) -> String {
     format!("chart `{}` velocity `{}`", c.name, c.velocities[k])
 }
 
-/// Derive one kernel.
-pub fn derive_kernel(model: &Model, spec: &KernelSpec) -> Result<KernelIr, String> {
-    model::enter(&format!("shoal_model_{}", model.name));
-    let mut args = param_args(model);
-    let mut outputs = Vec::new();
-    let mut formula = Vec::new();
-    let exprs: Vec<Atom>;
-    match &spec.kind {
-        KernelKind::Momentum { chart, field } => {
-            let s = chart_fields(model, *chart);
-            args.extend(coord_args(model));
-            args.extend(qdot_args(model));
-            let p =
-                sum(model.coordinates.iter().enumerate().map(|(i, q)| {
-                    model.lagrangian.derivative(sym(&velocity_name(q))) * &s[i][*field]
-                }));
-            let u = &model.charts[*chart].velocities[*field];
-            formula.push(format!(
-                "p = <dL/dqdot, F_{u}>, F_{u} the field of `{u}` in chart `{}`",
-                model.charts[*chart].name
-            ));
-            outputs.push((
-                "p".to_string(),
-                format!("momentum along the field of `{u}`"),
-            ));
-            exprs = vec![p];
-        }
-        KernelKind::MomentumEquation {
-            chart,
-            field,
-            momentum,
-        } => {
-            let cs = ChartSubs::new(model, *chart)?;
-            args.extend(coord_args(model));
-            for (k, u) in cs.u.iter().enumerate() {
-                if k != *field {
-                    args.push(state(u, chart_vel_doc(model, *chart, k), ""));
-                }
-            }
-            args.push(state(
-                momentum,
-                format!("momentum along the field of `{}`", cs.u[*field]),
-                "",
-            ));
-            let l = &model.lagrangian;
-            let n = model.coordinates.len();
-            let f: Vec<&Atom> = (0..n).map(|i| &cs.s[i][*field]).collect();
-            let mut pdot = Atom::num(0);
-            let mut p = Atom::num(0);
-            for (i, q) in model.coordinates.iter().enumerate() {
-                if f[i].is_zero() {
-                    continue;
-                }
-                let dl_dq = l.derivative(sym(q)) + &model.forces[i];
-                let dl_dv = l.derivative(sym(&velocity_name(q)));
-                let df = model::dt(f[i], &model.coordinates, &model.inputs)?;
-                pdot = pdot + dl_dq * f[i] + &dl_dv * df;
-                p += dl_dv * f[i];
-            }
-            let pdot = cs.sub_qdot(model, &pdot);
-            let p = cs.sub_qdot(model, &p);
-            let uf = &cs.u[*field];
-            let b = p.derivative(sym(uf));
-            let a = subst(&p, uf, &Atom::num(0));
-            let w = (var(momentum) - a) / b;
-            let mut ex = vec![subst(&pdot, uf, &w)];
-            outputs.push((derivative_name(momentum), format!("rate of `{momentum}`")));
-            for (i, q) in model.coordinates.iter().enumerate() {
-                ex.push(subst(&cs.qdot[i], uf, &w));
-                outputs.push((velocity_name(q), format!("reconstructed velocity of `{q}`")));
-            }
-            formula.push(format!("{momentum} = <dL/dqdot, F>, F the field of `{uf}`"));
-            formula.push(format!(
-                "{}dot = <dL/dq + Q, F> + <dL/dqdot, dF/dt>",
-                momentum
-            ));
-            exprs = ex;
-        }
-        KernelKind::Accelerations {
-            chart,
-            route,
-            prescribed,
-        } => {
-            let cs = ChartSubs::new(model, *chart)?;
-            args.extend(coord_args(model));
-            for (k, u) in cs.u.iter().enumerate() {
-                args.push(state(u, chart_vel_doc(model, *chart, k), ""));
-            }
-            for &k in prescribed {
-                args.push(state(
-                    &cs.udot[k],
-                    format!("prescribed derivative of `{}`", cs.u[k]),
-                    "",
-                ));
-            }
-            let r = reduced_equations(model, &cs, *route)?;
-            let free: Vec<usize> = (0..cs.u.len())
-                .filter(|k| !prescribed.contains(k))
-                .collect();
-            let sol = solve_free(&cs, &r, &free)?;
-            let mut ex = Vec::new();
-            for (j, &k) in free.iter().enumerate() {
-                outputs.push((cs.udot[k].clone(), format!("derivative of `{}`", cs.u[k])));
-                ex.push(sol[j].clone());
-            }
-            for (i, q) in model.coordinates.iter().enumerate() {
-                outputs.push((velocity_name(q), format!("reconstructed velocity of `{q}`")));
-                ex.push(cs.qdot[i].clone());
-            }
-            formula.push(route_formula(*route));
-            exprs = ex;
-        }
-        KernelKind::ControlAffine {
-            chart,
-            route,
-            target,
-            affine_in,
-        } => {
-            let cs = ChartSubs::new(model, *chart)?;
-            args.extend(coord_args(model));
-            for (k, u) in cs.u.iter().enumerate() {
-                args.push(state(u, chart_vel_doc(model, *chart, k), ""));
-            }
-            let r = reduced_equations(model, &cs, *route)?;
-            let free: Vec<usize> = (0..cs.u.len()).collect();
-            let udot = solve_free(&cs, &r, &free)?;
-            let qd = cs.qdot[*target].clone();
-            let qdd = flow_dt(model, &cs, &qd, &udot)?;
-            let mut drift = qdd.clone();
-            for &a in affine_in {
-                drift = subst(&drift, &model.inputs[a].name, &Atom::num(0));
-            }
-            let tq = &model.coordinates[*target];
-            let mut ex = vec![drift];
-            outputs.push((
-                spec.outputs[0].clone(),
-                format!("drift of `{}`", acceleration_name(tq)),
-            ));
-            for (j, &a) in affine_in.iter().enumerate() {
-                ex.push(qdd.derivative(sym(&model.inputs[a].name)));
-                outputs.push((
-                    spec.outputs[j + 1].clone(),
-                    format!(
-                        "coefficient of `{}` in `{}`",
-                        model.inputs[a].name,
-                        acceleration_name(tq)
-                    ),
-                ));
-            }
-            let ins: Vec<&str> = affine_in
-                .iter()
-                .map(|&a| model.inputs[a].name.as_str())
-                .collect();
-            formula.push(format!(
-                "{} = {} + {}",
-                acceleration_name(tq),
-                spec.outputs[0],
-                spec.outputs[1..]
-                    .iter()
-                    .zip(&ins)
-                    .map(|(c, i)| format!("{c} {i}"))
-                    .collect::<Vec<_>>()
-                    .join(" + ")
-            ));
-            formula.push(route_formula(*route));
-            exprs = ex;
-        }
-        KernelKind::Coupling {
-            chart,
-            route,
-            prescribed,
-            momentum_of,
-            affine_in,
-        } => {
-            let cs = ChartSubs::new(model, *chart)?;
-            args.extend(coord_args(model));
-            for (k, u) in cs.u.iter().enumerate() {
-                args.push(state(u, chart_vel_doc(model, *chart, k), ""));
-            }
-            for &k in prescribed {
-                args.push(state(
-                    &cs.udot[k],
-                    format!("prescribed derivative of `{}`", cs.u[k]),
-                    "",
-                ));
-            }
-            let r = reduced_equations(model, &cs, *route)?;
-            let free: Vec<usize> = (0..cs.u.len())
-                .filter(|k| !prescribed.contains(k))
-                .collect();
-            let sol = solve_free(&cs, &r, &free)?;
-            let mut udot: Vec<Atom> = cs.udot.iter().map(|n| var(n)).collect();
-            for (j, &k) in free.iter().enumerate() {
-                udot[k] = sol[j].clone();
-            }
-            let zero_affine = |e: &Atom| {
-                let mut e = e.clone();
-                for &a in affine_in {
-                    e = subst(&e, &model.inputs[a].name, &Atom::num(0));
-                }
-                e
-            };
-            let mut ex = Vec::new();
-            let an: Vec<&str> = affine_in
-                .iter()
-                .map(|&a| model.inputs[a].name.as_str())
-                .collect();
-            for &k in &free {
-                let name = &cs.udot[k];
-                ex.push(zero_affine(&udot[k]));
-                outputs.push((
-                    format!("{name}_0"),
-                    format!("`{name}` at zero `{}`", an.join("`, `")),
-                ));
-                for a in &an {
-                    ex.push(udot[k].derivative(sym(a)));
-                    outputs.push((format!("{name}_{a}"), format!("d `{name}` / d `{a}`")));
-                }
-            }
-            for &mo in momentum_of {
-                let mname = &model.inputs[mo].name;
-                let p = cs.sub_qdot(model, &model.lagrangian.derivative(sym(mname)));
-                let dp = flow_dt(model, &cs, &p, &udot)?;
-                ex.push(p.clone());
-                outputs.push((
-                    format!("p_{mname}"),
-                    format!("linear momentum dL/d`{mname}`"),
-                ));
-                ex.push(zero_affine(&dp));
-                outputs.push((
-                    format!("dp_{mname}_0"),
-                    format!("its rate at zero `{}`", an.join("`, `")),
-                ));
-                for a in &an {
-                    ex.push(dp.derivative(sym(a)));
-                    outputs.push((format!("dp_{mname}_{a}"), format!("d rate / d `{a}`")));
-                }
-            }
-            for (i, q) in model.coordinates.iter().enumerate() {
-                outputs.push((velocity_name(q), format!("reconstructed velocity of `{q}`")));
-                ex.push(cs.qdot[i].clone());
-            }
-            formula.push(route_formula(*route));
-            formula.push("p = dL/d(platform velocity); rate and accelerations are affine in the platform acceleration".into());
-            exprs = ex;
-        }
-        KernelKind::Expressions { exprs: list } => {
-            args.extend(coord_args(model));
-            args.extend(qdot_args(model));
-            for (n, _) in list {
-                outputs.push((n.clone(), format!("model expression `{n}`")));
-            }
-            formula.push("named expressions from the model file".into());
-            exprs = list.iter().map(|(_, e)| e.clone()).collect();
-        }
-        KernelKind::Constraints => {
-            args.extend(coord_args(model));
-            args.extend(qdot_args(model));
-            let mut ex = Vec::new();
-            for (name, row) in &model.constraints {
-                ex.push(sum(model
-                    .coordinates
-                    .iter()
-                    .enumerate()
-                    .map(|(i, q)| &row[i] * var(&velocity_name(q)))));
-                outputs.push((name.clone(), format!("residual of constraint `{name}`")));
-            }
-            formula.push("omega_k . qdot for each constraint one-form".into());
-            exprs = ex;
-        }
-        KernelKind::Partials { chart, of, wrt } => {
-            let cs = ChartSubs::new(model, *chart)?;
-            args.extend(coord_args(model));
-            for (k, u) in cs.u.iter().enumerate() {
-                args.push(state(u, chart_vel_doc(model, *chart, k), ""));
-            }
-            let mut ex = Vec::new();
-            for &i in of {
-                let qd = velocity_name(&model.coordinates[i]);
-                ex.push(cs.qdot[i].clone());
-                outputs.push((qd.clone(), format!("reconstructed `{qd}`")));
-                for w in wrt {
-                    let wn = match w {
-                        model::Wrt::Coordinate(j) => model.coordinates[*j].clone(),
-                        model::Wrt::ChartVelocity(k) => cs.u[*k].clone(),
-                    };
-                    ex.push(cs.qdot[i].derivative(sym(&wn)));
-                    outputs.push((
-                        format!("d_{qd}_d_{wn}"),
-                        format!("partial derivative of `{qd}` by `{wn}`"),
-                    ));
-                }
-            }
-            formula.push(format!(
-                "qdot = S(q) u in chart `{}`, and its partial derivatives",
-                model.charts[*chart].name
-            ));
-            exprs = ex;
-        }
-        KernelKind::Determinant { chart } => {
-            args.extend(coord_args(model));
-            outputs.push((
-                "det".to_string(),
-                format!("det [A; C] of chart `{}`", model.charts[*chart].name),
-            ));
-            formula.push("det [constraints; chart forms]".into());
-            exprs = vec![mat_det(&chart_matrix(model, *chart))];
-        }
-        KernelKind::Points { points } => {
-            args.extend(coord_args(model));
-            let mut ex = Vec::new();
-            for (n, x, y) in points {
-                outputs.push((format!("{n}_x"), format!("point `{n}`, x")));
-                ex.push(x.clone());
-                outputs.push((format!("{n}_y"), format!("point `{n}`, y")));
-                ex.push(y.clone());
-            }
-            formula.push("points of the model's [drawing] section".into());
-            exprs = ex;
+/// What a kernel kind's derivation fills in besides its expressions.
+struct Parts {
+    args: Vec<Arg>,
+    outputs: Vec<(String, String)>,
+    formula: Vec<String>,
+}
+
+/// The `Momentum` kind of [`derive_kernel`].
+#[allow(unused_variables)]
+fn derive_momentum(
+    model: &Model,
+    spec: &KernelSpec,
+    parts: &mut Parts,
+) -> Result<Vec<Atom>, DeriveError> {
+    let KernelKind::Momentum { chart, field } = &spec.kind else {
+        unreachable!("derive_momentum is called for its own kind")
+    };
+    let Parts {
+        args,
+        outputs,
+        formula,
+    } = parts;
+    let s = chart_fields(model, *chart);
+    args.extend(coord_args(model));
+    args.extend(qdot_args(model));
+    let p = sum(model
+        .coordinates
+        .iter()
+        .enumerate()
+        .map(|(i, q)| model.lagrangian.derivative(sym(&velocity_name(q))) * &s[i][*field]));
+    let u = &model.charts[*chart].velocities[*field];
+    formula.push(format!(
+        "p = <dL/dqdot, F_{u}>, F_{u} the field of `{u}` in chart `{}`",
+        model.charts[*chart].name
+    ));
+    outputs.push((
+        "p".to_string(),
+        format!("momentum along the field of `{u}`"),
+    ));
+    Ok(vec![p])
+}
+
+/// The `MomentumEquation` kind of [`derive_kernel`].
+#[allow(unused_variables)]
+fn derive_momentum_equation(
+    model: &Model,
+    spec: &KernelSpec,
+    parts: &mut Parts,
+) -> Result<Vec<Atom>, DeriveError> {
+    let KernelKind::MomentumEquation {
+        chart,
+        field,
+        momentum,
+    } = &spec.kind
+    else {
+        unreachable!("derive_momentum_equation is called for its own kind")
+    };
+    let Parts {
+        args,
+        outputs,
+        formula,
+    } = parts;
+    let cs = ChartSubs::new(model, *chart)?;
+    args.extend(coord_args(model));
+    for (k, u) in cs.u.iter().enumerate() {
+        if k != *field {
+            args.push(state(u, chart_vel_doc(model, *chart, k), ""));
         }
     }
+    args.push(state(
+        momentum,
+        format!("momentum along the field of `{}`", cs.u[*field]),
+        "",
+    ));
+    let l = &model.lagrangian;
+    let n = model.coordinates.len();
+    let f: Vec<&Atom> = (0..n).map(|i| &cs.s[i][*field]).collect();
+    let mut pdot = Atom::num(0);
+    let mut p = Atom::num(0);
+    for (i, q) in model.coordinates.iter().enumerate() {
+        if f[i].is_zero() {
+            continue;
+        }
+        let dl_dq = l.derivative(sym(q)) + &model.forces[i];
+        let dl_dv = l.derivative(sym(&velocity_name(q)));
+        let df = model::dt(f[i], &model.coordinates, &model.inputs)
+            .map_err(DeriveError::TimeDerivative)?;
+        pdot = pdot + dl_dq * f[i] + &dl_dv * df;
+        p += dl_dv * f[i];
+    }
+    let pdot = cs.sub_qdot(model, &pdot);
+    let p = cs.sub_qdot(model, &p);
+    let uf = &cs.u[*field];
+    let b = p.derivative(sym(uf));
+    let a = subst(&p, uf, &Atom::num(0));
+    let w = (var(momentum) - a) / b;
+    let mut ex = vec![subst(&pdot, uf, &w)];
+    outputs.push((derivative_name(momentum), format!("rate of `{momentum}`")));
+    for (i, q) in model.coordinates.iter().enumerate() {
+        ex.push(subst(&cs.qdot[i], uf, &w));
+        outputs.push((velocity_name(q), format!("reconstructed velocity of `{q}`")));
+    }
+    formula.push(format!("{momentum} = <dL/dqdot, F>, F the field of `{uf}`"));
+    formula.push(format!(
+        "{}dot = <dL/dq + Q, F> + <dL/dqdot, dF/dt>",
+        momentum
+    ));
+    Ok(ex)
+}
+
+/// The `Accelerations` kind of [`derive_kernel`].
+#[allow(unused_variables)]
+fn derive_accelerations(
+    model: &Model,
+    spec: &KernelSpec,
+    parts: &mut Parts,
+) -> Result<Vec<Atom>, DeriveError> {
+    let KernelKind::Accelerations {
+        chart,
+        route,
+        prescribed,
+    } = &spec.kind
+    else {
+        unreachable!("derive_accelerations is called for its own kind")
+    };
+    let Parts {
+        args,
+        outputs,
+        formula,
+    } = parts;
+    let cs = ChartSubs::new(model, *chart)?;
+    args.extend(coord_args(model));
+    for (k, u) in cs.u.iter().enumerate() {
+        args.push(state(u, chart_vel_doc(model, *chart, k), ""));
+    }
+    for &k in prescribed {
+        args.push(state(
+            &cs.udot[k],
+            format!("prescribed derivative of `{}`", cs.u[k]),
+            "",
+        ));
+    }
+    let r = reduced_equations(model, &cs, *route)?;
+    let free: Vec<usize> = (0..cs.u.len())
+        .filter(|k| !prescribed.contains(k))
+        .collect();
+    let sol = solve_free(&cs, &r, &free)?;
+    let mut ex = Vec::new();
+    for (j, &k) in free.iter().enumerate() {
+        outputs.push((cs.udot[k].clone(), format!("derivative of `{}`", cs.u[k])));
+        ex.push(sol[j].clone());
+    }
+    for (i, q) in model.coordinates.iter().enumerate() {
+        outputs.push((velocity_name(q), format!("reconstructed velocity of `{q}`")));
+        ex.push(cs.qdot[i].clone());
+    }
+    formula.push(route_formula(*route));
+    Ok(ex)
+}
+
+/// The `ControlAffine` kind of [`derive_kernel`].
+#[allow(unused_variables)]
+fn derive_control_affine(
+    model: &Model,
+    spec: &KernelSpec,
+    parts: &mut Parts,
+) -> Result<Vec<Atom>, DeriveError> {
+    let KernelKind::ControlAffine {
+        chart,
+        route,
+        target,
+        affine_in,
+    } = &spec.kind
+    else {
+        unreachable!("derive_control_affine is called for its own kind")
+    };
+    let Parts {
+        args,
+        outputs,
+        formula,
+    } = parts;
+    let cs = ChartSubs::new(model, *chart)?;
+    args.extend(coord_args(model));
+    for (k, u) in cs.u.iter().enumerate() {
+        args.push(state(u, chart_vel_doc(model, *chart, k), ""));
+    }
+    let r = reduced_equations(model, &cs, *route)?;
+    let free: Vec<usize> = (0..cs.u.len()).collect();
+    let udot = solve_free(&cs, &r, &free)?;
+    let qd = cs.qdot[*target].clone();
+    let qdd = flow_dt(model, &cs, &qd, &udot)?;
+    let mut drift = qdd.clone();
+    for &a in affine_in {
+        drift = subst(&drift, &model.inputs[a].name, &Atom::num(0));
+    }
+    let tq = &model.coordinates[*target];
+    let mut ex = vec![drift];
+    outputs.push((
+        spec.outputs[0].clone(),
+        format!("drift of `{}`", acceleration_name(tq)),
+    ));
+    for (j, &a) in affine_in.iter().enumerate() {
+        ex.push(qdd.derivative(sym(&model.inputs[a].name)));
+        outputs.push((
+            spec.outputs[j + 1].clone(),
+            format!(
+                "coefficient of `{}` in `{}`",
+                model.inputs[a].name,
+                acceleration_name(tq)
+            ),
+        ));
+    }
+    let ins: Vec<&str> = affine_in
+        .iter()
+        .map(|&a| model.inputs[a].name.as_str())
+        .collect();
+    formula.push(format!(
+        "{} = {} + {}",
+        acceleration_name(tq),
+        spec.outputs[0],
+        spec.outputs[1..]
+            .iter()
+            .zip(&ins)
+            .map(|(c, i)| format!("{c} {i}"))
+            .collect::<Vec<_>>()
+            .join(" + ")
+    ));
+    formula.push(route_formula(*route));
+    Ok(ex)
+}
+
+/// The `Coupling` kind of [`derive_kernel`].
+#[allow(unused_variables)]
+fn derive_coupling(
+    model: &Model,
+    spec: &KernelSpec,
+    parts: &mut Parts,
+) -> Result<Vec<Atom>, DeriveError> {
+    let KernelKind::Coupling {
+        chart,
+        route,
+        prescribed,
+        momentum_of,
+        affine_in,
+    } = &spec.kind
+    else {
+        unreachable!("derive_coupling is called for its own kind")
+    };
+    let Parts {
+        args,
+        outputs,
+        formula,
+    } = parts;
+    let cs = ChartSubs::new(model, *chart)?;
+    args.extend(coord_args(model));
+    for (k, u) in cs.u.iter().enumerate() {
+        args.push(state(u, chart_vel_doc(model, *chart, k), ""));
+    }
+    for &k in prescribed {
+        args.push(state(
+            &cs.udot[k],
+            format!("prescribed derivative of `{}`", cs.u[k]),
+            "",
+        ));
+    }
+    let r = reduced_equations(model, &cs, *route)?;
+    let free: Vec<usize> = (0..cs.u.len())
+        .filter(|k| !prescribed.contains(k))
+        .collect();
+    let sol = solve_free(&cs, &r, &free)?;
+    let mut udot: Vec<Atom> = cs.udot.iter().map(|n| var(n)).collect();
+    for (j, &k) in free.iter().enumerate() {
+        udot[k] = sol[j].clone();
+    }
+    let zero_affine = |e: &Atom| {
+        let mut e = e.clone();
+        for &a in affine_in {
+            e = subst(&e, &model.inputs[a].name, &Atom::num(0));
+        }
+        e
+    };
+    let mut ex = Vec::new();
+    let an: Vec<&str> = affine_in
+        .iter()
+        .map(|&a| model.inputs[a].name.as_str())
+        .collect();
+    for &k in &free {
+        let name = &cs.udot[k];
+        ex.push(zero_affine(&udot[k]));
+        outputs.push((
+            format!("{name}_0"),
+            format!("`{name}` at zero `{}`", an.join("`, `")),
+        ));
+        for a in &an {
+            ex.push(udot[k].derivative(sym(a)));
+            outputs.push((format!("{name}_{a}"), format!("d `{name}` / d `{a}`")));
+        }
+    }
+    for &mo in momentum_of {
+        let mname = &model.inputs[mo].name;
+        let p = cs.sub_qdot(model, &model.lagrangian.derivative(sym(mname)));
+        let dp = flow_dt(model, &cs, &p, &udot)?;
+        ex.push(p.clone());
+        outputs.push((
+            format!("p_{mname}"),
+            format!("linear momentum dL/d`{mname}`"),
+        ));
+        ex.push(zero_affine(&dp));
+        outputs.push((
+            format!("dp_{mname}_0"),
+            format!("its rate at zero `{}`", an.join("`, `")),
+        ));
+        for a in &an {
+            ex.push(dp.derivative(sym(a)));
+            outputs.push((format!("dp_{mname}_{a}"), format!("d rate / d `{a}`")));
+        }
+    }
+    for (i, q) in model.coordinates.iter().enumerate() {
+        outputs.push((velocity_name(q), format!("reconstructed velocity of `{q}`")));
+        ex.push(cs.qdot[i].clone());
+    }
+    formula.push(route_formula(*route));
+    formula.push("p = dL/d(platform velocity); rate and accelerations are affine in the platform acceleration".into());
+    Ok(ex)
+}
+
+/// The `Expressions` kind of [`derive_kernel`].
+#[allow(unused_variables)]
+fn derive_expressions(
+    model: &Model,
+    spec: &KernelSpec,
+    parts: &mut Parts,
+) -> Result<Vec<Atom>, DeriveError> {
+    let KernelKind::Expressions { exprs: list } = &spec.kind else {
+        unreachable!("derive_expressions is called for its own kind")
+    };
+    let Parts {
+        args,
+        outputs,
+        formula,
+    } = parts;
+    args.extend(coord_args(model));
+    args.extend(qdot_args(model));
+    for (n, _) in list {
+        outputs.push((n.clone(), format!("model expression `{n}`")));
+    }
+    formula.push("named expressions from the model file".into());
+    Ok(list.iter().map(|(_, e)| e.clone()).collect())
+}
+
+/// The `Constraints` kind of [`derive_kernel`].
+#[allow(unused_variables)]
+fn derive_constraints(
+    model: &Model,
+    spec: &KernelSpec,
+    parts: &mut Parts,
+) -> Result<Vec<Atom>, DeriveError> {
+    let Parts {
+        args,
+        outputs,
+        formula,
+    } = parts;
+    args.extend(coord_args(model));
+    args.extend(qdot_args(model));
+    let mut ex = Vec::new();
+    for (name, row) in &model.constraints {
+        ex.push(sum(model
+            .coordinates
+            .iter()
+            .enumerate()
+            .map(|(i, q)| &row[i] * var(&velocity_name(q)))));
+        outputs.push((name.clone(), format!("residual of constraint `{name}`")));
+    }
+    formula.push("omega_k . qdot for each constraint one-form".into());
+    Ok(ex)
+}
+
+/// The `Partials` kind of [`derive_kernel`].
+#[allow(unused_variables)]
+fn derive_partials(
+    model: &Model,
+    spec: &KernelSpec,
+    parts: &mut Parts,
+) -> Result<Vec<Atom>, DeriveError> {
+    let KernelKind::Partials { chart, of, wrt } = &spec.kind else {
+        unreachable!("derive_partials is called for its own kind")
+    };
+    let Parts {
+        args,
+        outputs,
+        formula,
+    } = parts;
+    let cs = ChartSubs::new(model, *chart)?;
+    args.extend(coord_args(model));
+    for (k, u) in cs.u.iter().enumerate() {
+        args.push(state(u, chart_vel_doc(model, *chart, k), ""));
+    }
+    let mut ex = Vec::new();
+    for &i in of {
+        let qd = velocity_name(&model.coordinates[i]);
+        ex.push(cs.qdot[i].clone());
+        outputs.push((qd.clone(), format!("reconstructed `{qd}`")));
+        for w in wrt {
+            let wn = match w {
+                model::Wrt::Coordinate(j) => model.coordinates[*j].clone(),
+                model::Wrt::ChartVelocity(k) => cs.u[*k].clone(),
+            };
+            ex.push(cs.qdot[i].derivative(sym(&wn)));
+            outputs.push((
+                format!("d_{qd}_d_{wn}"),
+                format!("partial derivative of `{qd}` by `{wn}`"),
+            ));
+        }
+    }
+    formula.push(format!(
+        "qdot = S(q) u in chart `{}`, and its partial derivatives",
+        model.charts[*chart].name
+    ));
+    Ok(ex)
+}
+
+/// The `Determinant` kind of [`derive_kernel`].
+#[allow(unused_variables)]
+fn derive_determinant(
+    model: &Model,
+    spec: &KernelSpec,
+    parts: &mut Parts,
+) -> Result<Vec<Atom>, DeriveError> {
+    let KernelKind::Determinant { chart } = &spec.kind else {
+        unreachable!("derive_determinant is called for its own kind")
+    };
+    let Parts {
+        args,
+        outputs,
+        formula,
+    } = parts;
+    args.extend(coord_args(model));
+    outputs.push((
+        "det".to_string(),
+        format!("det [A; C] of chart `{}`", model.charts[*chart].name),
+    ));
+    formula.push("det [constraints; chart forms]".into());
+    Ok(vec![mat_det(&chart_matrix(model, *chart))])
+}
+
+/// The `Points` kind of [`derive_kernel`].
+#[allow(unused_variables)]
+fn derive_points(
+    model: &Model,
+    spec: &KernelSpec,
+    parts: &mut Parts,
+) -> Result<Vec<Atom>, DeriveError> {
+    let KernelKind::Points { points } = &spec.kind else {
+        unreachable!("derive_points is called for its own kind")
+    };
+    let Parts {
+        args,
+        outputs,
+        formula,
+    } = parts;
+    args.extend(coord_args(model));
+    let mut ex = Vec::new();
+    for (n, x, y) in points {
+        outputs.push((format!("{n}_x"), format!("point `{n}`, x")));
+        ex.push(x.clone());
+        outputs.push((format!("{n}_y"), format!("point `{n}`, y")));
+        ex.push(y.clone());
+    }
+    formula.push("points of the model's [drawing] section".into());
+    Ok(ex)
+}
+
+/// Derive one kernel: one function per kind, then `set`, `keep` and the inputs it uses.
+pub fn derive_kernel(model: &Model, spec: &KernelSpec) -> Result<KernelIr, DeriveError> {
+    model::enter(&format!("shoal_model_{}", model.name));
+    let args = param_args(model);
+    let mut parts = Parts {
+        args,
+        outputs: Vec::new(),
+        formula: Vec::new(),
+    };
+    let exprs: Vec<Atom> = match &spec.kind {
+        KernelKind::Momentum { .. } => derive_momentum(model, spec, &mut parts)?,
+        KernelKind::MomentumEquation { .. } => derive_momentum_equation(model, spec, &mut parts)?,
+        KernelKind::Accelerations { .. } => derive_accelerations(model, spec, &mut parts)?,
+        KernelKind::ControlAffine { .. } => derive_control_affine(model, spec, &mut parts)?,
+        KernelKind::Coupling { .. } => derive_coupling(model, spec, &mut parts)?,
+        KernelKind::Expressions { .. } => derive_expressions(model, spec, &mut parts)?,
+        KernelKind::Constraints => derive_constraints(model, spec, &mut parts)?,
+        KernelKind::Partials { .. } => derive_partials(model, spec, &mut parts)?,
+        KernelKind::Determinant { .. } => derive_determinant(model, spec, &mut parts)?,
+        KernelKind::Points { .. } => derive_points(model, spec, &mut parts)?,
+    };
+    let Parts {
+        mut args,
+        mut outputs,
+        mut formula,
+    } = parts;
     let mut exprs = apply_set(spec, model, exprs);
     if !spec.keep.is_empty() {
         let mut kept = Vec::new();
         for name in &spec.keep {
             let i = outputs.iter().position(|(o, _)| o == name).ok_or_else(|| {
                 let all: Vec<&str> = outputs.iter().map(|(o, _)| o.as_str()).collect();
-                format!(
-                    "`keep` names `{name}`, which is not an output of this kernel (outputs: {})",
-                    all.join(", ")
-                )
+                DeriveError::Keep {
+                    name: name.clone(),
+                    outputs: all.join(", "),
+                }
             })?;
             kept.push((outputs[i].clone(), exprs[i].clone()));
         }

@@ -9,6 +9,45 @@ use symbolica::evaluate::{Instruction, OptimizationSettings, Slot};
 use crate::derive::{ArgGroup, KernelIr};
 use crate::model::{var, Model};
 
+/// Why code could not be emitted.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum EmitError {
+    #[error("non-finite constant {0} in a kernel")]
+    NonFinite(f64),
+    #[error("building the evaluator: {0}")]
+    Evaluator(String),
+    #[error("sub-evaluators are not supported")]
+    SubEvaluators,
+    #[error("{0} read before it is written")]
+    ReadBeforeWrite(String),
+    #[error("instruction writes to {0}")]
+    BadTarget(String),
+    #[error("function `{name}` with {arity} arguments")]
+    Arity { name: String, arity: usize },
+    #[error("function `{0}` has no Rust lowering")]
+    NoLowering(String),
+    #[error("branching instruction {0}: kernels must be straight-line")]
+    Branching(String),
+    #[error("output `{0}` was never written")]
+    NeverWritten(String),
+    #[error("kernel `{kernel}`: {error}")]
+    Kernel {
+        kernel: String,
+        #[source]
+        error: Box<EmitError>,
+    },
+    #[error("generated code does not parse: {0}")]
+    Parse(String),
+    #[error("kernel `{kernel}` takes `{input}`, which the runtime cannot supply (it knows the coordinates, the velocities of chart `{chart}`, the prescribed accelerations and the platform's motion from runtime.platform_velocity)")]
+    Unsuppliable {
+        kernel: String,
+        input: String,
+        chart: String,
+    },
+    #[error("kernel `{kernel}` has no output `{output}`")]
+    NoOutput { kernel: String, output: String },
+}
+
 /// Operation counts of one emitted kernel.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct OpCount {
@@ -48,25 +87,25 @@ fn camel(s: &str) -> String {
         .collect()
 }
 
-fn lit(v: f64) -> Result<TokenStream, String> {
+fn lit(v: f64) -> Result<TokenStream, EmitError> {
     if !v.is_finite() {
-        return Err(format!("non-finite constant {v} in a kernel"));
+        return Err(EmitError::NonFinite(v));
     }
     let l = Literal::f64_unsuffixed(v.abs());
     Ok(if v < 0.0 { quote!((-#l)) } else { quote!(#l) })
 }
 
 /// Lower a kernel's expressions through symbolica's evaluator to Rust statements.
-pub fn lower_kernel(k: &KernelIr) -> Result<Lowered, String> {
+pub fn lower_kernel(k: &KernelIr) -> Result<Lowered, EmitError> {
     let params: Vec<Atom> = k.args.iter().map(|a| var(&a.name)).collect();
     let ev = Atom::evaluator_multiple(&k.exprs, &params)
         .optimization_settings(OptimizationSettings::default().cores(1))
         .build()
-        .map_err(|e| format!("building the evaluator: {e}"))?;
+        .map_err(|e| EmitError::Evaluator(e.to_string()))?;
     let ev = ev.map_coeff(&|c| c.re.to_f64());
     let ins = ev.export_instructions();
     if !ins.sub_evaluators.is_empty() {
-        return Err("sub-evaluators are not supported".into());
+        return Err(EmitError::SubEvaluators);
     }
     let mut ops = OpCount::default();
     // Single assignment: every instruction result gets a fresh name `t<N>`; a slot that the
@@ -78,7 +117,7 @@ pub fn lower_kernel(k: &KernelIr) -> Result<Lowered, String> {
     let slot = |s: &Slot,
                 temp_name: &std::collections::HashMap<usize, proc_macro2::Ident>,
                 out_name: &[Option<proc_macro2::Ident>]|
-     -> Result<TokenStream, String> {
+     -> Result<TokenStream, EmitError> {
         Ok(match s {
             Slot::Param(i) => {
                 let id = format_ident!("{}", k.args[*i].name);
@@ -88,13 +127,13 @@ pub fn lower_kernel(k: &KernelIr) -> Result<Lowered, String> {
             Slot::Temp(i) => {
                 let id = temp_name
                     .get(i)
-                    .ok_or_else(|| format!("temporary {i} read before it is written"))?;
+                    .ok_or_else(|| EmitError::ReadBeforeWrite(format!("temporary {i}")))?;
                 quote!(#id)
             }
             Slot::Out(i) => {
                 let id = out_name[*i]
                     .as_ref()
-                    .ok_or_else(|| format!("output {i} read before it is written"))?;
+                    .ok_or_else(|| EmitError::ReadBeforeWrite(format!("output {i}")))?;
                 quote!(#id)
             }
         })
@@ -103,7 +142,7 @@ pub fn lower_kernel(k: &KernelIr) -> Result<Lowered, String> {
     let mut target = |s: &Slot,
                       temp_name: &mut std::collections::HashMap<usize, proc_macro2::Ident>,
                       out_name: &mut Vec<Option<proc_macro2::Ident>>|
-     -> Result<TokenStream, String> {
+     -> Result<TokenStream, EmitError> {
         let id = format_ident!("t{}", fresh);
         fresh += 1;
         match s {
@@ -111,7 +150,7 @@ pub fn lower_kernel(k: &KernelIr) -> Result<Lowered, String> {
                 temp_name.insert(*i, id.clone());
             }
             Slot::Out(i) => out_name[*i] = Some(id.clone()),
-            other => return Err(format!("instruction writes to {other:?}")),
+            other => return Err(EmitError::BadTarget(format!("{other:?}"))),
         }
         Ok(quote!(#id))
     };
@@ -175,13 +214,16 @@ pub fn lower_kernel(k: &KernelIr) -> Result<Lowered, String> {
                 let (s, _tags, args) = &**f;
                 let name = s.get_name().rsplit("::").next().unwrap_or("").to_string();
                 if args.len() != 1 {
-                    return Err(format!("function `{name}` with {} arguments", args.len()));
+                    return Err(EmitError::Arity {
+                        name,
+                        arity: args.len(),
+                    });
                 }
                 let a = slot(&args[0], &temp_name, &out_name)?;
                 let m = match name.as_str() {
                     "sin" | "cos" | "exp" | "sqrt" | "abs" => format_ident!("{}", name),
                     "log" => format_ident!("ln"),
-                    other => return Err(format!("function `{other}` has no Rust lowering")),
+                    other => return Err(EmitError::NoLowering(other.to_string())),
                 };
                 let o = target(o, &mut temp_name, &mut out_name)?;
                 quote!(let #o = #a.#m();)
@@ -191,17 +233,13 @@ pub fn lower_kernel(k: &KernelIr) -> Result<Lowered, String> {
                 let o = target(o, &mut temp_name, &mut out_name)?;
                 quote!(let #o = #v;)
             }
-            other => {
-                return Err(format!(
-                    "branching instruction {other:?}: kernels must be straight-line"
-                ))
-            }
+            other => return Err(EmitError::Branching(format!("{other:?}"))),
         };
         stmts.push(st);
     }
     let mut outs = Vec::new();
     for (i, o) in out_name.into_iter().enumerate() {
-        outs.push(o.ok_or_else(|| format!("output `{}` was never written", k.outputs[i].0))?);
+        outs.push(o.ok_or_else(|| EmitError::NeverWritten(k.outputs[i].0.clone()))?);
     }
     Ok(Lowered {
         body: quote!(#(#stmts)*),
@@ -235,7 +273,7 @@ pub fn emit_model(
     model: &Model,
     kernels: &[KernelIr],
     rel_path: &str,
-) -> Result<(String, Vec<(String, OpCount)>), String> {
+) -> Result<(String, Vec<(String, OpCount)>), EmitError> {
     crate::model::enter(&format!("shoal_model_{}", model.name));
     let mut items = Vec::new();
     let mut counts = Vec::new();
@@ -291,7 +329,10 @@ pub fn emit_model(
         .collect();
 
     for k in kernels {
-        let low = lower_kernel(k).map_err(|e| format!("kernel `{}`: {e}", k.name))?;
+        let low = lower_kernel(k).map_err(|e| EmitError::Kernel {
+            kernel: k.name.clone(),
+            error: Box::new(e),
+        })?;
         let base = camel(&k.name);
         let in_ty = format_ident!("{}In", base);
         let out_ty = format_ident!("{}Out", base);
@@ -391,8 +432,8 @@ pub fn emit_model(
     }
     let kinds: Vec<&str> = model.kernels.iter().map(|k| k.kind.name()).collect();
     items.push(emit_runtime(model, kernels, &counts, &kinds)?);
-    let file: syn::File = syn::parse2(quote!(#(#items)*))
-        .map_err(|e| format!("generated code does not parse: {e}"))?;
+    let file: syn::File =
+        syn::parse2(quote!(#(#items)*)).map_err(|e| EmitError::Parse(e.to_string()))?;
     let body = prettyplease::unparse(&file);
     let header = format!(
         "// @generated by shoal-codegen from `{rel_path}` (model `{}`).\n// Do not edit: edit the model file and rebuild.\n\n",
@@ -407,7 +448,7 @@ fn glue_input(
     rt: &crate::model::Runtime,
     k: &KernelIr,
     chart_first: bool,
-) -> Result<Vec<TokenStream>, String> {
+) -> Result<Vec<TokenStream>, EmitError> {
     use crate::model::{derivative_name, velocity_name};
     let chart = &model.charts[rt.chart];
     let mut fields = Vec::new();
@@ -442,10 +483,11 @@ fn glue_input(
         } else if let Some(e) = inp.and_then(plat) {
             e
         } else {
-            return Err(format!(
-                "kernel `{}` takes `{n}`, which the runtime cannot supply (it knows the coordinates, the velocities of chart `{}`, the prescribed accelerations and the platform's motion from runtime.platform_velocity)",
-                k.name, chart.name
-            ));
+            return Err(EmitError::Unsuppliable {
+                kernel: k.name.clone(),
+                input: n.to_string(),
+                chart: chart.name.clone(),
+            });
         };
         fields.push(quote!(#id: #e,));
     }
@@ -457,18 +499,21 @@ fn kernel_call(
     rt: &crate::model::Runtime,
     k: &KernelIr,
     chart_first: bool,
-) -> Result<TokenStream, String> {
+) -> Result<TokenStream, EmitError> {
     let fields = glue_input(model, rt, k, chart_first)?;
     let in_ty = format_ident!("{}In", camel(&k.name));
     let f = format_ident!("{}", k.name);
     Ok(quote!(#f(&Params::from_slice(p), &#in_ty { #(#fields)* })))
 }
 
-fn out_field(k: &KernelIr, name: &str) -> Result<proc_macro2::Ident, String> {
+fn out_field(k: &KernelIr, name: &str) -> Result<proc_macro2::Ident, EmitError> {
     if k.outputs.iter().any(|(n, _)| n == name) {
         Ok(format_ident!("{}", name))
     } else {
-        Err(format!("kernel `{}` has no output `{name}`", k.name))
+        Err(EmitError::NoOutput {
+            kernel: k.name.clone(),
+            output: name.to_string(),
+        })
     }
 }
 
@@ -483,7 +528,7 @@ pub fn emit_runtime(
     kernels: &[KernelIr],
     counts: &[(String, OpCount)],
     kinds: &[&str],
-) -> Result<TokenStream, String> {
+) -> Result<TokenStream, EmitError> {
     use crate::model::{derivative_name, velocity_name};
     let Some(rt) = &model.runtime else {
         return Ok(quote!());
@@ -565,7 +610,8 @@ pub fn emit_runtime(
             let t = sh.tail.map(decl_index);
             let sp = sh.spring.map(decl_index);
             let j = sh.joint;
-            let (h0, h1, h2, t0, t1, t2, s0, s1) = (h[0], h[1], h[2], t[0], t[1], t[2], sp[0], sp[1]);
+            let (h0, h1, h2, t0, t1, t2, s0, s1) =
+                (h[0], h[1], h[2], t[0], t[1], t[2], sp[0], sp[1]);
             quote!(Some(crate::model::ShorthandInfo { head: [#h0, #h1, #h2], tail: [#t0, #t1, #t2], spring: [#s0, #s1], joint: #j }))
         }
         None => quote!(None),

@@ -14,6 +14,7 @@
 pub mod derive;
 pub mod emit;
 pub mod expr;
+pub mod linalg;
 pub mod model;
 pub mod trig;
 
@@ -26,15 +27,20 @@ pub use model::ModelError;
 pub enum CodegenError {
     #[error("{0}")]
     Model(#[from] ModelError),
-    #[error("{file}:{line}: kernel `{kernel}`: derivation failed: {message}")]
+    #[error("{file}:{line}: kernel `{kernel}`: derivation failed: {error}")]
     Derive {
         file: String,
         line: usize,
         kernel: String,
-        message: String,
+        #[source]
+        error: derive::DeriveError,
     },
-    #[error("{file}: emitting code failed: {message}")]
-    Emit { file: String, message: String },
+    #[error("{file}: emitting code failed: {error}")]
+    Emit {
+        file: String,
+        #[source]
+        error: emit::EmitError,
+    },
     #[error("{path}: {source}")]
     Io {
         path: String,
@@ -83,11 +89,11 @@ pub fn generate_str(display_path: &str, src: &str) -> Result<Generated, CodegenE
     let mut notes = Vec::new();
     for spec in &model.kernels {
         let t_derive = std::time::Instant::now();
-        let ir = derive::derive_kernel(&model, spec).map_err(|message| CodegenError::Derive {
+        let ir = derive::derive_kernel(&model, spec).map_err(|error| CodegenError::Derive {
             file: display_path.to_string(),
             line: spec.line,
             kernel: spec.name.clone(),
-            message,
+            error,
         })?;
         if verbose() {
             eprintln!(
@@ -97,9 +103,12 @@ pub fn generate_str(display_path: &str, src: &str) -> Result<Generated, CodegenE
             );
         }
         let t0 = std::time::Instant::now();
-        let ir = choose_form(ir, budget()).map_err(|message| CodegenError::Emit {
+        let ir = choose_form(ir, budget()).map_err(|e| CodegenError::Emit {
             file: display_path.to_string(),
-            message: format!("kernel `{}`: {message}", spec.name),
+            error: emit::EmitError::Kernel {
+                kernel: spec.name.clone(),
+                error: Box::new(e),
+            },
         })?;
         if std::env::var_os("SHOAL_CODEGEN_TIMING").is_some() || verbose() {
             eprintln!(
@@ -118,9 +127,9 @@ pub fn generate_str(display_path: &str, src: &str) -> Result<Generated, CodegenE
         irs.push(ir);
     }
     let (source, ops) =
-        emit::emit_model(&model, &irs, display_path).map_err(|message| CodegenError::Emit {
+        emit::emit_model(&model, &irs, display_path).map_err(|error| CodegenError::Emit {
             file: display_path.to_string(),
-            message,
+            error,
         })?;
     if verbose() {
         eprintln!(
@@ -145,7 +154,7 @@ pub fn generate_str(display_path: &str, src: &str) -> Result<Generated, CodegenE
 /// with factored parameter coefficients ([`trig::normalize_grouped`]), or per output the
 /// smaller (by symbolica's operation count) of the derived and either normal form. Ties go to
 /// the earlier candidate, so the choice is deterministic.
-fn choose_form(ir: derive::KernelIr, budget: usize) -> Result<derive::KernelIr, String> {
+fn choose_form(ir: derive::KernelIr, budget: usize) -> Result<derive::KernelIr, emit::EmitError> {
     use symbolica::atom::AtomCore;
     let size = |e: &symbolica::atom::Atom| {
         let c = e.count_operations();

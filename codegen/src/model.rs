@@ -1165,9 +1165,15 @@ pub fn load_str(file: &str, src: &str) -> Result<Model, ModelError> {
             ("prescribed", kr.prescribed.first().map(|v| v.span().start)),
             ("target", kr.target.as_ref().map(|v| v.span().start)),
             ("affine_in", kr.affine_in.first().map(|v| v.span().start)),
-            ("momentum_of", kr.momentum_of.first().map(|v| v.span().start)),
+            (
+                "momentum_of",
+                kr.momentum_of.first().map(|v| v.span().start),
+            ),
             ("outputs", kr.outputs.first().map(|v| v.span().start)),
-            ("expressions", kr.expressions.keys().next().map(|v| v.span().start)),
+            (
+                "expressions",
+                kr.expressions.keys().next().map(|v| v.span().start),
+            ),
             ("of", kr.of.first().map(|v| v.span().start)),
             ("wrt", kr.wrt.first().map(|v| v.span().start)),
         ]
@@ -1184,7 +1190,20 @@ pub fn load_str(file: &str, src: &str) -> Result<Model, ModelError> {
             "constraints" => &[],
             "determinant" => &["chart"],
             "partials" => &["chart", "of", "wrt"],
-            _ => &["chart", "route", "field", "momentum", "prescribed", "target", "affine_in", "momentum_of", "outputs", "expressions", "of", "wrt"],
+            _ => &[
+                "chart",
+                "route",
+                "field",
+                "momentum",
+                "prescribed",
+                "target",
+                "affine_in",
+                "momentum_of",
+                "outputs",
+                "expressions",
+                "of",
+                "wrt",
+            ],
         };
         if let Some((k, at)) = present.iter().find(|(k, _)| !allowed.contains(k)) {
             return Err(ld.err(
@@ -1459,7 +1478,16 @@ pub fn load_str(file: &str, src: &str) -> Result<Model, ModelError> {
     };
     // Charts must span the constraint distribution: [A; C] must be invertible.
     for (ci, (off, key)) in chart_spans.iter().enumerate() {
-        if !crate::derive::chart_is_regular_somewhere(&model, ci) {
+        let matrix: Vec<Vec<Atom>> = model
+            .constraints
+            .iter()
+            .map(|(_, row)| row.clone())
+            .chain(model.charts[ci].forms.iter().cloned())
+            .collect();
+        let mut vars: Vec<Atom> = model.coordinates.iter().map(|q| var(q)).collect();
+        vars.extend(model.parameters.iter().map(|p| var(&p.name)));
+        let fixed: Vec<f64> = model.parameters.iter().map(|p| p.typical).collect();
+        if !crate::linalg::regular_somewhere(&matrix, &vars, model.coordinates.len(), &fixed) {
             return Err(ld.err(
                 *off,
                 key,
@@ -1933,27 +1961,46 @@ fn load_runtime(
         None => None,
         Some(sh) => {
             let shr = sh.get_ref();
-            let params_of = |list: &[Spanned<String>], key: &str, n: usize| -> Result<Vec<usize>, ModelError> {
-                if list.len() != n {
-                    return Err(ld.err(sh.span().start, key, format!("`{key}` names {n} parameters")));
-                }
-                list.iter()
-                    .map(|p| {
-                        parameters.iter().position(|q| &q.name == p.get_ref()).ok_or_else(|| {
-                            ld.err(p.span().start, key, format!("`{}` is not a parameter", p.get_ref()))
+            let params_of =
+                |list: &[Spanned<String>], key: &str, n: usize| -> Result<Vec<usize>, ModelError> {
+                    if list.len() != n {
+                        return Err(ld.err(
+                            sh.span().start,
+                            key,
+                            format!("`{key}` names {n} parameters"),
+                        ));
+                    }
+                    list.iter()
+                        .map(|p| {
+                            parameters
+                                .iter()
+                                .position(|q| &q.name == p.get_ref())
+                                .ok_or_else(|| {
+                                    ld.err(
+                                        p.span().start,
+                                        key,
+                                        format!("`{}` is not a parameter", p.get_ref()),
+                                    )
+                                })
                         })
-                    })
-                    .collect()
-            };
+                        .collect()
+                };
             let h = params_of(&shr.head, "runtime.shorthand.head", 3)?;
             let t = params_of(&shr.tail, "runtime.shorthand.tail", 3)?;
             let sp = params_of(&shr.spring, "runtime.shorthand.spring", 2)?;
             let joint = coord(&shr.joint, "runtime.shorthand.joint")?;
-            if !charts[chart].velocities.contains(&velocity_name(&coordinates[joint])) {
+            if !charts[chart]
+                .velocities
+                .contains(&velocity_name(&coordinates[joint]))
+            {
                 return Err(ld.err(
                     shr.joint.span().start,
                     "runtime.shorthand.joint",
-                    format!("`{}` must be a velocity of chart `{}`", velocity_name(&coordinates[joint]), charts[chart].name),
+                    format!(
+                        "`{}` must be a velocity of chart `{}`",
+                        velocity_name(&coordinates[joint]),
+                        charts[chart].name
+                    ),
                 ));
             }
             Some(Shorthand {

@@ -7,7 +7,12 @@
 use shoal_codegen::generate_file;
 use std::path::Path;
 
-const MODELS: &[&str] = &["two_link", "chaplygin_sleigh", "three_link", "two_link_offset"];
+const MODELS: &[&str] = &[
+    "two_link",
+    "chaplygin_sleigh",
+    "three_link",
+    "two_link_offset",
+];
 
 fn generate(name: &str) -> String {
     std::env::set_var("SYMBOLICA_HIDE_BANNER", "1");
@@ -135,5 +140,8 @@ fn generation_does_not_depend_on_other_models() {
     let alone = std::fs::read_to_string("tests/golden/two_link.rs.golden").expect("golden");
     let _ = generate("three_link");
     let _ = generate("chaplygin_sleigh");
-    assert!(generate("two_link") == alone, "two_link changed after deriving other models");
+    assert!(
+        generate("two_link") == alone,
+        "two_link changed after deriving other models"
+    );
 }
