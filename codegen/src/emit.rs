@@ -749,8 +749,6 @@ pub fn emit_runtime(
         }
         None => (quote!(None), quote!(None)),
     };
-    let ndof = model.coordinates.len() + chart.velocities.len();
-    let _ = ndof;
     Ok(quote! {
         impl Params {
             /// Parameters from a slice in declaration order (the order of [`DESCRIPTOR`]`.params`).
