@@ -11,6 +11,7 @@
 //! symbolica is used only here, at build time. Without a licence key it allows one thread per
 //! user, so run this crate's tests with `--test-threads=1`.
 
+pub mod chain;
 pub mod derive;
 pub mod emit;
 pub mod expr;
