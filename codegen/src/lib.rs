@@ -168,14 +168,26 @@ fn choose_form(ir: derive::KernelIr, budget: usize) -> Result<derive::KernelIr, 
         .map(|a| a.name.as_str())
         .collect();
     let is_param = |s: &str| params.contains(s);
-    let total: usize = ir.exprs.iter().map(size).sum();
+    let ops: usize = ir.exprs.iter().map(size).sum();
+    // The normal form's cost grows with the size and, much faster, with the number of angles
+    // under sin and cos (each one doubles the monomials the reduction may meet).
+    let mut angles = std::collections::BTreeSet::new();
+    for e in &ir.exprs {
+        trig::angle_symbols(e.as_view(), false, &mut angles);
+    }
+    let total = ops.saturating_mul(1usize << angles.len().min(40));
     if verbose() {
-        eprintln!("  {}: {} operations as derived", ir.name, total);
+        eprintln!(
+            "  {}: {ops} operations as derived, {} angles: cost measure {total}",
+            ir.name,
+            angles.len()
+        );
     }
     if total > budget {
         let mut cand = ir.clone();
         cand.formula.push(format!(
-            "form: as derived, with CSE (its {total} operations exceed the normal-form budget of {budget}; raise SHOAL_CODEGEN_BUDGET to try the trigonometric normal form)"
+            "form: as derived, with CSE (its {ops} operations times 2^{} for its angles exceed the normal-form budget of {budget}; raise SHOAL_CODEGEN_BUDGET to try the trigonometric normal form)",
+            angles.len()
         ));
         return Ok(cand);
     }
@@ -228,16 +240,18 @@ fn choose_form(ir: derive::KernelIr, budget: usize) -> Result<derive::KernelIr, 
     Ok(best.expect("five candidates").1)
 }
 
-/// Operation count (as derived, before CSE, summed over a kernel's outputs) above which a
-/// kernel is emitted as derived, with CSE, without trying the trigonometric normal form.
-/// Deterministic: it counts operations, not seconds. `SHOAL_CODEGEN_BUDGET` overrides it.
+/// Budget of the trigonometric normal form: a kernel whose cost measure, its operation count as
+/// derived (before CSE, summed over its outputs) times `2^(number of angles under sin and cos)`,
+/// exceeds it is emitted as derived, with CSE, without trying the normal form. Deterministic: it
+/// counts operations, not seconds. `SHOAL_CODEGEN_BUDGET` overrides it.
 ///
 /// Measured on this project's 2-core machine: every `two_link` kernel is below it (the largest,
-/// `coupling_spring`, has 58087 operations as derived and goes through the form choice in
-/// 1.2 s), while `three_link`'s `spring` kernel (132705 operations) took 96 s in the form
-/// choice and its coupling kernel (498149) did not finish in minutes; as derived with CSE they
-/// emit in 711 and 894 operations, and the whole model in under 3 s.
-pub const DEFAULT_BUDGET: usize = 100_000;
+/// `coupling_spring`, 58087 operations and 2 angles, measure 232348, goes through the form choice
+/// in 1.2 s), while `three_link`'s `spring` kernel (132705 operations, 3 angles) took 96 s in the
+/// form choice, its coupling kernel (498149) did not finish in minutes, and the 4-link chain's
+/// `gait` kernel (88675 operations, 4 angles) had not finished after 4 minutes. As derived with
+/// CSE the three-link kernels emit in 711 and 894 operations, and the whole model in under 3 s.
+pub const DEFAULT_BUDGET: usize = 300_000;
 
 fn budget() -> usize {
     std::env::var("SHOAL_CODEGEN_BUDGET")

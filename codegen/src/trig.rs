@@ -256,3 +256,21 @@ fn group_by_state(e: &Atom, is_param: &dyn Fn(&str) -> bool) -> Atom {
     }
     out
 }
+
+/// The symbols that occur inside a function call (the angles under `sin` and `cos`), by name.
+pub fn angle_symbols(
+    v: AtomView<'_>,
+    inside: bool,
+    out: &mut std::collections::BTreeSet<String>,
+) {
+    match v {
+        AtomView::Num(_) => {}
+        AtomView::Var(x) => {
+            if inside {
+                out.insert(x.get_symbol().get_stripped_name().to_string());
+            }
+        }
+        AtomView::Fun(_) => v.children().for_each(|c| angle_symbols(c, true, out)),
+        _ => v.children().for_each(|c| angle_symbols(c, inside, out)),
+    }
+}
