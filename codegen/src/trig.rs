@@ -258,11 +258,7 @@ fn group_by_state(e: &Atom, is_param: &dyn Fn(&str) -> bool) -> Atom {
 }
 
 /// The symbols that occur inside a function call (the angles under `sin` and `cos`), by name.
-pub fn angle_symbols(
-    v: AtomView<'_>,
-    inside: bool,
-    out: &mut std::collections::BTreeSet<String>,
-) {
+pub fn angle_symbols(v: AtomView<'_>, inside: bool, out: &mut std::collections::BTreeSet<String>) {
     match v {
         AtomView::Num(_) => {}
         AtomView::Var(x) => {
