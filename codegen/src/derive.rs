@@ -391,6 +391,36 @@ fn chart_vel_doc(model: &Model, chart: usize, k: usize) -> String {
     format!("chart `{}` velocity `{}`", c.name, c.velocities[k])
 }
 
+/// The chart substitution of `chart`, its state arguments (coordinates, chart velocities, the
+/// prescribed chart accelerations), and the free chart accelerations solved from the reduced
+/// equations of `route`: `(substitution, free indices, solutions)`.
+fn solve_chart(
+    model: &Model,
+    chart: usize,
+    route: Route,
+    prescribed: &[usize],
+    args: &mut Vec<Arg>,
+) -> Result<(ChartSubs, Vec<usize>, Vec<Atom>), DeriveError> {
+    let cs = ChartSubs::new(model, chart)?;
+    args.extend(coord_args(model));
+    for (k, u) in cs.u.iter().enumerate() {
+        args.push(state(u, chart_vel_doc(model, chart, k), ""));
+    }
+    for &k in prescribed {
+        args.push(state(
+            &cs.udot[k],
+            format!("prescribed derivative of `{}`", cs.u[k]),
+            "",
+        ));
+    }
+    let r = reduced_equations(model, &cs, route)?;
+    let free: Vec<usize> = (0..cs.u.len())
+        .filter(|k| !prescribed.contains(k))
+        .collect();
+    let sol = solve_free(&cs, &r, &free)?;
+    Ok((cs, free, sol))
+}
+
 /// What a kernel kind's derivation fills in besides its expressions.
 struct Parts {
     args: Vec<Arg>,
@@ -521,23 +551,7 @@ fn derive_accelerations(
         outputs,
         formula,
     } = parts;
-    let cs = ChartSubs::new(model, *chart)?;
-    args.extend(coord_args(model));
-    for (k, u) in cs.u.iter().enumerate() {
-        args.push(state(u, chart_vel_doc(model, *chart, k), ""));
-    }
-    for &k in prescribed {
-        args.push(state(
-            &cs.udot[k],
-            format!("prescribed derivative of `{}`", cs.u[k]),
-            "",
-        ));
-    }
-    let r = reduced_equations(model, &cs, *route)?;
-    let free: Vec<usize> = (0..cs.u.len())
-        .filter(|k| !prescribed.contains(k))
-        .collect();
-    let sol = solve_free(&cs, &r, &free)?;
+    let (cs, free, sol) = solve_chart(model, *chart, *route, prescribed, args)?;
     let mut ex = Vec::new();
     for (j, &k) in free.iter().enumerate() {
         outputs.push((cs.udot[k].clone(), format!("derivative of `{}`", cs.u[k])));
@@ -644,23 +658,7 @@ fn derive_coupling(
         outputs,
         formula,
     } = parts;
-    let cs = ChartSubs::new(model, *chart)?;
-    args.extend(coord_args(model));
-    for (k, u) in cs.u.iter().enumerate() {
-        args.push(state(u, chart_vel_doc(model, *chart, k), ""));
-    }
-    for &k in prescribed {
-        args.push(state(
-            &cs.udot[k],
-            format!("prescribed derivative of `{}`", cs.u[k]),
-            "",
-        ));
-    }
-    let r = reduced_equations(model, &cs, *route)?;
-    let free: Vec<usize> = (0..cs.u.len())
-        .filter(|k| !prescribed.contains(k))
-        .collect();
-    let sol = solve_free(&cs, &r, &free)?;
+    let (cs, free, sol) = solve_chart(model, *chart, *route, prescribed, args)?;
     let mut udot: Vec<Atom> = cs.udot.iter().map(|n| var(n)).collect();
     for (j, &k) in free.iter().enumerate() {
         udot[k] = sol[j].clone();

@@ -171,10 +171,10 @@ impl Dopri5 {
         f: &mut R,
         t: f64,
         which: usize,
-        from_tmp: bool,
+        from_scratch: bool,
     ) -> Result<(), IntegrationError> {
         self.stats.rhs_evaluations += 1;
-        let y = if from_tmp { &self.ytmp } else { &self.y };
+        let y = if from_scratch { &self.ytmp } else { &self.y };
         f.eval(t, y, &mut self.k[which])
             .map_err(|message| IntegrationError::Rhs {
                 t,
@@ -184,7 +184,7 @@ impl Dopri5 {
         check_finite(
             t,
             &self.k[which],
-            if from_tmp { &self.ytmp } else { &self.y },
+            if from_scratch { &self.ytmp } else { &self.y },
         )
     }
 
