@@ -12,6 +12,10 @@
 //! * **Momentum along a field `F`** (Bloch-Krishnaprasad-Marsden-Murray):
 //!   `p = <dL/dqdot, F>`, `pdot = <dL/dq + Q, F> + <dL/dqdot, dF/dt>`.
 
+use std::cell::RefCell;
+use std::collections::HashMap;
+use std::rc::Rc;
+
 use symbolica::atom::{Atom, AtomCore};
 
 use crate::linalg::mat_det;
@@ -25,8 +29,6 @@ use crate::model::{
 /// Why a kernel could not be derived.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum DeriveError {
-    #[error("{free} free chart velocities: at most 3 are supported (Cramer's rule)")]
-    TooManyFree { free: usize },
     #[error("route `appell` needs an [appellian] section")]
     NoAppellian,
     #[error("input `{input}` has no declared derivative")]
@@ -127,7 +129,7 @@ pub fn chart_is_regular_somewhere(model: &Model, chart: usize) -> bool {
 }
 
 /// The substitution `qdot = S u`, `qddot = S udot + Sdot u` for one chart.
-struct ChartSubs {
+pub(crate) struct ChartSubs {
     s: Vec<Vec<Atom>>,
     u: Vec<String>,
     udot: Vec<String>,
@@ -186,6 +188,80 @@ impl ChartSubs {
     }
 }
 
+/// Chart substitutions, reduced equations and solved accelerations, shared by the kernels of
+/// one model (an accelerations kernel and its coupling kernel solve the same system). Keyed
+/// by the model's source fingerprint; entries of another model are dropped on first use.
+#[derive(Default)]
+struct Cache {
+    model: u64,
+    subs: HashMap<usize, Rc<ChartSubs>>,
+    reduced: HashMap<(usize, Route), Rc<Vec<Atom>>>,
+    solved: HashMap<(usize, Route, Vec<usize>), Rc<Vec<Atom>>>,
+    hits: usize,
+}
+
+thread_local! {
+    static CACHE: RefCell<Cache> = RefCell::new(Cache::default());
+}
+
+fn with_cache<T>(model: &Model, f: impl FnOnce(&mut Cache) -> T) -> T {
+    CACHE.with(|c| {
+        let mut c = c.borrow_mut();
+        if c.model != model.fingerprint {
+            *c = Cache {
+                model: model.fingerprint,
+                ..Cache::default()
+            };
+        }
+        f(&mut c)
+    })
+}
+
+/// How many chart solutions the current model's kernels have shared so far.
+pub fn cache_hits(model: &Model) -> usize {
+    with_cache(model, |c| c.hits)
+}
+
+fn cached_subs(model: &Model, chart: usize) -> Result<Rc<ChartSubs>, DeriveError> {
+    if let Some(cs) = with_cache(model, |c| c.subs.get(&chart).cloned()) {
+        with_cache(model, |c| c.hits += 1);
+        return Ok(cs);
+    }
+    let cs = Rc::new(ChartSubs::new(model, chart)?);
+    with_cache(model, |c| c.subs.insert(chart, cs.clone()));
+    Ok(cs)
+}
+
+fn cached_reduced(model: &Model, chart: usize, route: Route) -> Result<Rc<Vec<Atom>>, DeriveError> {
+    if let Some(r) = with_cache(model, |c| c.reduced.get(&(chart, route)).cloned()) {
+        with_cache(model, |c| c.hits += 1);
+        return Ok(r);
+    }
+    let cs = cached_subs(model, chart)?;
+    let r = Rc::new(reduced_equations(model, &cs, route)?);
+    with_cache(model, |c| c.reduced.insert((chart, route), r.clone()));
+    Ok(r)
+}
+
+/// The free chart accelerations of `chart` under `route`, the others prescribed.
+fn cached_solution(
+    model: &Model,
+    chart: usize,
+    route: Route,
+    free: &[usize],
+) -> Result<Rc<Vec<Atom>>, DeriveError> {
+    let key = (chart, route, free.to_vec());
+    if let Some(s) = with_cache(model, |c| c.solved.get(&key).cloned()) {
+        with_cache(model, |c| c.hits += 1);
+        return Ok(s);
+    }
+    let cs = cached_subs(model, chart)?;
+    let r = cached_reduced(model, chart, route)?;
+    let s = Rc::new(solve_free(&cs, &r, free)?);
+    with_cache(model, |c| c.solved.insert(key, s.clone()));
+    Ok(s)
+}
+
 fn sum<I: IntoIterator<Item = Atom>>(it: I) -> Atom {
     let mut out = Atom::num(0);
     for a in it {
@@ -240,12 +316,16 @@ fn reduced_equations(
     }
 }
 
-/// Solve the reduced equations for the free chart accelerations (Cramer's rule).
-/// Returns one expression per free index, in order.
+/// Up to this many free chart accelerations, [`solve_free`] uses Cramer's rule (a closed form
+/// per acceleration, which the trigonometric normal form can simplify); above it, a symbolic
+/// LDL^T elimination ([`crate::linalg::solve_ldl`]). Cramer's rule costs m! products of m
+/// entries per determinant; the elimination grows like 4^m in tree size before CSE, and the
+/// reduced mass matrix it factors is symmetric positive definite, so it needs no pivoting.
+pub const CRAMER_MAX: usize = 3;
+
+/// Solve the reduced equations `K udot = f` for the free chart accelerations: Cramer's rule up
+/// to [`CRAMER_MAX`] unknowns, LDL^T elimination above. One expression per free index, in order.
 fn solve_free(cs: &ChartSubs, r: &[Atom], free: &[usize]) -> Result<Vec<Atom>, DeriveError> {
-    if free.len() > 3 {
-        return Err(DeriveError::TooManyFree { free: free.len() });
-    }
     let zero = Atom::num(0);
     let kmat: Vec<Vec<Atom>> = free
         .iter()
@@ -265,6 +345,9 @@ fn solve_free(cs: &ChartSubs, r: &[Atom], free: &[usize]) -> Result<Vec<Atom>, D
             -e
         })
         .collect();
+    if free.len() > CRAMER_MAX {
+        return Ok(crate::linalg::solve_ldl(&kmat, &rhs));
+    }
     let inv_det = Atom::num(1) / mat_det(&kmat);
     Ok((0..free.len())
         .map(|l| {
@@ -400,8 +483,8 @@ fn solve_chart(
     route: Route,
     prescribed: &[usize],
     args: &mut Vec<Arg>,
-) -> Result<(ChartSubs, Vec<usize>, Vec<Atom>), DeriveError> {
-    let cs = ChartSubs::new(model, chart)?;
+) -> Result<(Rc<ChartSubs>, Vec<usize>, Vec<Atom>), DeriveError> {
+    let cs = cached_subs(model, chart)?;
     args.extend(coord_args(model));
     for (k, u) in cs.u.iter().enumerate() {
         args.push(state(u, chart_vel_doc(model, chart, k), ""));
@@ -413,11 +496,12 @@ fn solve_chart(
             "",
         ));
     }
-    let r = reduced_equations(model, &cs, route)?;
     let free: Vec<usize> = (0..cs.u.len())
         .filter(|k| !prescribed.contains(k))
         .collect();
-    let sol = solve_free(&cs, &r, &free)?;
+    let sol = cached_solution(model, chart, route, &free)?
+        .as_ref()
+        .clone();
     Ok((cs, free, sol))
 }
 
@@ -483,7 +567,7 @@ fn derive_momentum_equation(
         outputs,
         formula,
     } = parts;
-    let cs = ChartSubs::new(model, *chart)?;
+    let cs = cached_subs(model, *chart)?;
     args.extend(coord_args(model));
     for (k, u) in cs.u.iter().enumerate() {
         if k != *field {
@@ -586,14 +670,14 @@ fn derive_control_affine(
         outputs,
         formula,
     } = parts;
-    let cs = ChartSubs::new(model, *chart)?;
+    let cs = cached_subs(model, *chart)?;
     args.extend(coord_args(model));
     for (k, u) in cs.u.iter().enumerate() {
         args.push(state(u, chart_vel_doc(model, *chart, k), ""));
     }
-    let r = reduced_equations(model, &cs, *route)?;
     let free: Vec<usize> = (0..cs.u.len()).collect();
-    let udot = solve_free(&cs, &r, &free)?;
+    let udot = cached_solution(model, *chart, *route, &free)?;
+    let udot = udot.as_ref().clone();
     let qd = cs.qdot[*target].clone();
     let qdd = flow_dt(model, &cs, &qd, &udot)?;
     let mut drift = qdd.clone();
@@ -781,7 +865,7 @@ fn derive_partials(
         outputs,
         formula,
     } = parts;
-    let cs = ChartSubs::new(model, *chart)?;
+    let cs = cached_subs(model, *chart)?;
     args.extend(coord_args(model));
     for (k, u) in cs.u.iter().enumerate() {
         args.push(state(u, chart_vel_doc(model, *chart, k), ""));

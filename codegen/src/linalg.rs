@@ -35,6 +35,58 @@ pub fn mat_det(m: &[Vec<Atom>]) -> Atom {
     out
 }
 
+/// Solve `K x = f` for symmetric positive definite `K` by LDL^T elimination, symbolically:
+/// `D_j = K_jj - sum_k L_jk^2 D_k`, `L_ij = (K_ij - sum_k L_ik L_jk D_k) / D_j`, then forward
+/// and back substitution. No pivoting: every `D_j` of an SPD matrix is positive. Zero entries
+/// are skipped, so the sparsity of `K` carries through.
+pub fn solve_ldl(k: &[Vec<Atom>], f: &[Atom]) -> Vec<Atom> {
+    let m = k.len();
+    let mut l: Vec<Vec<Atom>> = vec![vec![Atom::num(0); m]; m];
+    let mut d: Vec<Atom> = Vec::with_capacity(m);
+    let sum = |terms: Vec<Atom>| {
+        let mut s = Atom::num(0);
+        for t in terms {
+            s += t;
+        }
+        s
+    };
+    for j in 0..m {
+        let dj = &k[j][j]
+            - sum((0..j)
+                .filter(|&c| !l[j][c].is_zero())
+                .map(|c| &l[j][c] * &l[j][c] * &d[c])
+                .collect());
+        for i in j + 1..m {
+            let num = &k[i][j]
+                - sum((0..j)
+                    .filter(|&c| !l[i][c].is_zero() && !l[j][c].is_zero())
+                    .map(|c| &l[i][c] * &l[j][c] * &d[c])
+                    .collect());
+            l[i][j] = if num.is_zero() { num } else { num / &dj };
+        }
+        d.push(dj);
+    }
+    let mut z: Vec<Atom> = Vec::with_capacity(m);
+    for i in 0..m {
+        let zi = &f[i]
+            - sum((0..i)
+                .filter(|&c| !l[i][c].is_zero())
+                .map(|c| &l[i][c] * &z[c])
+                .collect());
+        z.push(zi);
+    }
+    let mut x: Vec<Atom> = vec![Atom::num(0); m];
+    for i in (0..m).rev() {
+        let xi = &z[i] / &d[i]
+            - sum((i + 1..m)
+                .filter(|&c| !l[c][i].is_zero())
+                .map(|c| &l[c][i] * &x[c])
+                .collect());
+        x[i] = xi;
+    }
+    x
+}
+
 /// Numeric evaluation at one point, for validation (not for emitted code).
 pub fn eval_numeric(exprs: &[Atom], vars: &[Atom], vals: &[f64]) -> Option<Vec<f64>> {
     let ev = Atom::evaluator_multiple(exprs, vars)
