@@ -56,9 +56,9 @@ fn joints(r: &Robot) -> Vec<CJoint> {
         .collect()
 }
 
-fn opts() -> RunOptions {
+fn opts(duration: f64) -> RunOptions {
     RunOptions {
-        duration: T_END,
+        duration,
         output_interval: SAMPLE,
         tol: Tolerances {
             rtol: 1e-12,
@@ -69,8 +69,13 @@ fn opts() -> RunOptions {
     }
 }
 
-/// Run both and return the worst coordinate deviation.
+/// Run both over 8 periods and return the worst coordinate deviation.
 fn compare(platform: Platform, robots: Vec<Robot>) -> (f64, shoal::sim::RunResult) {
+    compare_for(platform, robots, T_END)
+}
+
+/// Run both for `t_end` and return the worst coordinate deviation.
+fn compare_for(platform: Platform, robots: Vec<Robot>, t_end: f64) -> (f64, shoal::sim::RunResult) {
     let chain = Chain {
         robots: robots
             .iter()
@@ -85,7 +90,7 @@ fn compare(platform: Platform, robots: Vec<Robot>) -> (f64, shoal::sim::RunResul
         },
     };
     let sys = System::new(platform, robots);
-    let res = run(&sys, None, &opts(), |_| {}).expect("kernels run");
+    let res = run(&sys, None, &opts(t_end), |_| {}).expect("kernels run");
     // the oracle starts from the same configuration, at rest (all the robots start at rest)
     let mut y0 = sys.initial_state();
     sys.apply_prescribed(0.0, &mut y0);
@@ -95,12 +100,11 @@ fn compare(platform: Platform, robots: Vec<Robot>) -> (f64, shoal::sim::RunResul
         let o = sys.offset(i);
         let co = 2 + 5 * i;
         q0[co..co + 5].copy_from_slice(&y0[o..o + 5]);
-        // prescribed joints start with their gait rate; the body is then at rest only if the
-        // gait starts at rest, which the scenarios below ensure (phase 0: rate 0)
+        // every gait below starts at rest (phase 0 or pi: rate 0), so the whole body does
         qd0[co + 3] = y0[o + 5 + 1];
     }
     let every = (SAMPLE / H).round() as usize;
-    let ora = chain.simulate(q0, qd0, T_END, H, every);
+    let ora = chain.simulate(q0, qd0, t_end, H, every);
     assert_eq!(res.samples.len(), ora.len());
     let mut worst: f64 = 0.0;
     for (s, (t, q, _)) in res.samples.iter().zip(&ora) {
@@ -168,6 +172,56 @@ fn gait_on_one_joint_matches_oracle() {
 }
 
 #[test]
+fn gait_on_the_other_joint_matches_oracle() {
+    // a2 is not a velocity of the runtime chart (v, a1dot): the mode solves with a border row
+    let mut r = robot(0.0, 0.0, 0.3, 0.0);
+    r.prescribe(
+        "a2",
+        Gait {
+            amplitude: 0.5,
+            frequency: 1.0,
+            phase: 0.0,
+        },
+    )
+    .unwrap();
+    let (w, res) = compare(Platform::Fixed, vec![r]);
+    eprintln!("three-link gait on a2: worst deviation {w:e}");
+    let (a, b) = (&res.samples[0].y, &res.samples.last().unwrap().y);
+    assert!(
+        (b[4] - a[4]).hypot(b[5] - a[5]) > 0.1,
+        "the gait propels it"
+    );
+    // the prescribed joint follows its gait at every sample
+    for s in &res.samples {
+        let want = 0.5 * s.t.cos();
+        assert!((s.y[4 + 4] - want).abs() <= 1e-12, "a2 at t = {}", s.t);
+    }
+}
+
+#[test]
+fn both_joints_prescribed_match_oracle_before_the_singular_shape() {
+    // The kinematic snake: both joints prescribed leave no dynamic freedom but the forward
+    // speed, fixed by the wheels. It is singular where the three axles meet (for equal links,
+    // a1 = a2); with a1 = 0.5 cos t and a2 = -0.5 cos t that is t = pi/2, so compare before.
+    let mut r = robot(0.0, 0.0, 0.0, 0.0);
+    for (j, phase) in [("a1", 0.0), ("a2", PI)] {
+        r.prescribe(
+            j,
+            Gait {
+                amplitude: 0.5,
+                frequency: 1.0,
+                phase,
+            },
+        )
+        .unwrap();
+    }
+    let (w, res) = compare_for(Platform::Fixed, vec![r], 3.0 * SAMPLE);
+    eprintln!("three-link, both joints prescribed, to t = 3 pi / 8: worst deviation {w:e}");
+    let (a, b) = (&res.samples[0].y, &res.samples.last().unwrap().y);
+    assert!((b[4] - a[4]).hypot(b[5] - a[5]) > 1e-3, "it moves");
+}
+
+#[test]
 fn school_of_two_on_free_platform_matches_oracle_and_conserves_momentum() {
     let mut r1 = robot(0.0, 1.5, 0.0, 0.3);
     r1.prescribe(
@@ -220,4 +274,35 @@ fn oracle_step_is_converged() {
         .fold(0.0, f64::max);
     eprintln!("oracle h vs h/2 over one period: {d:e}");
     assert!(d <= 1e-9, "{d:e}");
+}
+
+#[test]
+fn chart_velocities_start_consistent_with_a_prescribed_joint_outside_the_chart() {
+    // a2 starts moving (phase pi/2: rate -0.5 rad/s) while the user gives v = 0.2, a1dot = 0:
+    // the runtime corrects the chart velocities (least squares) so that the reconstructed a2dot
+    // equals the gait's rate, to roundoff.
+    let mut r = robot(0.0, 0.0, 0.3, 0.0);
+    r.set_initial("v", 0.2).unwrap();
+    r.prescribe(
+        "a2",
+        Gait {
+            amplitude: 0.5,
+            frequency: 1.0,
+            phase: PI / 2.0,
+        },
+    )
+    .unwrap();
+    let sys = System::new(Platform::Fixed, vec![r]);
+    let mut y = sys.initial_state();
+    sys.apply_prescribed(0.0, &mut y);
+    sys.make_consistent(0.0, &mut y);
+    let s = sys.robot_state(0.0, &y, 0);
+    let (qd, _) = sys.robot_rates_given(&s, 0, [0.0; 2], [0.0; 2]);
+    assert!((qd[4] + 0.5).abs() <= 1e-12, "a2dot = {}", qd[4]);
+    assert!(
+        s.u()[0] != 0.2 || s.u()[1] != 0.0,
+        "something was corrected"
+    );
+    let res = run(&sys, None, &opts(2.0), |_| {}).expect("runs");
+    assert!(res.diagnostics.max_constraint_residual <= 1e-9);
 }

@@ -1,5 +1,6 @@
 //! Print the model file of an n-link chain (see `shoal_codegen::chain`):
 //! `cargo run -p shoal-codegen --example chain -- 4 > model/chain4.toml`
+//! `... -- 4 --prescribed 2 --prescribed 1,3` adds joint modes (each joint prescribed or spring).
 //! With `--growth N`, derive chains of 2 ..= N links instead and print, per n, the symbolic
 //! derivation time, the full pipeline time and the op counts of the `spring` kernel.
 use std::time::Instant;
@@ -49,7 +50,29 @@ fn main() {
         return;
     }
     let n = num(args.first());
-    let text =
-        shoal_codegen::chain::model_text(n, &format!("chain{n}")).unwrap_or_else(|e| fail(e));
+    // `--prescribed 2,3` adds a mode with joints 2 and 3 prescribed (repeatable)
+    let mut modes = Vec::new();
+    let mut rest = args[1..].iter();
+    while let Some(a) = rest.next() {
+        if a != "--prescribed" {
+            fail(format!(
+                "unknown argument `{a}` (usage: chain N [--prescribed J,K ...])"
+            ));
+        }
+        let list = rest
+            .next()
+            .unwrap_or_else(|| fail("--prescribed needs a list of joints, e.g. 2,3".into()));
+        let js: Vec<usize> = list
+            .split(',')
+            .map(|j| {
+                j.trim().parse().unwrap_or_else(|_| {
+                    fail(format!("`{j}` in --prescribed is not a joint number"))
+                })
+            })
+            .collect();
+        modes.push(js);
+    }
+    let text = shoal_codegen::chain::model_text_with_modes(n, &format!("chain{n}"), &modes)
+        .unwrap_or_else(|e| fail(e));
     print!("{text}");
 }

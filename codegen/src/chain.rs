@@ -57,8 +57,20 @@ fn point(i: usize, d: &str, axis: &str) -> String {
     s
 }
 
-/// The model file of an `n`-link chain (`n >= 2`), named `name`.
+/// The model file of an `n`-link chain (`n >= 2`), named `name`, with the joint modes "all
+/// springs" and "joint 1 prescribed".
 pub fn model_text(n: usize, name: &str) -> Result<String, String> {
+    model_text_with_modes(n, name, &[])
+}
+
+/// As [`model_text`], with more joint modes: each entry lists the joints (1 ..= n-1) it
+/// prescribes; the others are springs. Joints whose rate is not a chart velocity (all but
+/// joint 1) are solved with a border row (see `derive`).
+pub fn model_text_with_modes(
+    n: usize,
+    name: &str,
+    extra_modes: &[Vec<usize>],
+) -> Result<String, String> {
     if n < 2 {
         return Err(format!("a chain needs at least 2 links, got {n}"));
     }
@@ -197,42 +209,66 @@ pub fn model_text(n: usize, name: &str) -> Result<String, String> {
         "\n[charts.regular]\n# the forward speed of link 0's wheel and the first joint's rate\nvelocities = [\"v\", \"a1dot\"]\nunits = {{ v = \"m/s\" }}\nforms = [[\"cos(theta)\", \"sin(theta)\", {rest}], [{}]]\n",
         zeros(3)
     );
+    let mut modes: Vec<Vec<usize>> = vec![Vec::new(), vec![1]];
+    for m in extra_modes {
+        let mut m = m.clone();
+        m.sort();
+        m.dedup();
+        if let Some(&j) = m.iter().find(|&&j| j == 0 || j >= n) {
+            return Err(format!(
+                "joint {j} does not exist: a {n}-link chain has joints 1 ..= {}",
+                n - 1
+            ));
+        }
+        if !modes.contains(&m) {
+            modes.push(m);
+        }
+    }
+    let mut mode_lines = String::new();
+    for m in &modes {
+        let (acc, cpl, what) = match m.as_slice() {
+            [] => (
+                "spring".to_string(),
+                "coupling_spring".to_string(),
+                "every joint on its spring".to_string(),
+            ),
+            [1] => (
+                "gait".to_string(),
+                "coupling_gait".to_string(),
+                "joint 1 prescribed, the others on their springs".to_string(),
+            ),
+            js => {
+                let tag: Vec<String> = js.iter().map(|j| j.to_string()).collect();
+                let list: Vec<String> = js.iter().map(|j| format!("a{j}")).collect();
+                (
+                    format!("gait_{}", tag.join("_")),
+                    format!("coupling_gait_{}", tag.join("_")),
+                    format!(
+                        "{} prescribed, the other joints on their springs",
+                        list.join(", ")
+                    ),
+                )
+            }
+        };
+        let pres: Vec<String> = m.iter().map(|j| format!("\"a{j}dot\"")).collect();
+        let pres_line = if m.is_empty() {
+            String::new()
+        } else {
+            format!("prescribed = [{}]\n", pres.join(", "))
+        };
+        let _ = write!(
+            s,
+            "[[kernels]]\nname = \"{acc}\"\nkind = \"accelerations\"\ndoc = \"Accelerations with {what}, moving platform.\"\nchart = \"regular\"\nroute = \"lagrange\"\n{pres_line}\n[[kernels]]\nname = \"{cpl}\"\nkind = \"coupling\"\ndoc = \"Linear momentum and its rate with {what}, affine in the platform acceleration.\"\nchart = \"regular\"\nroute = \"lagrange\"\n{pres_line}momentum_of = [\"Xdot\", \"Ydot\"]\naffine_in = [\"Xddot\", \"Yddot\"]\n\n"
+        );
+        let coords: Vec<String> = m.iter().map(|j| format!("\"a{j}\"")).collect();
+        let _ = writeln!(
+            mode_lines,
+            "  {{ prescribed = [{}], accelerations = \"{acc}\", coupling = \"{cpl}\" }},",
+            coords.join(", ")
+        );
+    }
     s.push_str(
         r#"[[kernels]]
-name = "spring"
-kind = "accelerations"
-doc = "Accelerations with every joint on its spring, moving platform."
-chart = "regular"
-route = "lagrange"
-
-[[kernels]]
-name = "gait"
-kind = "accelerations"
-doc = "Accelerations with joint 1 prescribed, the others on their springs, moving platform."
-chart = "regular"
-route = "lagrange"
-prescribed = ["a1dot"]
-
-[[kernels]]
-name = "coupling_spring"
-kind = "coupling"
-doc = "Linear momentum and its rate, every joint on its spring, affine in the platform acceleration."
-chart = "regular"
-route = "lagrange"
-momentum_of = ["Xdot", "Ydot"]
-affine_in = ["Xddot", "Yddot"]
-
-[[kernels]]
-name = "coupling_gait"
-kind = "coupling"
-doc = "Linear momentum and its rate with joint 1 prescribed, affine in the platform acceleration."
-chart = "regular"
-route = "lagrange"
-prescribed = ["a1dot"]
-momentum_of = ["Xdot", "Ydot"]
-affine_in = ["Xddot", "Yddot"]
-
-[[kernels]]
 name = "energy"
 kind = "expressions"
 doc = "Kinetic energy (inertial frame) and spring energy."
@@ -251,13 +287,10 @@ platform_velocity = ["Xdot", "Ydot"]
 energy = "energy"
 residuals = "residuals"
 modes = [
-  { prescribed = [], accelerations = "spring", coupling = "coupling_spring" },
-  { prescribed = ["a1"], accelerations = "gait", coupling = "coupling_gait" },
-]
-
-[drawing]
 "#,
     );
+    s.push_str(&mode_lines);
+    s.push_str("]\n\n[drawing]\n");
     let mut pts = vec!["points.rear = [\"x - w0*cos(theta)\", \"y - w0*sin(theta)\"]".to_string()];
     let mut links = Vec::new();
     let mut wheels = Vec::new();

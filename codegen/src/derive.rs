@@ -191,12 +191,18 @@ impl ChartSubs {
 /// Chart substitutions, reduced equations and solved accelerations, shared by the kernels of
 /// one model (an accelerations kernel and its coupling kernel solve the same system). Keyed
 /// by the model's source fingerprint; entries of another model are dropped on first use.
+/// Chart, route, free chart velocities, bordered coordinates.
+type SolutionKey = (usize, Route, Vec<usize>, Vec<usize>);
+
+/// A chart's substitution, its free velocities, and their solved accelerations.
+type Solved = (Rc<ChartSubs>, Vec<usize>, Vec<Atom>);
+
 #[derive(Default)]
 struct Cache {
     model: u64,
     subs: HashMap<usize, Rc<ChartSubs>>,
     reduced: HashMap<(usize, Route), Rc<Vec<Atom>>>,
-    solved: HashMap<(usize, Route, Vec<usize>), Rc<Vec<Atom>>>,
+    solved: HashMap<SolutionKey, Rc<Vec<Atom>>>,
     hits: usize,
 }
 
@@ -249,15 +255,20 @@ fn cached_solution(
     chart: usize,
     route: Route,
     free: &[usize],
+    bordered: &[usize],
 ) -> Result<Rc<Vec<Atom>>, DeriveError> {
-    let key = (chart, route, free.to_vec());
+    let key = (chart, route, free.to_vec(), bordered.to_vec());
     if let Some(s) = with_cache(model, |c| c.solved.get(&key).cloned()) {
         with_cache(model, |c| c.hits += 1);
         return Ok(s);
     }
     let cs = cached_subs(model, chart)?;
     let r = cached_reduced(model, chart, route)?;
-    let s = Rc::new(solve_free(&cs, &r, free)?);
+    let s = Rc::new(if bordered.is_empty() {
+        solve_free(&cs, &r, free)?
+    } else {
+        solve_bordered(model, &cs, &r, free, bordered)
+    });
     with_cache(model, |c| c.solved.insert(key, s.clone()));
     Ok(s)
 }
@@ -358,6 +369,117 @@ fn solve_free(cs: &ChartSubs, r: &[Atom], free: &[usize]) -> Result<Vec<Atom>, D
             mat_det(&ml) * &inv_det
         })
         .collect())
+}
+
+/// The actuator force that holds bordered coordinate `q` on its prescribed motion.
+pub fn actuator_name(q: &str) -> String {
+    format!("tau_{q}")
+}
+
+/// Solve with some coordinates prescribed whose velocities are not chart velocities. Unknowns:
+/// the free chart accelerations `x` and one actuator force `tau_j` per bordered coordinate
+/// `j`, acting along `dq_j`. Equations: the reduced equations with the actuator's share,
+/// `R_k(x) - sum_j S_jk tau_j = 0` (k free), and each border row `qddot_j(x) = a_j`, the
+/// prescribed acceleration. Up to [`CRAMER_MAX`] unknowns by Cramer's rule; above, by the
+/// Schur complement: `K x = f + B tau`, `B^T x = g` with `B_kj = S_jk`, so
+/// `(B^T K^-1 B) tau = g - B^T K^-1 f` (both matrices SPD, LDL^T). Returns `x`, then `tau`.
+fn solve_bordered(
+    model: &Model,
+    cs: &ChartSubs,
+    r: &[Atom],
+    free: &[usize],
+    bordered: &[usize],
+) -> Vec<Atom> {
+    let zero = Atom::num(0);
+    let tau: Vec<String> = bordered
+        .iter()
+        .map(|&j| actuator_name(&model.coordinates[j]))
+        .collect();
+    let accel: Vec<String> = bordered
+        .iter()
+        .map(|&j| acceleration_name(&model.coordinates[j]))
+        .collect();
+    let unknowns: Vec<String> = free
+        .iter()
+        .map(|&k| cs.udot[k].clone())
+        .chain(tau.iter().cloned())
+        .collect();
+    let zeroed = |e: &Atom| {
+        let mut e = e.clone();
+        for u in &unknowns {
+            e = subst(&e, u, &zero);
+        }
+        e
+    };
+    if unknowns.len() <= CRAMER_MAX {
+        let mut eqs = Vec::new();
+        for &k in free {
+            let mut e = r[k].clone();
+            for (b, &j) in bordered.iter().enumerate() {
+                if !cs.s[j][k].is_zero() {
+                    e -= &cs.s[j][k] * var(&tau[b]);
+                }
+            }
+            eqs.push(e);
+        }
+        for (b, &j) in bordered.iter().enumerate() {
+            eqs.push(&cs.qddot[j] - var(&accel[b]));
+        }
+        let kmat: Vec<Vec<Atom>> = eqs
+            .iter()
+            .map(|e| unknowns.iter().map(|u| e.derivative(sym(u))).collect())
+            .collect();
+        let rhs: Vec<Atom> = eqs.iter().map(|e| -zeroed(e)).collect();
+        let inv_det = Atom::num(1) / mat_det(&kmat);
+        return (0..unknowns.len())
+            .map(|l| {
+                let mut ml = kmat.clone();
+                for (row, f) in ml.iter_mut().zip(&rhs) {
+                    row[l] = f.clone();
+                }
+                mat_det(&ml) * &inv_det
+            })
+            .collect();
+    }
+    let kmat: Vec<Vec<Atom>> = free
+        .iter()
+        .map(|&a| {
+            free.iter()
+                .map(|&b| r[a].derivative(sym(&cs.udot[b])))
+                .collect()
+        })
+        .collect();
+    let f: Vec<Atom> = free.iter().map(|&k| -zeroed(&r[k])).collect();
+    let bcol: Vec<Vec<Atom>> = bordered
+        .iter()
+        .map(|&j| free.iter().map(|&k| cs.s[j][k].clone()).collect())
+        .collect();
+    let g: Vec<Atom> = bordered
+        .iter()
+        .enumerate()
+        .map(|(b, &j)| var(&accel[b]) - zeroed(&cs.qddot[j]))
+        .collect();
+    let w = crate::linalg::solve_ldl(&kmat, &f);
+    let wb: Vec<Vec<Atom>> = bcol
+        .iter()
+        .map(|c| crate::linalg::solve_ldl(&kmat, c))
+        .collect();
+    let dot = |a: &[Atom], b: &[Atom]| sum(a.iter().zip(b).map(|(x, y)| x * y));
+    let h: Vec<Vec<Atom>> = bcol
+        .iter()
+        .map(|ba| wb.iter().map(|wbb| dot(ba, wbb)).collect())
+        .collect();
+    let hr: Vec<Atom> = bcol
+        .iter()
+        .zip(&g)
+        .map(|(ba, gb)| gb - dot(ba, &w))
+        .collect();
+    let t = crate::linalg::solve_ldl(&h, &hr);
+    let mut x: Vec<Atom> = (0..free.len())
+        .map(|k| &w[k] + sum(wb.iter().zip(&t).map(|(wbb, tb)| &wbb[k] * tb)))
+        .collect();
+    x.extend(t);
+    x
 }
 
 /// Time derivative along solutions: coordinates through `S u`, chart velocities through the
@@ -482,8 +604,9 @@ fn solve_chart(
     chart: usize,
     route: Route,
     prescribed: &[usize],
+    bordered: &[usize],
     args: &mut Vec<Arg>,
-) -> Result<(Rc<ChartSubs>, Vec<usize>, Vec<Atom>), DeriveError> {
+) -> Result<Solved, DeriveError> {
     let cs = cached_subs(model, chart)?;
     args.extend(coord_args(model));
     for (k, u) in cs.u.iter().enumerate() {
@@ -496,10 +619,19 @@ fn solve_chart(
             "",
         ));
     }
+    for &j in bordered {
+        let q = &model.coordinates[j];
+        let unit = rate_unit(&rate_unit(&model.coordinate_units[j]));
+        args.push(state(
+            &acceleration_name(q),
+            format!("prescribed acceleration of `{q}`"),
+            &unit,
+        ));
+    }
     let free: Vec<usize> = (0..cs.u.len())
         .filter(|k| !prescribed.contains(k))
         .collect();
-    let sol = cached_solution(model, chart, route, &free)?
+    let sol = cached_solution(model, chart, route, &free, bordered)?
         .as_ref()
         .clone();
     Ok((cs, free, sol))
@@ -626,6 +758,7 @@ fn derive_accelerations(
         chart,
         route,
         prescribed,
+        bordered,
     } = &spec.kind
     else {
         unreachable!("derive_accelerations is called for its own kind")
@@ -635,7 +768,7 @@ fn derive_accelerations(
         outputs,
         formula,
     } = parts;
-    let (cs, free, sol) = solve_chart(model, *chart, *route, prescribed, args)?;
+    let (cs, free, sol) = solve_chart(model, *chart, *route, prescribed, bordered, args)?;
     let mut ex = Vec::new();
     for (j, &k) in free.iter().enumerate() {
         outputs.push((cs.udot[k].clone(), format!("derivative of `{}`", cs.u[k])));
@@ -644,6 +777,19 @@ fn derive_accelerations(
     for (i, q) in model.coordinates.iter().enumerate() {
         outputs.push((velocity_name(q), format!("reconstructed velocity of `{q}`")));
         ex.push(cs.qdot[i].clone());
+    }
+    for (b, &j) in bordered.iter().enumerate() {
+        let q = &model.coordinates[j];
+        outputs.push((
+            actuator_name(q),
+            format!(
+                "actuator generalized force along `{q}` that holds it on its prescribed motion"
+            ),
+        ));
+        ex.push(sol[free.len() + b].clone());
+    }
+    if !bordered.is_empty() {
+        formula.push("prescribed coordinates outside the chart: border rows qddot_j = input, actuator forces tau_j along dq_j".into());
     }
     formula.push(route_formula(*route));
     Ok(ex)
@@ -676,7 +822,7 @@ fn derive_control_affine(
         args.push(state(u, chart_vel_doc(model, *chart, k), ""));
     }
     let free: Vec<usize> = (0..cs.u.len()).collect();
-    let udot = cached_solution(model, *chart, *route, &free)?;
+    let udot = cached_solution(model, *chart, *route, &free, &[])?;
     let udot = udot.as_ref().clone();
     let qd = cs.qdot[*target].clone();
     let qdd = flow_dt(model, &cs, &qd, &udot)?;
@@ -731,6 +877,7 @@ fn derive_coupling(
         chart,
         route,
         prescribed,
+        bordered,
         momentum_of,
         affine_in,
     } = &spec.kind
@@ -742,7 +889,7 @@ fn derive_coupling(
         outputs,
         formula,
     } = parts;
-    let (cs, free, sol) = solve_chart(model, *chart, *route, prescribed, args)?;
+    let (cs, free, sol) = solve_chart(model, *chart, *route, prescribed, bordered, args)?;
     let mut udot: Vec<Atom> = cs.udot.iter().map(|n| var(n)).collect();
     for (j, &k) in free.iter().enumerate() {
         udot[k] = sol[j].clone();

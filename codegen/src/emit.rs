@@ -462,6 +462,10 @@ fn glue_input(
             .iter()
             .position(|u| derivative_name(u) == n);
         let qvel = model.coordinates.iter().position(|q| velocity_name(q) == n);
+        let qacc = model
+            .coordinates
+            .iter()
+            .position(|q| crate::model::acceleration_name(q) == n);
         let inp = model.inputs.iter().position(|i| i.name == n);
         let plat = |i: usize| -> Option<TokenStream> {
             let (vel, acc) = rt.platform?;
@@ -480,6 +484,8 @@ fn glue_input(
             quote!(u[#k])
         } else if let Some(k) = cacc {
             quote!(ud[#k])
+        } else if let Some(i) = qacc {
+            quote!(qdd[#i])
         } else if let Some(e) = inp.and_then(plat) {
             e
         } else {
@@ -569,8 +575,9 @@ pub fn emit_runtime(
     let modes = rt.modes.iter().map(|m| {
         let c: Vec<usize> = m.prescribed.iter().map(|p| p.0).collect();
         let v: Vec<usize> = m.prescribed.iter().map(|p| p.1).collect();
+        let b = &m.bordered;
         let cp = m.coupling.is_some();
-        quote!(crate::model::ModeInfo { coordinates: &[#(#c),*], velocities: &[#(#v),*], coupling: #cp },)
+        quote!(crate::model::ModeInfo { coordinates: &[#(#c),*], velocities: &[#(#v),*], bordered: &[#(#b),*], coupling: #cp },)
     });
     let [px, py] = rt.position;
     let heading = match rt.heading {
@@ -792,14 +799,14 @@ pub fn emit_runtime(
         impl crate::model::Model for Runtime {
             fn descriptor(&self) -> &'static crate::model::Descriptor { &DESCRIPTOR }
             #[inline]
-            fn rates(&self, mode: usize, p: &[f64], q: &[f64], u: &[f64], ud: &[f64], vel: [f64; 2], acc: [f64; 2], qdot: &mut [f64], udot: &mut [f64]) {
+            fn rates(&self, mode: usize, p: &[f64], q: &[f64], u: &[f64], ud: &[f64], qdd: &[f64], vel: [f64; 2], acc: [f64; 2], qdot: &mut [f64], udot: &mut [f64]) {
                 match mode {
                     #(#rate_arms)*
                     _ => panic!("mode {mode} out of range"),
                 }
             }
             #[inline]
-            fn coupling(&self, mode: usize, p: &[f64], q: &[f64], u: &[f64], ud: &[f64], vel: [f64; 2]) -> Option<crate::model::Coupling> {
+            fn coupling(&self, mode: usize, p: &[f64], q: &[f64], u: &[f64], ud: &[f64], qdd: &[f64], vel: [f64; 2]) -> Option<crate::model::Coupling> {
                 match mode {
                     #(#coupling_arms)*
                     _ => None,

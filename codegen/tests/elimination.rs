@@ -12,7 +12,10 @@
 //! Run with `--test-threads=1` (symbolica allows one thread without a licence key).
 
 use shoal_codegen::{derive, linalg, model};
-use symbolica::atom::{Atom, AtomCore};
+use symbolica::atom::Atom;
+
+// the fixture's four free accelerations must exceed Cramer's limit
+const _: () = assert!(4 > derive::CRAMER_MAX);
 
 fn mass(q: &[f64; 4], e: f64) -> [[f64; 4]; 4] {
     let mut m = [[0.0; 4]; 4];
@@ -43,9 +46,10 @@ fn four_free_accelerations_by_ldl_are_the_dynamics() {
     let m = model::load(std::path::Path::new("tests/fixtures/good/four_free.toml")).unwrap();
     let spec = &m.kernels[0];
     let ir = derive::derive_kernel(&m, spec).expect("four free accelerations derive");
-    assert!(
-        4 > derive::CRAMER_MAX,
-        "the fixture must exceed Cramer's limit"
+    assert_eq!(
+        ir.outputs.iter().filter(|o| o.0.ends_with("ddot")).count(),
+        4,
+        "four free accelerations"
     );
     model::enter(&format!("shoal_model_{}", m.name));
     let vars: Vec<Atom> = ir.args.iter().map(|a| model::var(&a.name)).collect();

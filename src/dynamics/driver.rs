@@ -120,6 +120,7 @@ pub fn run(
     let names = sys.state_names();
     let mut y0 = sys.initial_state();
     sys.apply_prescribed(0.0, &mut y0);
+    sys.make_consistent(0.0, &mut y0);
     let det0: Vec<f64> = (0..sys.robots.len())
         .map(|i| {
             let s = sys.robot_state(0.0, &y0, i);

@@ -36,8 +36,9 @@ impl Gait {
 pub struct Prescribed {
     /// Coordinate index.
     pub coordinate: usize,
-    /// Index of its velocity in the runtime chart.
-    pub velocity: usize,
+    /// Index of its velocity in the runtime chart, if it is a chart velocity. If not, the mode
+    /// solves with a border row for it (see [`crate::model::ModeInfo::bordered`]).
+    pub velocity: Option<usize>,
     pub gait: Gait,
 }
 
@@ -122,7 +123,12 @@ impl Robot {
                 .map(|m| {
                     format!(
                         "[{}]",
-                        names(m.coordinates.iter().map(|&i| d.coordinates[i].name))
+                        names(
+                            m.coordinates
+                                .iter()
+                                .chain(m.bordered)
+                                .map(|&i| d.coordinates[i].name)
+                        )
                     )
                 })
                 .collect::<Vec<_>>()
@@ -175,25 +181,26 @@ impl Robot {
                 name: coordinate.to_string(),
                 have: names(d.coordinates.iter().map(|q| q.name)),
             })?;
-        let vel = format!("{coordinate}dot");
-        let k = d.velocity(&vel);
+        let k = d.velocity(&format!("{coordinate}dot"));
+        let before = self.prescribed.clone();
         self.prescribed.retain(|p| p.coordinate != i);
-        let Some(k) = k else {
-            return Err(SystemError::NoMode {
-                model: d.name,
-                prescribed: coordinate.to_string(),
-                modes: format!("`{vel}` is not a velocity of chart `{}`", d.chart),
-            });
-        };
         self.prescribed.push(Prescribed {
             coordinate: i,
             velocity: k,
             gait,
         });
-        self.mode = self.find_mode()?;
+        match self.find_mode() {
+            Ok(m) => self.mode = m,
+            Err(e) => {
+                self.prescribed = before;
+                return Err(e);
+            }
+        }
         let (a, ad, _) = gait.at(0.0);
         self.initial[i] = a;
-        self.initial[d.coordinates.len() + k] = ad;
+        if let Some(k) = k {
+            self.initial[d.coordinates.len() + k] = ad;
+        }
         Ok(())
     }
 
@@ -219,12 +226,14 @@ pub enum Platform {
 }
 
 /// One robot's state read from the state vector, with prescribed coordinates at their gait
-/// values: coordinates `q`, chart velocities `u`, prescribed chart accelerations `ud`.
+/// values: coordinates `q`, chart velocities `u`, prescribed chart accelerations `ud`, and the
+/// prescribed accelerations `qdd` of coordinates (by coordinate).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RobotState {
     q: [f64; MAX_Q],
     u: [f64; MAX_U],
     ud: [f64; MAX_U],
+    qdd: [f64; MAX_Q],
     nq: usize,
     nu: usize,
 }
@@ -238,6 +247,9 @@ impl RobotState {
     }
     pub fn ud(&self) -> &[f64] {
         &self.ud[..self.nu]
+    }
+    pub fn qdd(&self) -> &[f64] {
+        &self.qdd[..self.nq]
     }
     /// A copy with coordinate `i` set to `v`.
     pub fn with_q(mut self, i: usize, v: f64) -> Self {
@@ -364,7 +376,74 @@ impl System {
             for p in &r.prescribed {
                 let (a, ad, _) = p.gait.at(t);
                 y[o + p.coordinate] = a;
-                y[o + nq + p.velocity] = ad;
+                if let Some(k) = p.velocity {
+                    y[o + nq + k] = ad;
+                }
+            }
+        }
+    }
+
+    /// Make the chart velocities consistent with prescribed coordinates that are not chart
+    /// velocities (a mode's `bordered` coordinates): their rate `S_j(q) u` must equal the gait's
+    /// rate. The free chart velocities take the smallest correction (least squares) that does
+    /// it. `S` comes from the model's reconstruction (`rates` at unit chart velocities), so
+    /// nothing model-specific is assumed. Call after [`System::apply_prescribed`] at `t`.
+    pub fn make_consistent(&self, t: f64, y: &mut [f64]) {
+        for (i, r) in self.robots.iter().enumerate() {
+            let d = r.descriptor();
+            let mode = &d.modes[r.mode];
+            if mode.bordered.is_empty() {
+                continue;
+            }
+            let (nq, nu) = (d.coordinates.len(), d.velocities.len());
+            let o = self.offsets[i];
+            let s = self.robot_state(t, y, i);
+            let free: Vec<usize> = (0..nu).filter(|k| !mode.velocities.contains(k)).collect();
+            // columns of S: the reconstruction at unit chart velocities
+            let mut cols = vec![[0.0; MAX_Q]; nu];
+            for (k, col) in cols.iter_mut().enumerate() {
+                let mut e = [0.0; MAX_U];
+                e[k] = 1.0;
+                let mut ud = [0.0; MAX_U];
+                r.model.rates(
+                    r.mode,
+                    &r.params,
+                    s.q(),
+                    &e[..nu],
+                    &[0.0; MAX_U][..nu],
+                    &[0.0; MAX_Q][..nq],
+                    [0.0; 2],
+                    [0.0; 2],
+                    &mut col[..nq],
+                    &mut ud[..nu],
+                );
+            }
+            let rows: Vec<(usize, f64)> = mode
+                .bordered
+                .iter()
+                .map(|&j| {
+                    let rate = r
+                        .prescribed
+                        .iter()
+                        .find(|p| p.coordinate == j)
+                        .map(|p| p.gait.at(t).1)
+                        .unwrap_or(0.0);
+                    (j, rate)
+                })
+                .collect();
+            let nb = rows.len();
+            let a = nalgebra::DMatrix::from_fn(nb, free.len(), |b, c| cols[free[c]][rows[b].0]);
+            let resid = nalgebra::DVector::from_fn(nb, |b, _| {
+                let (j, rate) = rows[b];
+                rate - (0..nu).map(|k| cols[k][j] * s.u()[k]).sum::<f64>()
+            });
+            // least-squares correction du = A^T (A A^T)^-1 resid
+            let aat = &a * a.transpose();
+            if let Some(z) = aat.lu().solve(&resid) {
+                let du = a.transpose() * z;
+                for (c, &k) in free.iter().enumerate() {
+                    y[o + nq + k] += du[c];
+                }
             }
         }
     }
@@ -379,6 +458,7 @@ impl System {
             q: [0.0; MAX_Q],
             u: [0.0; MAX_U],
             ud: [0.0; MAX_U],
+            qdd: [0.0; MAX_Q],
             nq,
             nu,
         };
@@ -387,8 +467,11 @@ impl System {
         for p in &r.prescribed {
             let (a, ad, add) = p.gait.at(t);
             s.q[p.coordinate] = a;
-            s.u[p.velocity] = ad;
-            s.ud[p.velocity] = add;
+            s.qdd[p.coordinate] = add;
+            if let Some(k) = p.velocity {
+                s.u[k] = ad;
+                s.ud[k] = add;
+            }
         }
         s
     }
@@ -410,6 +493,7 @@ impl System {
             s.q(),
             s.u(),
             s.ud(),
+            s.qdd(),
             vel,
             acc,
             &mut qd[..s.nq],
@@ -422,7 +506,7 @@ impl System {
     pub fn coupling(&self, s: &RobotState, i: usize, vel: [f64; 2]) -> Coupling {
         let r = &self.robots[i];
         r.model
-            .coupling(r.mode, &r.params, s.q(), s.u(), s.ud(), vel)
+            .coupling(r.mode, &r.params, s.q(), s.u(), s.ud(), s.qdd(), vel)
             .expect("System::try_new checked that a coupling kernel exists")
     }
 
@@ -502,7 +586,7 @@ impl System {
             let r = &self.robots[i];
             if let Some(c) = r
                 .model
-                .coupling(r.mode, &r.params, s.q(), s.u(), s.ud(), vel)
+                .coupling(r.mode, &r.params, s.q(), s.u(), s.ud(), s.qdd(), vel)
             {
                 p[0] += c.momentum[0];
                 p[1] += c.momentum[1];

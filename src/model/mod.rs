@@ -6,7 +6,9 @@
 //!
 //! Slices are passed explicitly: `p` holds the parameters in [`Descriptor::params`] order,
 //! `q` the coordinates, `u` the runtime chart's velocities, `ud` the prescribed chart
-//! accelerations (indexed by chart velocity; entries of free velocities are ignored).
+//! accelerations (indexed by chart velocity; entries of free velocities are ignored), `qdd` the
+//! prescribed accelerations of coordinates whose velocity is not a chart velocity (indexed by
+//! coordinate; other entries are ignored).
 
 /// Most coordinates a model may have (the size of the stack buffers the runtime uses).
 pub const MAX_Q: usize = 24;
@@ -45,10 +47,14 @@ pub struct KernelInfo {
 /// A joint mode: the coordinates that follow a prescribed gait.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct ModeInfo {
-    /// Prescribed coordinates (indices into `coordinates`).
+    /// Prescribed coordinates whose velocity is a chart velocity (indices into `coordinates`).
     pub coordinates: &'static [usize],
     /// Their chart velocities (indices into `velocities`).
     pub velocities: &'static [usize],
+    /// Prescribed coordinates whose velocity is not a chart velocity: their acceleration is a
+    /// kernel input (`qdd`), and the chart velocities are kept consistent with their rate
+    /// (see `System::make_consistent`).
+    pub bordered: &'static [usize],
     /// Whether this mode has a coupling kernel (a free platform needs one).
     pub coupling: bool,
 }
@@ -146,6 +152,7 @@ impl Descriptor {
         want.sort();
         self.modes.iter().position(|m| {
             let mut have = m.coordinates.to_vec();
+            have.extend_from_slice(m.bordered);
             have.sort();
             have == want
         })
@@ -212,12 +219,14 @@ pub trait Model: Send + Sync + std::fmt::Debug {
         q: &[f64],
         u: &[f64],
         ud: &[f64],
+        qdd: &[f64],
         vel: [f64; 2],
         acc: [f64; 2],
         qdot: &mut [f64],
         udot: &mut [f64],
     );
     /// Coupling terms on a platform moving at `vel`; `None` if the mode has no coupling kernel.
+    #[allow(clippy::too_many_arguments)]
     fn coupling(
         &self,
         mode: usize,
@@ -225,6 +234,7 @@ pub trait Model: Send + Sync + std::fmt::Debug {
         q: &[f64],
         u: &[f64],
         ud: &[f64],
+        qdd: &[f64],
         vel: [f64; 2],
     ) -> Option<Coupling>;
     /// `(kinetic, potential)` energy, inertial frame.

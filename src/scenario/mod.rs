@@ -407,7 +407,8 @@ impl Scenario {
             }
             if robot.prescribed.iter().any(|p| {
                 d.coordinates[p.coordinate].name == n.get_ref()
-                    || d.velocities[p.velocity].name == n.get_ref()
+                    || p.velocity
+                        .is_some_and(|k| d.velocities[k].name == n.get_ref())
             }) {
                 return Err(self.at(
                     path,

@@ -304,23 +304,51 @@ impl KernelCx<'_, '_> {
         let c = self.chart()?;
         let route = self.route()?;
         let mut prescribed = Vec::new();
+        let mut bordered = Vec::new();
+        let chart = &self.charts[c];
         for p in &self.kr.prescribed {
-            let k = self.chart_vel(c, p, "prescribed")?;
-            let chart = &self.charts[c];
-            if !is_coordinate_form(&chart.forms[k], &chart.velocities[k], scope.coordinates) {
+            if chart.velocities.contains(p.get_ref()) {
+                let k = self.chart_vel(c, p, "prescribed")?;
+                if !is_coordinate_form(&chart.forms[k], &chart.velocities[k], scope.coordinates) {
+                    return Err(self.err(
+                        p.span().start,
+                        &self.sub("prescribed"),
+                        format!("`{}` can be prescribed only if it is a coordinate velocity whose form is that coordinate's d()", p.get_ref()),
+                    ));
+                }
+                prescribed.push(k);
+            } else if let Some(i) = scope
+                .coordinates
+                .iter()
+                .position(|q| velocity_name(q) == *p.get_ref())
+            {
+                // Not a chart velocity: the coordinate follows its input acceleration, held
+                // there by an actuator force (the system is solved with a border row).
+                bordered.push(i);
+            } else {
                 return Err(self.err(
                     p.span().start,
                     &self.sub("prescribed"),
-                    format!("`{}` can be prescribed only if it is a coordinate velocity whose form is that coordinate's d()", p.get_ref()),
+                    format!(
+                        "`{}` is neither a velocity of chart `{}` nor a coordinate velocity ({})",
+                        p.get_ref(),
+                        chart.name,
+                        scope
+                            .coordinates
+                            .iter()
+                            .map(|q| velocity_name(q))
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ),
                 ));
             }
-            prescribed.push(k);
         }
         if self.kr.kind.get_ref() == "accelerations" {
             return Ok(KernelKind::Accelerations {
                 chart: c,
                 route,
                 prescribed,
+                bordered,
             });
         }
         let momentum_of = self.input_list(scope, &self.kr.momentum_of, "momentum_of")?;
@@ -336,6 +364,7 @@ impl KernelCx<'_, '_> {
             chart: c,
             route,
             prescribed,
+            bordered,
             momentum_of,
             affine_in,
         })

@@ -240,11 +240,14 @@ pub enum KernelKind {
         field: usize,
         momentum: String,
     },
-    /// Chart accelerations and the reconstruction.
+    /// Chart accelerations and the reconstruction. `prescribed`: chart velocities given as
+    /// inputs; `bordered`: coordinates whose motion is prescribed although their velocity is not
+    /// a chart velocity (their acceleration is an input, their actuator force an output).
     Accelerations {
         chart: usize,
         route: Route,
         prescribed: Vec<usize>,
+        bordered: Vec<usize>,
     },
     /// `target_ddot = drift + sum_j c_j affine_in_j`.
     ControlAffine {
@@ -258,6 +261,7 @@ pub enum KernelKind {
         chart: usize,
         route: Route,
         prescribed: Vec<usize>,
+        bordered: Vec<usize>,
         momentum_of: Vec<usize>,
         affine_in: Vec<usize>,
     },
@@ -307,8 +311,11 @@ pub enum Wrt {
 /// that integrate it.
 #[derive(Debug, Clone)]
 pub struct Mode {
-    /// `(coordinate, chart velocity)` of each prescribed coordinate.
+    /// `(coordinate, chart velocity)` of each prescribed coordinate whose velocity is a chart
+    /// velocity.
     pub prescribed: Vec<(usize, usize)>,
+    /// Prescribed coordinates whose velocity is not a chart velocity (bordered solve).
+    pub bordered: Vec<usize>,
     /// Index into `kernels` of the `accelerations` kernel.
     pub accelerations: usize,
     /// Index into `kernels` of the `coupling` kernel, if the model rides a free platform.

@@ -151,26 +151,25 @@ pub(super) fn load_runtime(
         let mr = m.get_ref();
         let key = format!("runtime.modes[{mi}]");
         let mut prescribed = Vec::new();
+        let mut bordered = Vec::new();
         for p in &mr.prescribed {
             let i = coord(p, &format!("{key}.prescribed"))?;
-            let k = charts[chart]
+            match charts[chart]
                 .velocities
                 .iter()
                 .position(|u| *u == velocity_name(&coordinates[i]))
-                .ok_or_else(|| {
-                    ld.err(
-                        p.span().start,
-                        &format!("{key}.prescribed"),
-                        format!(
-                            "`{}` can be prescribed only if `{}` is a velocity of chart `{}`",
-                            p.get_ref(),
-                            velocity_name(&coordinates[i]),
-                            charts[chart].name
-                        ),
-                    )
-                })?;
-            prescribed.push((i, k));
+            {
+                Some(k) => prescribed.push((i, k)),
+                None => bordered.push(i),
+            }
         }
+        let mut want_bord = bordered.clone();
+        want_bord.sort();
+        let sorted = |v: &[usize]| {
+            let mut v = v.to_vec();
+            v.sort();
+            v
+        };
         let mut want_pres: Vec<usize> = prescribed.iter().map(|p| p.1).collect();
         want_pres.sort();
         let ak = kernel(&mr.accelerations, &format!("{key}.accelerations"))?;
@@ -178,12 +177,9 @@ pub(super) fn load_runtime(
             KernelKind::Accelerations {
                 chart: c,
                 prescribed: kp,
+                bordered: kb,
                 ..
-            } if *c == chart && {
-                let mut kp = kp.clone();
-                kp.sort();
-                kp == want_pres
-            } => {}
+            } if *c == chart && sorted(kp) == want_pres && sorted(kb) == want_bord => {}
             _ => {
                 return Err(wrong(
                     &mr.accelerations,
@@ -194,6 +190,11 @@ pub(super) fn load_runtime(
                         want_pres
                             .iter()
                             .map(|&k| format!("\"{}\"", charts[chart].velocities[k]))
+                            .chain(
+                                want_bord
+                                    .iter()
+                                    .map(|&i| format!("\"{}\"", velocity_name(&coordinates[i])))
+                            )
                             .collect::<Vec<_>>()
                             .join(", ")
                     ),
@@ -216,16 +217,16 @@ pub(super) fn load_runtime(
                         KernelKind::Coupling {
                             chart: c,
                             prescribed: kp,
+                            bordered: kb,
                             momentum_of,
                             affine_in,
                             ..
                         },
                         Some((vel, acc)),
                     ) => {
-                        let mut kp = kp.clone();
-                        kp.sort();
                         *c == chart
-                            && kp == want_pres
+                            && sorted(kp) == want_pres
+                            && sorted(kb) == want_bord
                             && momentum_of[..] == vel[..]
                             && affine_in[..] == acc[..]
                             && kernels[ck].keep.is_empty()
@@ -244,6 +245,7 @@ pub(super) fn load_runtime(
         };
         modes.push(Mode {
             prescribed,
+            bordered,
             accelerations: ak,
             coupling,
         });
