@@ -212,7 +212,7 @@ fn bad_names_are_located_errors() {
 fn new_models_run_and_sweep_from_the_cli() {
     let exe = env!("CARGO_BIN_EXE_shoal");
     let dir = std::env::temp_dir().join(format!("shoal-models-{}", std::process::id()));
-    for f in ["sleigh", "three_link_gait"] {
+    for f in ["sleigh", "three_link_gait", "three_link_gait_head"] {
         let out = dir.join(f);
         let st = std::process::Command::new(exe)
             .args(["run", &format!("scenarios/models/{f}.toml"), "--out"])
