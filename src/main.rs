@@ -8,11 +8,15 @@ use indicatif::{ProgressBar, ProgressStyle};
 use shoal::scenario::Scenario;
 use shoal::{output, sim};
 
+/// Exit codes (also in `shoal --help`).
+const EXIT_CODES: &str = "Exit codes: 0 done; 1 bad input, a failed setup or run, or an output error (nothing is left half-written); 2 bad command line; 3 a run stopped at a budget (max_steps, wall_limit): its rows up to there are written and summary.json says \"complete\": false; 4 with --strict, a diagnostic exceeded its [checks] threshold.";
+
 #[derive(Parser)]
 #[command(
     name = "shoal",
     version,
-    about = "Simulate jointed robots rolling on a moving platform"
+    about = "Simulate jointed robots rolling on a moving platform",
+    after_help = EXIT_CODES
 )]
 struct Cli {
     #[command(subcommand)]
@@ -22,24 +26,39 @@ struct Cli {
 #[derive(Subcommand)]
 enum Cmd {
     /// Run one scenario file; writes DIR/trajectory.csv, DIR/summary.json, figures and DIR/animation.html.
+    #[command(after_help = EXIT_CODES)]
     Run {
         file: PathBuf,
         #[arg(long)]
         out: PathBuf,
+        /// Skip the figures and the animation.
+        #[arg(long)]
+        no_figures: bool,
+        /// A diagnostic over its [checks] threshold is an error (exit 4), not a warning.
+        #[arg(long)]
+        strict: bool,
     },
-    /// Run every paper scenario into DIR/<name>/.
+    /// Run every paper scenario into DIR/<name>/ (all files are validated before any runs).
+    #[command(after_help = EXIT_CODES)]
     Paper {
         #[arg(long)]
         out: PathBuf,
         /// Folder of scenario files.
         #[arg(long, default_value = "scenarios/paper")]
         scenarios: PathBuf,
+        /// Skip the figures and the animations.
+        #[arg(long)]
+        no_figures: bool,
+        /// A diagnostic over its [checks] threshold is an error (exit 4), not a warning.
+        #[arg(long)]
+        strict: bool,
     },
     /// Run a grid of variants of one scenario in parallel; writes DIR/sweep.csv and a heatmap.
+    #[command(after_help = EXIT_CODES)]
     Sweep {
         file: PathBuf,
-        /// `path=lo:hi:n`, e.g. `robots.1.joint.phase=0:6.283:32`; repeat for a grid.
-        /// Defaults to the file's [sweep] section.
+        /// `path=lo:hi:n`, e.g. `robots.1.joint.phase=0:6.283:32`; repeat for a grid (at most
+        /// 1,000,000 points in all). Defaults to the file's [sweep] section.
         #[arg(long = "param")]
         params: Vec<String>,
         /// `r<i>_displacement`, `platform_displacement`, `heading_rms_error` or
@@ -48,10 +67,43 @@ enum Cmd {
         metric: Option<String>,
         #[arg(long)]
         out: PathBuf,
-        /// Worker threads (default: one per core).
+        /// Worker threads, 1 to 256 (default: one per core).
         #[arg(long)]
         jobs: Option<usize>,
+        /// Skip the heatmap.
+        #[arg(long)]
+        no_figures: bool,
     },
+}
+
+/// Above this many drawn points (samples times robots), figures and the animation are skipped
+/// with a note: their files would be hundreds of megabytes.
+const FIGURE_POINT_LIMIT: usize = 2_000_000;
+
+/// Most worker threads a sweep may ask for.
+const MAX_JOBS: usize = 256;
+
+/// How a command failed, and its exit code.
+#[derive(Debug)]
+enum Failure {
+    /// Input, setup, run or output error (exit 1).
+    Error(String),
+    /// A run stopped at a budget (exit 3).
+    Incomplete(String),
+    /// --strict and a diagnostic over its threshold (exit 4).
+    Check(String),
+}
+
+impl From<String> for Failure {
+    fn from(s: String) -> Self {
+        Failure::Error(s)
+    }
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Flags {
+    no_figures: bool,
+    strict: bool,
 }
 
 fn progress(duration: f64, label: &str) -> ProgressBar {
@@ -67,12 +119,55 @@ fn progress(duration: f64, label: &str) -> ProgressBar {
     pb
 }
 
-/// Run one scenario file into `out` (CSV, JSON, figures); returns the summary and the run.
-fn run_file(file: &Path, out: &Path) -> Result<(serde_json::Value, sim::RunResult), String> {
+/// A validated scenario, ready to run.
+struct Prepared {
+    file: PathBuf,
+    sc: Scenario,
+    setup: shoal::scenario::Setup,
+}
+
+fn prepare(file: &Path) -> Result<Prepared, String> {
     let sc = Scenario::load(file).map_err(|e| e.to_string())?;
     let setup = sc
         .setup(&file.display().to_string())
         .map_err(|e| e.to_string())?;
+    Ok(Prepared {
+        file: file.to_path_buf(),
+        sc,
+        setup,
+    })
+}
+
+/// Move the files of a temporary figure folder into `out`, each by one rename.
+fn adopt(out: &mut output::safe::OutDir, tmp: &Path) -> Result<(), String> {
+    let mut names: Vec<String> = std::fs::read_dir(tmp)
+        .map_err(|e| format!("{}: {e}", tmp.display()))?
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    for n in names {
+        out.own(&n)
+            .map_err(|e| format!("{}: {e}", out.path().display()))?;
+        std::fs::rename(tmp.join(&n), out.path().join(&n))
+            .map_err(|e| format!("{}: {e}", out.path().display()))?;
+    }
+    let _ = std::fs::remove_dir_all(tmp);
+    Ok(())
+}
+
+/// Run one prepared scenario into `out` (CSV, JSON, figures); returns the summary, the run and
+/// how it ended. summary.json is written last.
+fn run_prepared(
+    p: &Prepared,
+    out: &Path,
+    flags: Flags,
+) -> Result<(serde_json::Value, sim::RunResult, Option<Failure>), Failure> {
+    let (file, sc, setup) = (&p.file, &p.sc, &p.setup);
+    let mut dir = output::safe::OutDir::open(out).map_err(|e| e.to_string())?;
+    for w in &setup.warnings {
+        eprintln!("warning: {}: {w}", file.display());
+    }
     let pb = progress(setup.options.duration, &sc.name);
     let res = sim::run(
         &setup.system,
@@ -82,56 +177,118 @@ fn run_file(file: &Path, out: &Path) -> Result<(serde_json::Value, sim::RunResul
     )
     .map_err(|e| format!("{}: {e}", file.display()))?;
     pb.finish_and_clear();
-    output::write(out, &sc.name, &res, &setup.notes)
-        .map_err(|e| format!("{}: {e}", out.display()))?;
-    for n in &setup.notes {
+    let io = |e: std::io::Error| Failure::Error(format!("{}: {e}", out.display()));
+    dir.write("trajectory.csv", output::trajectory_csv(&res).as_bytes())
+        .map_err(io)?;
+    let mut notes = setup.notes.clone();
+    let points = res.samples.len().saturating_mul(setup.system.robots.len());
+    let figures = !flags.no_figures && points <= FIGURE_POINT_LIMIT;
+    if !flags.no_figures && !figures {
+        notes.push(format!(
+            "figures and the animation were skipped: {points} drawn points exceed {FIGURE_POINT_LIMIT} (raise output_interval)"
+        ));
+    }
+    if figures {
+        let targets = match setup.controller.as_ref().map(|c| &c.target) {
+            Some(shoal::control::Target::Waypoints { points, .. }) => points.clone(),
+            _ => Vec::new(),
+        };
+        let tmp = out.join(format!(".figures-tmp-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&tmp);
+        std::fs::create_dir_all(&tmp).map_err(io)?;
+        shoal::plot::figures(&tmp, &sc.name, &setup.system, &res, &targets)
+            .map_err(|e| format!("{}: figures: {e}", out.display()))?;
+        adopt(&mut dir, &tmp)?;
+        dir.write(
+            "animation.html",
+            shoal::animate::animation_html(&sc.name, &setup.system, &res).as_bytes(),
+        )
+        .map_err(io)?;
+    }
+    for n in &notes {
         eprintln!("note: {}: {n}", file.display());
     }
-    let targets = match setup.controller.as_ref().map(|c| &c.target) {
-        Some(shoal::control::Target::Waypoints { points, .. }) => points.clone(),
-        _ => Vec::new(),
+    let exceeded = setup.checks.exceeded(&res);
+    for w in &exceeded {
+        eprintln!("warning: {}: {w}", file.display());
+    }
+    let mut warnings = setup.warnings.clone();
+    warnings.extend(exceeded.iter().cloned());
+    let summary = output::summary_full(&sc.name, &res, &notes, &warnings);
+    let text = serde_json::to_string_pretty(&summary).unwrap_or_default() + "\n";
+    dir.write("summary.json", text.as_bytes()).map_err(io)?;
+    let ending = if let Some(st) = &res.stopped {
+        Some(Failure::Incomplete(format!(
+            "{}: {} (rows up to t = {} are written; summary.json says \"complete\": false)",
+            file.display(),
+            st.message,
+            st.t
+        )))
+    } else if flags.strict && !exceeded.is_empty() {
+        Some(Failure::Check(format!(
+            "{}: --strict: {}",
+            file.display(),
+            exceeded.join("; ")
+        )))
+    } else {
+        None
     };
-    shoal::plot::figures(out, &sc.name, &setup.system, &res, &targets)
-        .map_err(|e| format!("{}: figures: {e}", out.display()))?;
-    std::fs::write(
-        out.join("animation.html"),
-        shoal::animate::animation_html(&sc.name, &setup.system, &res),
-    )
-    .map_err(|e| format!("{}: {e}", out.display()))?;
-    Ok((
-        output::summary_with_notes(&sc.name, &res, &setup.notes),
-        res,
-    ))
+    Ok((summary, res, ending))
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.cmd {
-        Cmd::Run { file, out } => run_file(&file, &out).map(|(s, _)| {
-            println!(
-                "{}",
-                serde_json::to_string_pretty(&s["diagnostics"]).unwrap_or_default()
-            );
-        }),
-        Cmd::Paper { out, scenarios } => paper(&scenarios, &out),
+        Cmd::Run {
+            file,
+            out,
+            no_figures,
+            strict,
+        } => prepare(&file)
+            .map_err(Failure::Error)
+            .and_then(|p| run_prepared(&p, &out, Flags { no_figures, strict }))
+            .and_then(|(s, _, ending)| {
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(&s["diagnostics"]).unwrap_or_default()
+                );
+                ending.map_or(Ok(()), Err)
+            }),
+        Cmd::Paper {
+            out,
+            scenarios,
+            no_figures,
+            strict,
+        } => paper(&scenarios, &out, Flags { no_figures, strict }),
         Cmd::Sweep {
             file,
             params,
             metric,
             out,
             jobs,
-        } => sweep(&file, &params, metric.as_deref(), &out, jobs),
+            no_figures,
+        } => {
+            sweep(&file, &params, metric.as_deref(), &out, jobs, no_figures).map_err(Failure::Error)
+        }
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
+        Err(Failure::Error(e)) => {
             eprintln!("error: {e}");
-            ExitCode::FAILURE
+            ExitCode::from(1)
+        }
+        Err(Failure::Incomplete(e)) => {
+            eprintln!("error: {e}");
+            ExitCode::from(3)
+        }
+        Err(Failure::Check(e)) => {
+            eprintln!("error: {e}");
+            ExitCode::from(4)
         }
     }
 }
 
-fn paper(dir: &Path, out: &Path) -> Result<(), String> {
+fn paper(dir: &Path, out: &Path, flags: Flags) -> Result<(), Failure> {
     let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
         .map_err(|e| format!("{}: {e}", dir.display()))?
         .filter_map(|e| e.ok().map(|e| e.path()))
@@ -139,40 +296,93 @@ fn paper(dir: &Path, out: &Path) -> Result<(), String> {
         .collect();
     files.sort();
     if files.is_empty() {
-        return Err(format!("{}: no scenario files", dir.display()));
+        return Err(Failure::Error(format!(
+            "{}: no scenario files",
+            dir.display()
+        )));
     }
+    // validate every file before running any; names must be unique (each is a folder)
+    let mut prepared: Vec<Prepared> = Vec::new();
+    let mut errors = Vec::new();
+    for f in &files {
+        match prepare(f) {
+            Ok(p) => {
+                if let Some(q) = prepared.iter().find(|q| q.sc.name == p.sc.name) {
+                    errors.push(format!(
+                        "{}: name {:?} is also the name of {}; each scenario writes into out/<name>/",
+                        f.display(),
+                        p.sc.name,
+                        q.file.display()
+                    ));
+                } else if p.sc.name == "summary.json" || p.sc.name == "results.md" {
+                    errors.push(format!(
+                        "{}: name {:?} is reserved for paper's own output",
+                        f.display(),
+                        p.sc.name
+                    ));
+                } else {
+                    prepared.push(p);
+                }
+            }
+            Err(e) => errors.push(e),
+        }
+    }
+    if !errors.is_empty() {
+        return Err(Failure::Error(format!(
+            "{} of {} scenario files are invalid; nothing was run:\n{}",
+            errors.len(),
+            files.len(),
+            errors.join("\n")
+        )));
+    }
+    let mut top = output::safe::OutDir::open(out).map_err(|e| e.to_string())?;
     let mut all = Vec::new();
     let mut hh = Vec::new();
-    for f in &files {
-        let sc = Scenario::load(f).map_err(|e| e.to_string())?;
-        let (s, res) = run_file(f, &out.join(&sc.name))?;
-        eprintln!("{:>24}: done ({} steps)", sc.name, s["stats"]["steps"]);
-        if sc.name.starts_with("hh-") {
-            hh.push((sc.name.clone(), res));
+    let mut worst: Option<Failure> = None;
+    for p in &prepared {
+        let (s, res, ending) = run_prepared(p, &out.join(&p.sc.name), flags)?;
+        eprintln!("{:>24}: done ({} steps)", p.sc.name, s["stats"]["steps"]);
+        if p.sc.name.starts_with("hh-") {
+            hh.push((p.sc.name.clone(), res));
         }
         all.push(s);
+        if let Some(e) = ending {
+            eprintln!(
+                "error: {}",
+                match &e {
+                    Failure::Error(m) | Failure::Incomplete(m) | Failure::Check(m) => m,
+                }
+            );
+            if !matches!(worst, Some(Failure::Incomplete(_))) {
+                worst = Some(e);
+            }
+        }
     }
-    if !hh.is_empty() {
+    if !hh.is_empty() && !flags.no_figures {
         let runs: Vec<(String, &sim::RunResult)> = hh
             .iter()
             .map(|(n, r)| (format!("robot 0, {n}"), r))
             .collect();
+        let tmp = out.join(format!(".figures-tmp-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&tmp);
+        std::fs::create_dir_all(&tmp).map_err(|e| e.to_string())?;
         shoal::plot::overlay(
-            &out.join("help_or_hinder.svg"),
+            &tmp.join("help_or_hinder.svg"),
             "help or hinder: robot 0 over 8 cycles",
             &runs,
         )?;
+        adopt(&mut top, &tmp)?;
     }
     let table = shoal::report::results_table(&all);
-    std::fs::create_dir_all(out).map_err(|e| e.to_string())?;
-    std::fs::write(out.join("results.md"), &table).map_err(|e| e.to_string())?;
-    std::fs::write(
-        out.join("summary.json"),
-        serde_json::to_string_pretty(&all).unwrap_or_default() + "\n",
+    let io = |e: std::io::Error| Failure::Error(format!("{}: {e}", out.display()));
+    top.write("results.md", table.as_bytes()).map_err(io)?;
+    top.write(
+        "summary.json",
+        (serde_json::to_string_pretty(&all).unwrap_or_default() + "\n").as_bytes(),
     )
-    .map_err(|e| e.to_string())?;
+    .map_err(io)?;
     println!("{table}");
-    Ok(())
+    worst.map_or(Ok(()), Err)
 }
 
 fn sweep(
@@ -181,11 +391,22 @@ fn sweep(
     metric: Option<&str>,
     out: &Path,
     jobs: Option<usize>,
+    no_figures: bool,
 ) -> Result<(), String> {
+    if let Some(j) = jobs {
+        if !(1..=MAX_JOBS).contains(&j) {
+            return Err(format!(
+                "--jobs {j}: use 1 to {MAX_JOBS} worker threads (this machine has {} cores)",
+                std::thread::available_parallelism().map_or(1, |n| n.get())
+            ));
+        }
+    }
+    // everything is checked before the grid runs: parameters, metric, grid size, --out
     let sw = shoal::sweep::Sweep::load(file, params, metric).map_err(|e| e.to_string())?;
+    let mut dir = output::safe::OutDir::open(out).map_err(|e| e.to_string())?;
     if let Some(j) = jobs {
         rayon::ThreadPoolBuilder::new()
-            .num_threads(j.max(1))
+            .num_threads(j)
             .build_global()
             .map_err(|e| e.to_string())?;
     }
@@ -200,17 +421,28 @@ fn sweep(
     pb.set_prefix(sw.name.clone());
     let res = sw.run(|| pb.inc(1));
     pb.finish_and_clear();
-    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
-    let csv = out.join("sweep.csv");
-    std::fs::write(&csv, res.csv()).map_err(|e| format!("{}: {e}", csv.display()))?;
-    shoal::plot::sweep_figure(&out.join("sweep.svg"), &res)
-        .map_err(|e| format!("{}: figure: {e}", out.display()))?;
+    let io = |e: std::io::Error| format!("{}: {e}", out.display());
+    dir.write("sweep.csv", res.csv().as_bytes()).map_err(io)?;
+    if no_figures {
+    } else if res.params.len() <= 2 {
+        let tmp = out.join(format!(".figures-tmp-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&tmp);
+        std::fs::create_dir_all(&tmp).map_err(io)?;
+        shoal::plot::sweep_figure(&tmp.join("sweep.svg"), &res)
+            .map_err(|e| format!("{}: figure: {e}", out.display()))?;
+        adopt(&mut dir, &tmp)?;
+    } else {
+        eprintln!(
+            "note: no heatmap: a sweep over {} parameters has no 2-D picture (sweep 1 or 2 parameters for one)",
+            res.params.len()
+        );
+    }
     println!(
         "{}: {} points, {} without a value; wrote {}",
         res.name,
         res.points.len(),
         res.failures(),
-        csv.display()
+        out.join("sweep.csv").display()
     );
     if let Some(b) = res.best() {
         let at: Vec<String> = res
@@ -233,6 +465,16 @@ fn sweep(
             p.values,
             p.metric.as_ref().err().cloned().unwrap_or_default()
         );
+    }
+    if res.failures() == res.points.len() {
+        return Err(format!(
+            "every one of the {} points failed; the first: {}",
+            res.points.len(),
+            res.points
+                .first()
+                .and_then(|p| p.metric.as_ref().err().cloned())
+                .unwrap_or_default()
+        ));
     }
     Ok(())
 }

@@ -106,6 +106,7 @@ fn symmetric_robot_scissors_without_rolling() {
             ..Tolerances::default()
         },
         transient: 0.0,
+        budget: Default::default(),
     };
     let res = run(&sys, None, &opts, |_| {}).unwrap();
     let p = &tl::Params::from_slice(sys.params(0));

@@ -41,6 +41,7 @@ fn opts() -> RunOptions {
             ..Tolerances::default()
         },
         transient: 0.0,
+        budget: Default::default(),
     }
 }
 

@@ -131,19 +131,16 @@ fn bad_inputs_stop_early_with_the_cause() {
         Param::parse("a=1:2"),
         Err(SweepError::Param { .. })
     ));
-    // A metric that does not apply is reported per point with its reason.
-    let sw = Sweep::load(
+    // A metric that does not apply stops the sweep before it runs, with its reason (it used
+    // to fail every point and exit 0).
+    let e = Sweep::load(
         Path::new(FILE),
         &["robots.1.heading=0:0:1".into()],
         Some("r7_displacement"),
     )
-    .unwrap();
-    let out = sw.run(|| {});
-    assert!(out.points[0]
-        .metric
-        .as_ref()
-        .unwrap_err()
-        .contains("2 robot"));
+    .unwrap_err();
+    assert!(matches!(e, SweepError::MetricDoesNotApply { .. }), "{e}");
+    assert!(e.to_string().contains("2 robot"), "{e}");
 }
 
 #[test]

@@ -66,6 +66,7 @@ fn opts(duration: f64) -> RunOptions {
             ..Tolerances::default()
         },
         transient: 0.0,
+        budget: Default::default(),
     }
 }
 

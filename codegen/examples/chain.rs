@@ -18,11 +18,26 @@ fn main() {
     };
     if args.first().map(String::as_str) == Some("--growth") {
         let top = num(args.get(1));
+        // `--rhs-dir DIR`: also write each chain's kernels (without the runtime glue) and a
+        // timing harness there, for bench/compare to compile with rustc and run
+        let rhs_dir = match args.get(2).map(String::as_str) {
+            Some("--rhs-dir") => {
+                Some(std::path::PathBuf::from(args.get(3).unwrap_or_else(|| {
+                    fail("--rhs-dir needs a directory".into())
+                })))
+            }
+            Some(other) => fail(format!("unknown argument `{other}`")),
+            None => None,
+        };
+        if let Some(d) = &rhs_dir {
+            std::fs::create_dir_all(d).unwrap_or_else(|e| fail(format!("{}: {e}", d.display())));
+        }
         println!("| links | symbolic derivation [s] | full pipeline [s] | spring ops | coupling_spring ops |");
         println!("|---|---|---|---|---|");
         for n in 2..=top {
             let name = format!("chain{n}");
             let text = shoal_codegen::chain::model_text(n, &name).unwrap_or_else(|e| fail(e));
+            shoal_codegen::derive::clear_cache();
             let t0 = Instant::now();
             let m = shoal_codegen::model::load_str(&name, &text)
                 .unwrap_or_else(|e| fail(e.to_string()));
@@ -30,9 +45,13 @@ fn main() {
                 shoal_codegen::derive::derive_kernel(&m, k).unwrap_or_else(|e| fail(e.to_string()));
             }
             let derive = t0.elapsed().as_secs_f64();
+            shoal_codegen::derive::clear_cache();
             let t0 = Instant::now();
             let g =
                 shoal_codegen::generate_str(&name, &text).unwrap_or_else(|e| fail(e.to_string()));
+            if let Some(d) = &rhs_dir {
+                write_harness(d, n, &g.source).unwrap_or_else(|e| fail(e.to_string()));
+            }
             let full = t0.elapsed().as_secs_f64();
             let ops = |k: &str| {
                 g.ops
@@ -75,4 +94,53 @@ fn main() {
     let text = shoal_codegen::chain::model_text_with_modes(n, &format!("chain{n}"), &modes)
         .unwrap_or_else(|e| fail(e));
     print!("{text}");
+}
+
+/// `chainN.rs`: the generated kernels without the runtime glue; `rhs_N.rs`: a program timing
+/// one `spring` call (the passive chain's right-hand side) at varying states, best of 7.
+fn write_harness(dir: &std::path::Path, n: usize, source: &str) -> std::io::Result<()> {
+    let cut = source
+        .find("/// What the runtime knows about this model")
+        .unwrap_or(source.len());
+    std::fs::write(dir.join(format!("chain{n}.rs")), &source[..cut])?;
+    let mut set = String::new();
+    let mut tp = String::new();
+    for j in 1..n {
+        tp.push_str(&format!("    tp.a{j} = 0.2;\n"));
+    }
+    for j in 1..n {
+        set.push_str(&format!("        inp.a{j} = 0.3 * (s + {j}.0).sin();\n"));
+    }
+    let prog = format!(
+        r#"#![allow(warnings)]
+mod k {{ include!("chain{n}.rs"); }}
+fn main() {{
+    let p = k::Params::TYPICAL;
+    let mut inp = k::SpringIn::default();
+    inp.v = 0.7;
+    inp.a1dot = 0.2;
+    inp.Xdot = 0.1;
+    inp.Xddot = -0.05;
+    // the test point of bench/sympy_chain.py
+    let mut tp = inp;
+    tp.theta = 0.3;
+{tp}    let check = k::spring(&p, &tp).vdot;
+    let calls = 200_000;
+    let mut best = f64::MAX;
+    let mut acc = 0.0;
+    for _ in 0..7 {{
+        let t0 = std::time::Instant::now();
+        for i in 0..calls {{
+            let s = i as f64 * 1e-3;
+            inp.theta = s;
+{set}            let o = k::spring(std::hint::black_box(&p), std::hint::black_box(&inp));
+            acc += o.vdot;
+        }}
+        best = best.min(t0.elapsed().as_secs_f64() / calls as f64);
+    }}
+    println!("{{{{\"links\": {n}, \"ns_per_rhs\": {{:.1}}, \"vdot_at_test_point\": {{:e}}, \"checksum\": {{}}}}}}", best * 1e9, check, acc);
+}}
+"#
+    );
+    std::fs::write(dir.join(format!("rhs_{n}.rs")), prog)
 }

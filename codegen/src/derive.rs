@@ -223,6 +223,11 @@ fn with_cache<T>(model: &Model, f: impl FnOnce(&mut Cache) -> T) -> T {
     })
 }
 
+/// Forget every cached chart solution (for timing the derivation from scratch).
+pub fn clear_cache() {
+    CACHE.with(|c| *c.borrow_mut() = Cache::default());
+}
+
 /// How many chart solutions the current model's kernels have shared so far.
 pub fn cache_hits(model: &Model) -> usize {
     with_cache(model, |c| c.hits)

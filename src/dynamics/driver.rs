@@ -15,6 +15,43 @@ pub struct RunOptions {
     pub tol: Tolerances,
     /// Heading errors are measured from this time on [s] (after the transient).
     pub transient: f64,
+    /// Limits on the work of one run.
+    pub budget: Budget,
+}
+
+/// Limits on the work of one run. A run that reaches one stops early: the rows up to that time
+/// are kept and [`RunResult::stopped`] says why.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Budget {
+    /// Most accepted integration steps.
+    pub max_steps: usize,
+    /// Most wall-clock seconds (none by default: a run is deterministic unless this is set).
+    pub wall_limit: Option<f64>,
+}
+
+/// The default step budget: 20 times the most steps a shipped scenario takes (the
+/// `waypoints-reach` paper scenario: 53 thousand), rounded up.
+pub const DEFAULT_MAX_STEPS: usize = 1_000_000;
+
+impl Default for Budget {
+    fn default() -> Self {
+        Budget {
+            max_steps: DEFAULT_MAX_STEPS,
+            wall_limit: None,
+        }
+    }
+}
+
+/// Why a run stopped before its end time.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Stopped {
+    /// Which limit: `max_steps` or `wall_limit`.
+    pub limit: &'static str,
+    pub message: String,
+    /// Simulated time reached [s].
+    pub t: f64,
+    /// The state there.
+    pub state: Vec<(String, f64)>,
 }
 
 /// One output sample.
@@ -57,6 +94,8 @@ pub struct RunResult {
     pub stats: Stats,
     pub diagnostics: Diagnostics,
     pub wall_seconds: f64,
+    /// `Some` when a budget stopped the run early (the samples end there).
+    pub stopped: Option<Stopped>,
 }
 
 /// A run that had to stop.
@@ -80,6 +119,9 @@ pub enum SimError {
         state: Vec<(String, f64)>,
     },
 }
+
+/// Most rows a run writes (`duration / output_interval`).
+pub const MAX_ROWS: usize = 10_000_000;
 
 /// A chart whose determinant falls below this fraction of its value at t = 0 is singular.
 pub const SINGULAR_RATIO: f64 = 1e-8;
@@ -154,6 +196,13 @@ pub fn run(
     let n_grid = (opts.duration / opts.output_interval + 1e-9).floor() as usize;
     let off_grid = opts.duration - n_grid as f64 * opts.output_interval > 1e-9 * opts.duration;
     let n_out = if off_grid { n_grid + 1 } else { n_grid };
+    let rows = opts.duration / opts.output_interval;
+    if rows.is_nan() || rows > MAX_ROWS as f64 {
+        return Err(SimError::Setup(format!(
+            "duration / output_interval = {:e} rows; at most {MAX_ROWS} are written (raise output_interval)",
+            opts.duration / opts.output_interval
+        )));
+    }
     let out_time = |k: usize| {
         if k > n_grid {
             opts.duration
@@ -174,6 +223,7 @@ pub fn run(
         ..Diagnostics::default()
     };
     let mut herr: Vec<f64> = Vec::new();
+    let mut stopped: Option<Stopped> = None;
 
     let to_err = |e: IntegrationError| {
         let (t, state) = match &e {
@@ -252,6 +302,40 @@ pub fn run(
             sys.rhs(t, y, dy, a);
             Ok(())
         };
+        let budget_hit = if integ.stats.steps >= opts.budget.max_steps {
+            Some(("max_steps", format!(
+                "the step budget max_steps = {} was used up at t = {:.6} s of {} s (last step size {:.3e} s){}",
+                opts.budget.max_steps,
+                integ.t,
+                opts.duration,
+                integ.step_size(),
+                if integ.step_size() < 1e-9 * integ.t.abs().max(1.0) {
+                    "; the step size has stalled: the dynamics are stiff or near-singular here (a very light platform, a very fast gait)"
+                } else {
+                    "; raise max_steps in the scenario file to go on"
+                }
+            )))
+        } else {
+            match opts.budget.wall_limit {
+                Some(w) if start.elapsed().as_secs_f64() > w => Some((
+                    "wall_limit",
+                    format!(
+                    "the wall-clock limit wall_limit = {w} s was reached at t = {:.6} s of {} s",
+                    integ.t, opts.duration
+                ),
+                )),
+                _ => None,
+            }
+        };
+        if let Some((limit, message)) = budget_hit {
+            stopped = Some(Stopped {
+                limit,
+                message,
+                t: integ.t,
+                state: names.iter().cloned().zip(integ.y.iter().copied()).collect(),
+            });
+            break;
+        }
         integ.step(&mut rhs, t_end).map_err(to_err)?;
         singular(integ.t, &integ.y)?;
         progress(integ.t);
@@ -284,5 +368,6 @@ pub fn run(
         stats: integ.stats,
         diagnostics: diag,
         wall_seconds: start.elapsed().as_secs_f64(),
+        stopped,
     })
 }

@@ -128,6 +128,13 @@ pub struct Dopri5 {
     pub stats: Stats,
 }
 
+impl Dopri5 {
+    /// The step size the next step will try [s].
+    pub fn step_size(&self) -> f64 {
+        self.h
+    }
+}
+
 fn check_finite(t: f64, v: &[f64], state: &[f64]) -> Result<(), IntegrationError> {
     if let Some((index, &value)) = v.iter().enumerate().find(|(_, x)| !x.is_finite()) {
         return Err(IntegrationError::NonFinite {

@@ -87,17 +87,40 @@ pub fn summary(name: &str, res: &RunResult) -> Value {
 
 /// `summary.json` with the setup's notes (under `notes`, when there are any).
 pub fn summary_with_notes(name: &str, res: &RunResult, notes: &[String]) -> Value {
+    summary_full(name, res, notes, &[])
+}
+
+/// `summary.json` in full: `complete` (false when a budget stopped the run, with `stopped`
+/// saying why, when and where), `notes` and `warnings` (when there are any).
+pub fn summary_full(name: &str, res: &RunResult, notes: &[String], warnings: &[String]) -> Value {
     let mut s = summary(name, res);
+    s["complete"] = json!(res.stopped.is_none());
+    if let Some(st) = &res.stopped {
+        let state: Map<String, Value> = st
+            .state
+            .iter()
+            .map(|(n, v)| (n.clone(), json!(v)))
+            .collect();
+        s["stopped"] = json!({
+            "limit": st.limit,
+            "message": st.message,
+            "t": st.t,
+            "state": Value::Object(state),
+        });
+    }
     if !notes.is_empty() {
         s["notes"] = json!(notes);
+    }
+    if !warnings.is_empty() {
+        s["warnings"] = json!(warnings);
     }
     s
 }
 
-/// Write both files into `dir`.
+/// Write both files into `dir`, each atomically, summary.json last.
 pub fn write(dir: &Path, name: &str, res: &RunResult, notes: &[String]) -> std::io::Result<()> {
     std::fs::create_dir_all(dir)?;
-    std::fs::write(dir.join("trajectory.csv"), trajectory_csv(res))?;
+    super::safe::write_atomic(&dir.join("trajectory.csv"), trajectory_csv(res).as_bytes())?;
     let s = serde_json::to_string_pretty(&summary_with_notes(name, res, notes)).expect("json");
-    std::fs::write(dir.join("summary.json"), s + "\n")
+    super::safe::write_atomic(&dir.join("summary.json"), (s + "\n").as_bytes())
 }

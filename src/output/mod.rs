@@ -4,5 +4,6 @@ pub mod animate;
 pub mod files;
 pub mod plot;
 pub mod report;
+pub mod safe;
 
 pub use files::*;

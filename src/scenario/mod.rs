@@ -11,6 +11,7 @@ use crate::sim::RunOptions;
 use crate::system::{Gait, Platform, Robot, System};
 
 pub mod shorthand;
+pub mod validate;
 pub use shorthand::{Joint, Link};
 
 /// The model a scenario uses when it names none.
@@ -39,9 +40,80 @@ pub struct Scenario {
     pub description: String,
     /// Defaults for `shoal sweep` (ignored by `shoal run`).
     pub sweep: Option<crate::sweep::SweepSpec>,
+    /// Most accepted integration steps (default [`crate::sim::DEFAULT_MAX_STEPS`]).
+    pub max_steps: Option<u64>,
+    /// Most wall-clock seconds for the run (default: no limit, so runs stay deterministic).
+    pub wall_limit: Option<f64>,
+    /// Thresholds on the run's diagnostics: above them `shoal run` warns, and with
+    /// `--strict` fails.
+    #[serde(default)]
+    pub checks: ChecksSpec,
     /// The file's text, for locating errors (not a key).
     #[serde(skip)]
     pub source: String,
+}
+
+/// `[checks]`: diagnostic thresholds. The defaults sit a little above what the shipped paper
+/// scenarios reach at their tolerances (momentum 5e-10 kg m/s, energy drift 4e-10, residual
+/// 3e-15 m/s; measured with `shoal paper`).
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ChecksSpec {
+    #[serde(default = "default_momentum_check")]
+    pub max_momentum_error: f64,
+    #[serde(default = "default_energy_check")]
+    pub max_energy_drift: f64,
+    #[serde(default = "default_residual_check")]
+    pub max_constraint_residual: f64,
+}
+
+impl Default for ChecksSpec {
+    fn default() -> Self {
+        ChecksSpec {
+            max_momentum_error: default_momentum_check(),
+            max_energy_drift: default_energy_check(),
+            max_constraint_residual: default_residual_check(),
+        }
+    }
+}
+
+fn default_momentum_check() -> f64 {
+    1e-8
+}
+fn default_energy_check() -> f64 {
+    1e-8
+}
+fn default_residual_check() -> f64 {
+    1e-10
+}
+
+impl ChecksSpec {
+    /// The diagnostics of `res` that exceed a threshold, one message each.
+    pub fn exceeded(&self, res: &crate::sim::RunResult) -> Vec<String> {
+        let d = &res.diagnostics;
+        let mut out = Vec::new();
+        if let Some(m) = d
+            .max_momentum_error
+            .filter(|m| m.is_nan() || *m > self.max_momentum_error)
+        {
+            out.push(format!("momentum error {m:.3e} kg m/s exceeds checks.max_momentum_error = {:e} (tighten rtol)", self.max_momentum_error));
+        }
+        if let Some(e) = d
+            .max_energy_drift_rel
+            .filter(|e| e.is_nan() || *e > self.max_energy_drift)
+        {
+            out.push(format!("relative energy drift {e:.3e} exceeds checks.max_energy_drift = {:e} (tighten rtol)", self.max_energy_drift));
+        }
+        if d.max_constraint_residual.is_nan()
+            || d.max_constraint_residual > self.max_constraint_residual
+        {
+            out.push(format!(
+                "constraint residual {:.3e} m/s exceeds checks.max_constraint_residual = {:e}",
+                d.max_constraint_residual, self.max_constraint_residual
+            ));
+        }
+        out
+    }
 }
 
 fn default_rtol() -> f64 {
@@ -86,10 +158,13 @@ pub struct RobotSpec {
     #[serde(default)]
     pub prescribed: BTreeMap<Spanned<String>, GaitSpec>,
     /// two_link shorthand: tail wheel `(x, y)` on the platform [m].
+    #[serde(default, deserialize_with = "validate::pair")]
     pub position: Option<[f64; 2]>,
     /// two_link shorthand: `theta` [rad].
     pub heading: Option<f64>,
+    #[serde(default, deserialize_with = "validate::table")]
     pub head: Option<LinkSpec>,
+    #[serde(default, deserialize_with = "validate::table")]
     pub tail: Option<LinkSpec>,
     pub joint: Option<JointSpec>,
 }
@@ -205,6 +280,7 @@ pub enum TargetSpec {
         offset: f64,
     },
     Waypoints {
+        #[serde(deserialize_with = "validate::pairs")]
         points: Vec<[f64; 2]>,
         #[serde(default = "default_advance")]
         advance: String,
@@ -269,6 +345,10 @@ pub struct Setup {
     /// What the setup assumed (parameters left at their typical values); `summary.json`
     /// lists them under `notes`.
     pub notes: Vec<String>,
+    /// Doubtful values that are legal (negative stiffness, ...); printed on stderr and listed
+    /// under `warnings` in `summary.json`.
+    pub warnings: Vec<String>,
+    pub checks: ChecksSpec,
 }
 
 /// Line and column of a byte offset.
@@ -303,6 +383,18 @@ impl Scenario {
             }
         })?;
         sc.source = src.to_string();
+        if let Ok(doc) = toml::from_str::<toml::Value>(src) {
+            if let Some((key, v)) = validate::first_non_finite(&doc) {
+                let (line, column) = validate::key_position(src, &key);
+                return Err(ScenarioError::InvalidAt {
+                    path: path.to_string(),
+                    line,
+                    column,
+                    key,
+                    message: format!("must be a finite number, got {v}"),
+                });
+            }
+        }
         Ok(sc)
     }
 
@@ -441,20 +533,93 @@ impl Scenario {
             path: path.to_string(),
             message: m,
         };
+        let at_key = |key: &str, message: String| {
+            let (line, column) = validate::key_position(&self.source, key);
+            ScenarioError::InvalidAt {
+                path: path.to_string(),
+                line,
+                column,
+                key: key.to_string(),
+                message,
+            }
+        };
+        if let Some(why) = crate::output::safe::unsafe_name_reason(&self.name) {
+            return Err(at_key(
+                "name",
+                format!(
+                    "{:?} cannot name an output folder: {why} (use letters, digits, `-` and `_`)",
+                    self.name
+                ),
+            ));
+        }
         if !(self.duration > 0.0 && self.duration.is_finite()) {
-            return Err(bad(format!(
-                "duration must be positive, got {}",
-                self.duration
-            )));
+            return Err(at_key(
+                "duration",
+                format!(
+                    "must be a positive number of seconds, got {}",
+                    self.duration
+                ),
+            ));
         }
-        if self.output_interval.is_nan() || self.output_interval <= 0.0 {
-            return Err(bad(format!(
-                "output_interval must be positive, got {}",
-                self.output_interval
-            )));
+        if !(self.output_interval > 0.0 && self.output_interval.is_finite()) {
+            return Err(at_key(
+                "output_interval",
+                format!(
+                    "must be a positive number of seconds, got {}",
+                    self.output_interval
+                ),
+            ));
         }
-        if !(self.rtol > 0.0 && self.atol > 0.0) {
-            return Err(bad("rtol and atol must be positive".into()));
+        let rows = self.duration / self.output_interval;
+        if rows.is_nan() || rows > crate::sim::MAX_ROWS as f64 {
+            return Err(at_key(
+                "output_interval",
+                format!(
+                    "{} gives {rows:.3e} rows over duration = {}; at most {} rows are written (raise output_interval)",
+                    self.output_interval,
+                    self.duration,
+                    crate::sim::MAX_ROWS
+                ),
+            ));
+        }
+        if !(self.rtol > 0.0 && self.rtol < validate::MAX_RTOL) {
+            return Err(at_key(
+                "rtol",
+                format!(
+                    "must lie in (0, {}), got {} (above that the error control controls nothing)",
+                    validate::MAX_RTOL,
+                    self.rtol
+                ),
+            ));
+        }
+        if !(self.atol > 0.0 && self.atol <= 1.0) {
+            return Err(at_key(
+                "atol",
+                format!("must lie in (0, 1], got {}", self.atol),
+            ));
+        }
+        if self.max_steps == Some(0) {
+            return Err(at_key("max_steps", "must be at least 1, got 0".into()));
+        }
+        if let Some(w) = self.wall_limit {
+            if w.is_nan() || w <= 0.0 {
+                return Err(at_key(
+                    "wall_limit",
+                    format!("must be a positive number of seconds, got {w}"),
+                ));
+            }
+        }
+        for (key, v) in [
+            ("checks.max_momentum_error", self.checks.max_momentum_error),
+            ("checks.max_energy_drift", self.checks.max_energy_drift),
+            (
+                "checks.max_constraint_residual",
+                self.checks.max_constraint_residual,
+            ),
+        ] {
+            if v.is_nan() || v <= 0.0 {
+                return Err(at_key(key, format!("must be positive, got {v}")));
+            }
         }
         if self.robots.is_empty() {
             return Err(bad("at least one [[robots]] entry is needed".into()));
@@ -463,7 +628,10 @@ impl Scenario {
             PlatformSpec::Fixed {} => Platform::Fixed,
             PlatformSpec::Free { mass } if mass > 0.0 => Platform::Free { mass },
             PlatformSpec::Free { mass } => {
-                return Err(bad(format!("platform mass must be positive, got {mass}")))
+                return Err(at_key(
+                    "platform.mass",
+                    format!("must be a positive mass [kg], got {mass}"),
+                ))
             }
             PlatformSpec::Driven {} => Platform::Driven,
         };
@@ -584,8 +752,11 @@ impl Scenario {
             return Err(bad("platform.kind = \"driven\" needs a [controller]".into()));
         }
         let system = System::try_new(platform, robots).map_err(|e| bad(e.to_string()))?;
+        let warnings = self.warnings(&system);
         Ok(Setup {
             notes,
+            warnings,
+            checks: self.checks,
             system,
             controller,
             options: RunOptions {
@@ -597,7 +768,103 @@ impl Scenario {
                     ..Tolerances::default()
                 },
                 transient,
+                budget: crate::sim::Budget {
+                    max_steps: self
+                        .max_steps
+                        .map(|m| usize::try_from(m).unwrap_or(usize::MAX))
+                        .unwrap_or(crate::sim::DEFAULT_MAX_STEPS),
+                    wall_limit: self.wall_limit,
+                },
             },
         })
+    }
+
+    /// Doubtful but legal values, one message each (with the key's line).
+    fn warnings(&self, system: &System) -> Vec<String> {
+        let mut w = Vec::new();
+        let mut warn = |key: &str, msg: String| match validate::find_key(&self.source, key) {
+            Some((line, _)) => w.push(format!("line {line}: `{key}`: {msg}")),
+            None => w.push(format!("`{key}`: {msg}")),
+        };
+        for (i, r) in system.robots.iter().enumerate() {
+            let d = r.descriptor();
+            for (j, (p, info)) in r.params.iter().zip(d.params).enumerate() {
+                if *p < 0.0 && (info.typical > 0.0 || d.dissipation.contains(&j)) {
+                    warn(
+                        &format!("robots.{i}.{}", info.name),
+                        format!(
+                            "{} = {p} is negative ({}; typical {})",
+                            info.name, info.doc, info.typical
+                        ),
+                    );
+                }
+            }
+        }
+        for (i, a) in system.robots.iter().enumerate() {
+            for (j, b) in system.robots.iter().enumerate().skip(i + 1) {
+                let (da, db) = (a.descriptor(), b.descriptor());
+                let pa = [a.initial[da.position[0]], a.initial[da.position[1]]];
+                let pb = [b.initial[db.position[0]], b.initial[db.position[1]]];
+                if (pa[0] - pb[0]).hypot(pa[1] - pb[1]) < 1e-9 {
+                    warn(
+                        &format!("robots.{j}.position"),
+                        format!(
+                            "robots {i} and {j} start at the same position ({}, {})",
+                            pa[0], pa[1]
+                        ),
+                    );
+                }
+            }
+        }
+        if let Some(c) = &self.controller {
+            if c.d1 < 0.0 {
+                warn(
+                    "controller.d1",
+                    format!("d1 = {} is negative (a gain)", c.d1),
+                );
+            }
+            if c.d2 < 0.0 {
+                warn(
+                    "controller.d2",
+                    format!("d2 = {} is negative (a gain)", c.d2),
+                );
+            }
+            if c.alpha_min > c.alpha_max {
+                warn(
+                    "controller.alpha_min",
+                    format!(
+                        "alpha_min = {} exceeds alpha_max = {}",
+                        c.alpha_min, c.alpha_max
+                    ),
+                );
+            }
+            if c.transient > self.duration {
+                warn(
+                    "controller.transient",
+                    format!(
+                        "transient = {} s is longer than duration = {} s: no heading error is measured",
+                        c.transient, self.duration
+                    ),
+                );
+            }
+            if let TargetSpec::Waypoints {
+                radius, tolerance, ..
+            } = &c.target
+            {
+                if *radius < 0.0 {
+                    warn(
+                        "controller.target.radius",
+                        format!("radius = {radius} is negative"),
+                    );
+                }
+                if *tolerance < 0.0 {
+                    warn(
+                        "controller.target.tolerance",
+                        format!("tolerance = {tolerance} is negative"),
+                    );
+                }
+            }
+        }
+        w
     }
 }

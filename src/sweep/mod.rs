@@ -196,6 +196,8 @@ pub enum SweepError {
     Metric(String),
     #[error("{file}: {why}")]
     Scenario { file: String, why: String },
+    #[error("metric `{metric}` does not apply: {why}")]
+    MetricDoesNotApply { metric: String, why: String },
     #[error("{file}: no parameters: pass --param or give the file a [sweep] section")]
     NoParams { file: String },
 }
@@ -260,6 +262,9 @@ pub struct SweepResult {
     pub points: Vec<Point>,
 }
 
+/// Most points a sweep grid may have (the product of the counts).
+pub const MAX_POINTS: usize = 1_000_000;
+
 /// A sweep ready to run: the base document, the grid and the metric.
 #[derive(Debug, Clone)]
 pub struct Sweep {
@@ -302,6 +307,28 @@ impl Sweep {
             .iter()
             .map(|p| Param::parse(p))
             .collect::<Result<Vec<_>, _>>()?;
+        for (i, p) in params.iter().enumerate() {
+            if params[..i].iter().any(|q| q.path == p.path) {
+                return Err(SweepError::Param {
+                    param: p.path.clone(),
+                    why: "given twice; each parameter may appear once".into(),
+                });
+            }
+        }
+        // checked product: the grid size has a documented ceiling
+        let mut points: usize = 1;
+        for p in &params {
+            points = points
+                .checked_mul(p.n)
+                .filter(|&n| n <= MAX_POINTS)
+                .ok_or_else(|| SweepError::Param {
+                    param: p.path.clone(),
+                    why: format!(
+                        "the grid would have more than {MAX_POINTS} points (the counts multiply: {})",
+                        params.iter().map(|q| q.n.to_string()).collect::<Vec<_>>().join(" x ")
+                    ),
+                })?;
+        }
         let metric = metric
             .map(str::to_string)
             .or(spec_metric)
@@ -314,9 +341,32 @@ impl Sweep {
             params,
             metric,
         };
-        // Every path must resolve: check the first point before spending time on the grid.
+        // Every path must resolve, and the metric must apply: check the first point before
+        // spending time on the grid.
         let first: Vec<f64> = sweep.params.iter().map(|p| p.value(0)).collect();
-        sweep.scenario_at(&first).map_err(scen_err)?;
+        let sc0 = sweep.scenario_at(&first).map_err(&scen_err)?;
+        let why = match sweep.metric {
+            Metric::HeadingRms if sc0.controller.is_none() => {
+                Some("heading_rms_error needs a [controller]; the scenario has none".to_string())
+            }
+            Metric::MaxMomentumError
+                if !matches!(sc0.platform, crate::scenario::PlatformSpec::Free { .. }) =>
+            {
+                Some("max_momentum_error needs platform.kind = \"free\"".to_string())
+            }
+            Metric::Displacement(i) if i >= sc0.robots.len() => Some(format!(
+                "r{i}_displacement: the scenario has {} robot(s) (r0 .. r{})",
+                sc0.robots.len(),
+                sc0.robots.len().saturating_sub(1)
+            )),
+            _ => None,
+        };
+        if let Some(why) = why {
+            return Err(SweepError::MetricDoesNotApply {
+                metric: sweep.metric.name(),
+                why,
+            });
+        }
         Ok(sweep)
     }
 

@@ -1,0 +1,111 @@
+//! Checks on a scenario beyond its TOML shape: the numbers it may hold (finite, in range) and
+//! the doubtful values it may hold with a warning. Every error names the file, the key, the
+//! line and the value, and says what is allowed.
+
+use serde::{Deserialize, Deserializer};
+
+/// `rtol` must lie in `(0, MAX_RTOL)`: above it the error control no longer controls
+/// anything (at `rtol = 1` the solitary robot ends 700 m from its true position).
+pub const MAX_RTOL: f64 = 0.1;
+
+/// The first non-finite number (`nan`, `inf`) in a TOML document, as a dotted key path.
+pub fn first_non_finite(doc: &toml::Value) -> Option<(String, f64)> {
+    fn walk(v: &toml::Value, path: &str) -> Option<(String, f64)> {
+        match v {
+            toml::Value::Float(f) if !f.is_finite() => Some((path.to_string(), *f)),
+            toml::Value::Table(t) => t.iter().find_map(|(k, v)| {
+                let p = if path.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{path}.{k}")
+                };
+                walk(v, &p)
+            }),
+            toml::Value::Array(a) => a
+                .iter()
+                .enumerate()
+                .find_map(|(i, v)| walk(v, &format!("{path}[{i}]"))),
+            _ => None,
+        }
+    }
+    walk(doc, "")
+}
+
+/// Line and column (1-based) where the last component of `key` is assigned in `src`, found by
+/// its text (`leaf =`); the start of the file if it is not written there (a default).
+pub fn key_position(src: &str, key: &str) -> (usize, usize) {
+    find_key(src, key).unwrap_or((1, 1))
+}
+
+/// As [`key_position`], `None` where the key is not written in the file.
+pub fn find_key(src: &str, key: &str) -> Option<(usize, usize)> {
+    let leaf = key
+        .rsplit('.')
+        .map(|k| k.split('[').next().unwrap_or(k))
+        .find(|k| !k.is_empty() && k.parse::<usize>().is_err())
+        .unwrap_or(key);
+    for (i, line) in src.lines().enumerate() {
+        let mut from = 0;
+        while let Some(j) = line[from..].find(leaf) {
+            let at = from + j;
+            let before_ok = at == 0 || {
+                let c = line.as_bytes()[at - 1];
+                !(c.is_ascii_alphanumeric() || c == b'_')
+            };
+            let rest = line[at + leaf.len()..].trim_start();
+            if before_ok && rest.starts_with('=') && !line.trim_start().starts_with('#') {
+                return Some((i + 1, at + 1));
+            }
+            from = at + leaf.len();
+        }
+    }
+    None
+}
+
+/// `[x, y]` with exactly two numbers: extra items are an error, not dropped.
+pub fn pair<'de, D: Deserializer<'de>>(d: D) -> Result<Option<[f64; 2]>, D::Error> {
+    let v: Option<Vec<f64>> = Option::deserialize(d)?;
+    match v {
+        None => Ok(None),
+        Some(v) if v.len() == 2 => Ok(Some([v[0], v[1]])),
+        Some(v) => Err(serde::de::Error::custom(format!(
+            "expected exactly 2 numbers [x, y], got {} items",
+            v.len()
+        ))),
+    }
+}
+
+/// A list of `[x, y]` points, each with exactly two numbers.
+pub fn pairs<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<[f64; 2]>, D::Error> {
+    let v: Vec<Vec<f64>> = Vec::deserialize(d)?;
+    v.into_iter()
+        .enumerate()
+        .map(|(i, p)| {
+            if p.len() == 2 {
+                Ok([p[0], p[1]])
+            } else {
+                Err(serde::de::Error::custom(format!(
+                    "point {i}: expected exactly 2 numbers [x, y], got {} items",
+                    p.len()
+                )))
+            }
+        })
+        .collect()
+}
+
+/// A table only (`{ mass = .., length = .., inertia = .. }`), never a positional array.
+pub fn table<'de, D: Deserializer<'de>, T: serde::de::DeserializeOwned>(
+    d: D,
+) -> Result<Option<T>, D::Error> {
+    let v: Option<toml::Value> = Option::deserialize(d)?;
+    match v {
+        None => Ok(None),
+        Some(toml::Value::Table(t)) => T::deserialize(toml::Value::Table(t))
+            .map(Some)
+            .map_err(serde::de::Error::custom),
+        Some(other) => Err(serde::de::Error::custom(format!(
+            "expected a table with named keys, e.g. {{ mass = 1.0, length = 2.0, inertia = 0.33 }}, got {}",
+            other.type_str()
+        ))),
+    }
+}
