@@ -29,8 +29,8 @@ pub struct Budget {
     pub wall_limit: Option<f64>,
 }
 
-/// The default step budget: 20 times the most steps a shipped scenario takes (the
-/// `waypoints-reach` paper scenario: 53 thousand), rounded up.
+/// The default step budget: about 100 times the most steps a shipped scenario takes (the
+/// `waypoints-reach` paper scenario: 9,348 accepted steps, measured with `shoal paper`).
 pub const DEFAULT_MAX_STEPS: usize = 1_000_000;
 
 impl Default for Budget {

@@ -54,8 +54,9 @@ pub struct Scenario {
 }
 
 /// `[checks]`: diagnostic thresholds. The defaults sit a little above what the shipped paper
-/// scenarios reach at their tolerances (momentum 5e-10 kg m/s, energy drift 4e-10, residual
-/// 3e-15 m/s; measured with `shoal paper`).
+/// scenarios reach at their tolerances (measured with `shoal paper`: momentum error 4.8e-10
+/// kg m/s, relative energy drift 3.6e-10, constraint residual 8.9e-15 m/s), so that they stay
+/// quiet on those and speak when a tolerance is loosened (school of two at rtol 1e-2: 55 kg m/s).
 #[derive(Debug, Clone, Copy, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct ChecksSpec {
