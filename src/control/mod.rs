@@ -381,10 +381,13 @@ impl HeadingController {
                 if e < 0.0 {
                     kmax
                 } else {
-                    (2.0 * e.sin() / d).clamp(kmin, kmax)
+                    (2.0 * e.sin() / d).max(kmin).min(kmax)
                 }
             }
-            _ => (side * thetadot_des / speed.abs().max(1e-3)).clamp(kmin, kmax),
+            // max/min, not clamp: a kappa that is not increasing (kmin > kmax) must not panic
+            _ => (side * thetadot_des / speed.abs().max(1e-3))
+                .max(kmin)
+                .min(kmax),
         };
         // kappa is increasing on [0, amax]: invert by bisection (straight-line, 40 halvings).
         let (mut lo, mut hi) = (amin, amax);

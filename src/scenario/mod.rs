@@ -667,6 +667,18 @@ impl Scenario {
                         d.name
                     )));
                 };
+                if !(c.alpha_max > 0.0 && c.alpha_max < std::f64::consts::PI) {
+                    return Err(at_key(
+                        "controller.alpha_max",
+                        format!("must lie in (0, pi) rad, got {}", c.alpha_max),
+                    ));
+                }
+                if c.alpha_min.is_nan() || c.alpha_min.abs() >= std::f64::consts::PI {
+                    return Err(at_key(
+                        "controller.alpha_min",
+                        format!("must lie in (-pi, pi) rad, got {}", c.alpha_min),
+                    ));
+                }
                 let law = match c.law.as_str() {
                     "paper" => Law::Paper,
                     "task_priority" => Law::TaskPriority {
