@@ -80,6 +80,9 @@ enum Cmd {
 /// with a note: their files would be hundreds of megabytes.
 const FIGURE_POINT_LIMIT: usize = 2_000_000;
 
+/// Above this distance from the origin [m], figures and the animation are skipped with a note.
+const FIGURE_COORD_LIMIT: f64 = 1e9;
+
 /// Most worker threads a sweep may ask for.
 const MAX_JOBS: usize = 256;
 
@@ -182,10 +185,27 @@ fn run_prepared(
         .map_err(io)?;
     let mut notes = setup.notes.clone();
     let points = res.samples.len().saturating_mul(setup.system.robots.len());
-    let figures = !flags.no_figures && points <= FIGURE_POINT_LIMIT;
-    if !flags.no_figures && !figures {
+    // the largest drawn coordinate: beyond FIGURE_COORD_LIMIT a plot cannot resolve the motion
+    // (plotters' axis ticks do not terminate on a range of width 0 at 1e308)
+    let far = res
+        .samples
+        .iter()
+        .flat_map(|s| {
+            res.positions
+                .iter()
+                .flat_map(|p| [s.y[p[0]], s.y[p[1]]])
+                .chain([s.y[0], s.y[1]])
+                .collect::<Vec<_>>()
+        })
+        .fold(0.0f64, |m, v| m.max(v.abs()));
+    let figures = !flags.no_figures && points <= FIGURE_POINT_LIMIT && far <= FIGURE_COORD_LIMIT;
+    if !flags.no_figures && points > FIGURE_POINT_LIMIT {
         notes.push(format!(
             "figures and the animation were skipped: {points} drawn points exceed {FIGURE_POINT_LIMIT} (raise output_interval)"
+        ));
+    } else if !flags.no_figures && !figures {
+        notes.push(format!(
+            "figures and the animation were skipped: a position of {far:e} m exceeds {FIGURE_COORD_LIMIT:e} m, where a figure cannot resolve the motion"
         ));
     }
     if figures {

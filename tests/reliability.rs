@@ -113,6 +113,7 @@ const CASES: &[Case] = &[
     case("no robots", SOL, &[("[[robots]]", ""), ("position", ""), ("heading", ""), ("head =", ""), ("tail =", ""), ("joint", "")], 1, "robots"),
     case("waypoint with 3 numbers", REACH, &[("target", "target = { kind = \"waypoints\", points = [[1.0, 2.0, 3.0]], advance = \"reach\", radius = 2.0 }")], 1, "expected exactly 2 numbers"),
     case("alpha_max beyond pi (found by fuzz/run)", REACH, &[("alpha_max", "alpha_max = 12")], 1, "in `controller.alpha_max`: must lie in (0, pi) rad, got 12"),
+    case("a robot at 1e308 m runs and warns", SOL, &[SHORT, ("position", "position = [1e308, 0.0]")], 0, "lose their precision"),
     case("negative stiffness warns", SOL, &[SHORT, ("joint", "joint = { kind = \"spring\", stiffness = -1.0, damping = 0.0, alpha0 = 0.5 }")], 0, "warning: "),
     case("negative damping warns", SOL, &[SHORT, ("joint", "joint = { kind = \"spring\", stiffness = 1.0, damping = -0.2, alpha0 = 0.5 }")], 0, "is negative"),
     case("two robots at one position warn", SCHOOL, &[SHORT, ("position = [0.0, -2.0]", "position = [0.0, 2.0]")], 0, "start at the same position"),

@@ -813,6 +813,23 @@ impl Scenario {
                 }
             }
         }
+        for (i, r) in system.robots.iter().enumerate() {
+            let d = r.descriptor();
+            let far = d
+                .position
+                .iter()
+                .map(|&k| r.initial[k].abs())
+                .fold(0.0, f64::max);
+            if far > 1e6 {
+                warn(
+                    &format!("robots.{i}.position"),
+                    format!(
+                        "the robot starts {far:e} m from the origin, where doubles are {:e} m apart: positions lose their precision",
+                        far * f64::EPSILON
+                    ),
+                );
+            }
+        }
         for (i, a) in system.robots.iter().enumerate() {
             for (j, b) in system.robots.iter().enumerate().skip(i + 1) {
                 let (da, db) = (a.descriptor(), b.descriptor());
