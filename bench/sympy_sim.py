@@ -19,8 +19,8 @@ import numpy as np
 import sympy as sp
 from scipy.integrate import solve_ivp
 
-RTOL = float(sys.argv[1]) if len(sys.argv) > 1 else 1e-10
-ATOL = float(sys.argv[2]) if len(sys.argv) > 2 else 1e-12
+RTOL = float(sys.argv[1]) if len(sys.argv) > 1 and __name__ == "__main__" else 1e-10
+ATOL = float(sys.argv[2]) if len(sys.argv) > 2 and __name__ == "__main__" else 1e-12
 
 # scenarios/paper/school_of_two.toml
 P = dict(m_h=2.0, m_t=1.0, lambda_h=2.0, lambda_t=1.0, J_h=2.0, J_t=0.25)
@@ -121,22 +121,29 @@ def rhs(t, s):
 s0 = [0.0, 0.0, 0.0, 0.0]
 for r in ROBOTS:
     s0 += [r["pos"][0], r["pos"][1], r["heading"], 0.0]
-t1 = time.perf_counter()
-res = solve_ivp(rhs, (0.0, DURATION), np.array(s0), method="DOP853", rtol=RTOL, atol=ATOL)
-t_int = time.perf_counter() - t1
-if not res.success:
-    sys.exit(f"solve_ivp failed: {res.message}")
-yf = res.y[:, -1]
-final = {"t": float(res.t[-1]), "platform_x": yf[0], "platform_y": yf[1], "platform_vx": yf[2], "platform_vy": yf[3]}
-for i in range(n):
-    for k, name in enumerate(["x", "y", "theta", "v"]):
-        final[f"r{i}_{name}"] = float(yf[4 + 4 * i + k])
-print(json.dumps({
-    "derive_seconds": t_derive,
-    "integrate_seconds": t_int,
-    "rhs_evaluations": int(res.nfev),
-    "steps": int(len(res.t) - 1),
-    "rtol": RTOL,
-    "atol": ATOL,
-    "final": {k: float(v_) for k, v_ in final.items()},
-}))
+
+
+def main():
+    t1 = time.perf_counter()
+    res = solve_ivp(rhs, (0.0, DURATION), np.array(s0), method="DOP853", rtol=RTOL, atol=ATOL)
+    t_int = time.perf_counter() - t1
+    if not res.success:
+        sys.exit(f"solve_ivp failed: {res.message}")
+    yf = res.y[:, -1]
+    final = {"t": float(res.t[-1]), "platform_x": yf[0], "platform_y": yf[1], "platform_vx": yf[2], "platform_vy": yf[3]}
+    for i in range(n):
+        for k, name in enumerate(["x", "y", "theta", "v"]):
+            final[f"r{i}_{name}"] = float(yf[4 + 4 * i + k])
+    print(json.dumps({
+        "derive_seconds": t_derive,
+        "integrate_seconds": t_int,
+        "rhs_evaluations": int(res.nfev),
+        "steps": int(len(res.t) - 1),
+        "rtol": RTOL,
+        "atol": ATOL,
+        "final": {k: float(v_) for k, v_ in final.items()},
+    }))
+
+
+if __name__ == "__main__":
+    main()

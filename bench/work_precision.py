@@ -1,0 +1,201 @@
+#!/usr/bin/env python3
+"""Work-precision for bench/compare: the school of two (scenarios/paper/school_of_two.toml,
+8 cycles), time against achieved error over rtol = 1e-4 .. 1e-12 (atol = rtol / 100), for
+
+  * shoal (`shoal run --no-figures`, its Dopri5; wall time from summary.json, best of 3);
+  * SymPy + SciPy `solve_ivp`, DOP853 and LSODA, on the reduced equations of
+    bench/sympy_sim.py (derived once here; integration time only);
+  * CasADi (PyPI `casadi`), the same reduced equations built as SX expressions, integrated by
+    CVODES with Adams (variable order, functional iteration): as its SX virtual machine, and
+    with `jit` (gcc -O3). The JIT compile time is excluded; integration time only, best of 3.
+
+The error is the final platform position against a reference: shoal at rtol 1e-13, which the
+script checks against SciPy DOP853 at rtol 1e-13 (printed). Prints a Markdown table and draws
+the diagram (log error against log time) to the SVG/PNG path given.
+
+Usage: work_precision.py SHOAL_BINARY OUT_DIR
+"""
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+sys.path.insert(0, os.path.dirname(__file__))
+import sympy_sim as S  # noqa: E402  (derives the reduced equations once, at import)
+
+SHOAL = sys.argv[1]
+OUT = sys.argv[2]
+RTOLS = [10.0 ** -k for k in range(4, 13)]
+BASE = open("scenarios/paper/school_of_two.toml").read()
+
+
+def shoal_run(rtol):
+    text = []
+    for line in BASE.splitlines():
+        if line.startswith("rtol"):
+            line = f"rtol = {rtol:e}"
+        elif line.startswith("atol"):
+            line = f"atol = {rtol / 100:e}"
+        text.append(line)
+    best, summary = None, None
+    with tempfile.TemporaryDirectory() as d:
+        f = os.path.join(d, "s.toml")
+        open(f, "w").write("\n".join(text) + "\n")
+        for _ in range(3):
+            subprocess.run([SHOAL, "run", f, "--out", os.path.join(d, "o"), "--no-figures"],
+                           check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            summary = json.load(open(os.path.join(d, "o", "summary.json")))
+            w = summary["stats"]["wall_seconds"]
+            best = w if best is None else min(best, w)
+    fin = summary["final"]
+    return best, summary["stats"]["rhs_evaluations"], (fin["platform_x"], fin["platform_y"])
+
+
+def scipy_run(rtol, method):
+    S.nfev[0] = 0
+    t0 = time.perf_counter()
+    res = solve_ivp(S.rhs, (0.0, S.DURATION), np.array(S.s0), method=method, rtol=rtol, atol=rtol / 100)
+    dt = time.perf_counter() - t0
+    if not res.success:
+        return None
+    return dt, int(res.nfev), (float(res.y[0, -1]), float(res.y[1, -1]))
+
+
+def casadi_system():
+    import casadi as ca
+    import sympy as sp
+
+    fmap = [{"sin": ca.sin, "cos": ca.cos, "sqrt": ca.sqrt}, "math"]
+    f_rows = sp.lambdify(S.args, S.rows, modules=fmap)
+    f_thd = sp.lambdify(S.args, S.qdot_u[S.thd].subs(S.P), modules=fmap)
+    n = len(S.ROBOTS)
+    s = ca.SX.sym("s", 4 + 4 * n)
+    t = ca.SX.sym("t")
+    A = ca.SX.zeros(n + 2, n + 2)
+    b = ca.SX.zeros(n + 2)
+    A[n, n] = S.M
+    A[n + 1, n + 1] = S.M
+    kin = []
+    for i, r in enumerate(S.ROBOTS):
+        th_, v_ = s[6 + 4 * i], s[7 + 4 * i]
+        ph = S.FREQ * t + r["phase"]
+        a_, ad_, add_ = S.AMP * ca.cos(ph), -S.AMP * S.FREQ * ca.sin(ph), -S.AMP * S.FREQ**2 * ca.cos(ph)
+        rv, rx, ry = f_rows(th_, a_, ad_, add_, v_, s[2], s[3])
+        A[i, i], A[i, n], A[i, n + 1], b[i] = rv[0], rv[1], rv[2], -rv[3]
+        A[n, i] += rx[0]
+        A[n, n] += rx[1]
+        A[n, n + 1] += rx[2]
+        b[n] -= rx[3]
+        A[n + 1, i] += ry[0]
+        A[n + 1, n] += ry[1]
+        A[n + 1, n + 1] += ry[2]
+        b[n + 1] -= ry[3]
+        kin.append((th_, v_, f_thd(th_, a_, ad_, add_, v_, s[2], s[3])))
+    sol = ca.solve(A, b)
+    out = [s[2], s[3], sol[n], sol[n + 1]]
+    for i, (th_, v_, thd_) in enumerate(kin):
+        out += [v_ * ca.cos(th_), v_ * ca.sin(th_), thd_, sol[i]]
+    return ca, {"x": s, "t": t, "ode": ca.vertcat(*out)}
+
+
+def casadi_run(ca, dae, rtol, jit):
+    opts = {
+        "abstol": rtol / 100,
+        "reltol": rtol,
+        "linear_multistep_method": "adams",
+        "nonlinear_solver_iteration": "functional",
+        "max_num_steps": 10**7,
+    }
+    if jit:
+        opts.update({"jit": True, "compiler": "shell", "jit_options": {"compiler": "gcc", "flags": ["-O3"]}})
+    F = ca.integrator("F", "cvodes", dae, 0.0, S.DURATION, opts)
+    best, xf = None, None
+    for _ in range(3):
+        t0 = time.perf_counter()
+        xf = F(x0=S.s0)["xf"]
+        dt = time.perf_counter() - t0
+        best = dt if best is None else min(best, dt)
+    st = F.stats()
+    nfev = st.get("nfevals", st.get("n_fevals", None))
+    xf = np.array(xf).ravel()
+    return best, nfev, (float(xf[0]), float(xf[1]))
+
+
+def main():
+    ref_t, _, ref = shoal_run(1e-13)
+    chk = scipy_run(1e-13, "DOP853")
+    print(f"reference: shoal at rtol 1e-13, platform ({ref[0]:.12f}, {ref[1]:.12f}); SciPy DOP853 at 1e-13 differs by "
+          f"{math.hypot(chk[2][0] - ref[0], chk[2][1] - ref[1]):.1e} m")
+    try:
+        ca, dae = casadi_system()
+    except Exception as e:  # casadi missing or failing: say so, keep the rest
+        print(f"CasADi unavailable: {e}")
+        ca = None
+    rows = {}
+    for rtol in RTOLS:
+        rows.setdefault("shoal Dopri5", []).append((rtol,) + shoal_run(rtol))
+        for m in ("DOP853", "LSODA"):
+            r = scipy_run(rtol, m)
+            if r:
+                rows.setdefault(f"SciPy {m}", []).append((rtol,) + r)
+        if ca is not None:
+            for jit in (False, True):
+                try:
+                    r = casadi_run(ca, dae, rtol, jit)
+                    rows.setdefault("CasADi CVODES Adams" + (" JIT" if jit else " SX"), []).append((rtol,) + r)
+                except Exception as e:
+                    print(f"CasADi (jit={jit}) at rtol {rtol:.0e} failed: {e}")
+        print(f"rtol {rtol:.0e} done", file=sys.stderr, flush=True)
+    print("| tool | rtol | time [ms] | rhs evaluations | error [m] |")
+    print("|---|---|---|---|---|")
+    pts = {}
+    for tool, rs in rows.items():
+        for rtol, dt, nfev, p in rs:
+            err = math.hypot(p[0] - ref[0], p[1] - ref[1])
+            pts.setdefault(tool, []).append((dt, max(err, 1e-16)))
+            print(f"| {tool} | {rtol:.0e} | {dt * 1e3:.2f} | {nfev if nfev is not None else ''} | {err:.1e} |")
+    os.makedirs(OUT, exist_ok=True)
+    json.dump({t: v for t, v in pts.items()}, open(os.path.join(OUT, "work_precision.json"), "w"), indent=1)
+    draw(pts, os.path.join(OUT, "work_precision.svg"))
+
+
+def draw(pts, path):
+    """A small SVG by hand (no matplotlib needed): log10 error against log10 time."""
+    W, H, L, B = 720, 480, 70, 50
+    xs = [math.log10(t) for v in pts.values() for t, _ in v]
+    ys = [math.log10(e) for v in pts.values() for _, e in v]
+    x0, x1 = math.floor(min(xs)), math.ceil(max(xs))
+    y0, y1 = math.floor(min(ys)), math.ceil(max(ys))
+    sx = lambda x: L + (x - x0) / (x1 - x0) * (W - L - 20)
+    sy = lambda y: H - B - (y - y0) / (y1 - y0) * (H - B - 20)
+    colours = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b"]
+    out = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{W}" height="{H}" font-family="sans-serif" font-size="12">',
+           f'<rect width="{W}" height="{H}" fill="white"/>']
+    for x in range(x0, x1 + 1):
+        out.append(f'<line x1="{sx(x)}" y1="{sy(y0)}" x2="{sx(x)}" y2="{sy(y1)}" stroke="#ddd"/>'
+                   f'<text x="{sx(x)}" y="{H - B + 18}" text-anchor="middle">1e{x} s</text>')
+    for y in range(y0, y1 + 1):
+        out.append(f'<line x1="{sx(x0)}" y1="{sy(y)}" x2="{sx(x1)}" y2="{sy(y)}" stroke="#ddd"/>'
+                   f'<text x="{L - 6}" y="{sy(y) + 4}" text-anchor="end">1e{y}</text>')
+    out.append(f'<text x="{W / 2}" y="{H - 8}" text-anchor="middle">wall time (school of two, 8 cycles)</text>')
+    out.append(f'<text x="14" y="{H / 2}" transform="rotate(-90 14 {H / 2})" text-anchor="middle">final platform position error [m]</text>')
+    for k, (tool, v) in enumerate(pts.items()):
+        c = colours[k % len(colours)]
+        d = " ".join(f"{sx(math.log10(t)):.1f},{sy(math.log10(e)):.1f}" for t, e in v)
+        out.append(f'<polyline points="{d}" fill="none" stroke="{c}" stroke-width="2"/>')
+        for t, e in v:
+            out.append(f'<circle cx="{sx(math.log10(t)):.1f}" cy="{sy(math.log10(e)):.1f}" r="3" fill="{c}"/>')
+        out.append(f'<rect x="{W - 230}" y="{24 + 18 * k}" width="12" height="12" fill="{c}"/>'
+                   f'<text x="{W - 212}" y="{34 + 18 * k}">{tool}</text>')
+    out.append("</svg>")
+    open(path, "w").write("\n".join(out))
+
+
+if __name__ == "__main__":
+    main()
