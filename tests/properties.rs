@@ -16,7 +16,8 @@
 //! halving h (asserted below 1e-7), so two correct solutions differ by at most about 1e-7, and
 //! 1e-6 leaves a factor 10 while a wrong term moves them by 1e-3 or more within a period.
 //!
-//! Six cases by default; `SHOAL_PROPTEST_CASES=200` runs more.
+//! Six cases from a fixed seed by default; `SHOAL_PROPTEST_CASES=200` runs more and
+//! `SHOAL_PROPTEST_SEED=N` picks other ones.
 
 mod oracle;
 use oracle::{OJoint, OParams, Oracle};
@@ -63,6 +64,13 @@ fn robot_case() -> impl Strategy<Value = RobotCase> {
         })
 }
 
+fn seed() -> u64 {
+    std::env::var("SHOAL_PROPTEST_SEED")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(20261215)
+}
+
 fn cases() -> u32 {
     std::env::var("SHOAL_PROPTEST_CASES")
         .ok()
@@ -71,7 +79,14 @@ fn cases() -> u32 {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: cases(), failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig {
+        cases: cases(),
+        failure_persistence: None,
+        // a fixed seed by default, so that CI runs the same cases every time; a seed of your
+        // own with SHOAL_PROPTEST_SEED
+        rng_seed: proptest::test_runner::RngSeed::Fixed(seed()),
+        ..ProptestConfig::default()
+    })]
 
     #[test]
     fn schools_conserve_momentum_and_match_the_oracle(
