@@ -184,6 +184,7 @@ fn run_prepared(
     dir.write("trajectory.csv", output::trajectory_csv(&res).as_bytes())
         .map_err(io)?;
     let mut notes = setup.notes.clone();
+    notes.extend(res.notes.iter().cloned());
     let points = res.samples.len().saturating_mul(setup.system.robots.len());
     // the largest drawn coordinate: beyond FIGURE_COORD_LIMIT a plot cannot resolve the motion
     // (plotters' axis ticks do not terminate on a range of width 0 at 1e308)

@@ -296,7 +296,13 @@ fn chart_velocities_start_consistent_with_a_prescribed_joint_outside_the_chart()
     let sys = System::new(Platform::Fixed, vec![r]);
     let mut y = sys.initial_state();
     sys.apply_prescribed(0.0, &mut y);
-    sys.make_consistent(0.0, &mut y);
+    let notes = sys.make_consistent(0.0, &mut y);
+    assert!(
+        notes
+            .iter()
+            .any(|n| n.contains("so that the chart velocities agree with the gait of `a2`")),
+        "the correction is reported: {notes:?}"
+    );
     let s = sys.robot_state(0.0, &y, 0);
     let (qd, _) = sys.robot_rates_given(&s, 0, [0.0; 2], [0.0; 2]);
     assert!((qd[4] + 0.5).abs() <= 1e-12, "a2dot = {}", qd[4]);
@@ -306,4 +312,5 @@ fn chart_velocities_start_consistent_with_a_prescribed_joint_outside_the_chart()
     );
     let res = run(&sys, None, &opts(2.0), |_| {}).expect("runs");
     assert!(res.diagnostics.max_constraint_residual <= 1e-9);
+    assert_eq!(res.notes, notes, "the run carries the same notes");
 }

@@ -96,6 +96,9 @@ pub struct RunResult {
     pub wall_seconds: f64,
     /// `Some` when a budget stopped the run early (the samples end there).
     pub stopped: Option<Stopped>,
+    /// What the run changed or assumed (initial chart velocities made consistent with a
+    /// prescribed coordinate outside the chart); `summary.json` lists them under `notes`.
+    pub notes: Vec<String>,
 }
 
 /// A run that had to stop.
@@ -162,7 +165,7 @@ pub fn run(
     let names = sys.state_names();
     let mut y0 = sys.initial_state();
     sys.apply_prescribed(0.0, &mut y0);
-    sys.make_consistent(0.0, &mut y0);
+    let notes = sys.make_consistent(0.0, &mut y0);
     let det0: Vec<f64> = (0..sys.robots.len())
         .map(|i| {
             let s = sys.robot_state(0.0, &y0, i);
@@ -369,5 +372,6 @@ pub fn run(
         diagnostics: diag,
         wall_seconds: start.elapsed().as_secs_f64(),
         stopped,
+        notes,
     })
 }

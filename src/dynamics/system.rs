@@ -388,7 +388,10 @@ impl System {
     /// rate. The free chart velocities take the smallest correction (least squares) that does
     /// it. `S` comes from the model's reconstruction (`rates` at unit chart velocities), so
     /// nothing model-specific is assumed. Call after [`System::apply_prescribed`] at `t`.
-    pub fn make_consistent(&self, t: f64, y: &mut [f64]) {
+    /// Returns one message per chart velocity it changed (robot, name, old and new value), for
+    /// the run's notes: a user's initial value is never changed quietly.
+    pub fn make_consistent(&self, t: f64, y: &mut [f64]) -> Vec<String> {
+        let mut changed = Vec::new();
         for (i, r) in self.robots.iter().enumerate() {
             let d = r.descriptor();
             let mode = &d.modes[r.mode];
@@ -442,10 +445,24 @@ impl System {
             if let Some(z) = aat.lu().solve(&resid) {
                 let du = a.transpose() * z;
                 for (c, &k) in free.iter().enumerate() {
+                    let old = y[o + nq + k];
                     y[o + nq + k] += du[c];
+                    if du[c].abs() > 1e-12 * old.abs().max(1.0) {
+                        changed.push(format!(
+                            "robot {i}: initial `{}` set from {old} to {} so that the chart velocities agree with the gait of {} (least-squares correction)",
+                            d.velocities[k].name,
+                            y[o + nq + k],
+                            mode.bordered
+                                .iter()
+                                .map(|&j| format!("`{}`", d.coordinates[j].name))
+                                .collect::<Vec<_>>()
+                                .join(", ")
+                        ));
+                    }
                 }
             }
         }
+        changed
     }
 
     /// Robot `i`'s state; prescribed coordinates take their exact value at `t`.
