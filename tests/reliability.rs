@@ -373,3 +373,43 @@ fn help_documents_the_exit_codes() {
         assert!(s.contains(code), "{s}");
     }
 }
+
+#[test]
+fn platform_limits_are_measured_from_the_trajectory() {
+    // the platform's travel and acceleration in summary.json are what the written trajectory
+    // shows: recomputed here from trajectory.csv, and travel <= peak speed x duration
+    let dir = tmp("platform");
+    let base = std::fs::read_to_string("scenarios/paper/school_of_two.toml").unwrap();
+    let f = dir.join("s.toml");
+    std::fs::write(&f, edit(&base, &[SHORT])).unwrap();
+    let out = dir.join("out");
+    let o = Command::new(exe())
+        .arg("run")
+        .arg(&f)
+        .arg("--out")
+        .arg(&out)
+        .arg("--no-figures")
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let d = &s["diagnostics"];
+    let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
+    let rows: Vec<Vec<f64>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    let (mut travel, mut acc, mut speed) = (0.0f64, 0.0f64, 0.0f64);
+    for w in rows.windows(2) {
+        let (a, b) = (&w[0], &w[1]);
+        travel = travel.max((b[1] - rows[0][1]).hypot(b[2] - rows[0][2]));
+        acc = acc.max((b[3] - a[3]).hypot(b[4] - a[4]) / (b[0] - a[0]));
+        speed = speed.max(b[3].hypot(b[4]));
+    }
+    let close = |x: f64, y: f64| (x - y).abs() <= 1e-9 * (1.0 + y.abs());
+    assert!(close(d["max_platform_travel"].as_f64().unwrap(), travel));
+    assert!(close(d["max_platform_acceleration"].as_f64().unwrap(), acc));
+    assert!(travel > 0.1 && travel <= speed * 2.0 * std::f64::consts::PI);
+}

@@ -81,6 +81,12 @@ pub struct Diagnostics {
     pub waypoints_reached: Option<Vec<Option<f64>>>,
     /// Largest platform speed [m/s].
     pub max_platform_speed: f64,
+    /// Largest distance of the platform from its start [m], from the samples.
+    pub max_platform_travel: f64,
+    /// Largest platform acceleration between consecutive samples [m/s^2]: the change of the
+    /// sampled velocity over the output interval (a mean over each interval, so a lower bound
+    /// of the peak), from the trajectory rather than the controller's command.
+    pub max_platform_acceleration: f64,
 }
 
 /// A finished run.
@@ -272,6 +278,17 @@ pub fn run(
             diag.max_platform_speed = diag
                 .max_platform_speed
                 .max((y[2] * y[2] + y[3] * y[3]).sqrt());
+            diag.max_platform_travel = diag
+                .max_platform_travel
+                .max((y[0] - y0[0]).hypot(y[1] - y0[1]));
+            if let Some(prev) = samples.last() {
+                let prev: &Sample = prev;
+                let dt = t_out - prev.t;
+                if dt > 0.0 {
+                    let a = (y[2] - prev.y[2]).hypot(y[3] - prev.y[3]) / dt;
+                    diag.max_platform_acceleration = diag.max_platform_acceleration.max(a);
+                }
+            }
             if let Some(c) = &command {
                 if t_out >= opts.transient {
                     if let Some(h) = sys.descriptor(0).heading {
