@@ -39,7 +39,7 @@ pub struct Scenario {
     #[serde(default)]
     pub description: String,
     /// Defaults for `shoal sweep` (ignored by `shoal run`).
-    pub sweep: Option<crate::sweep::SweepSpec>,
+    pub sweep: Option<SweepSpec>,
     /// Most accepted integration steps (default [`crate::sim::DEFAULT_MAX_STEPS`]).
     pub max_steps: Option<u64>,
     /// Most wall-clock seconds for the run (default: no limit, so runs stay deterministic).
@@ -51,6 +51,16 @@ pub struct Scenario {
     /// The file's text, for locating errors (not a key).
     #[serde(skip)]
     pub source: String,
+}
+
+/// A `[sweep]` section in a scenario file: the defaults of `shoal sweep` (ignored by `run`).
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SweepSpec {
+    /// Parameters as `path=lo:hi:n`.
+    pub params: Vec<String>,
+    /// A metric name (see `crate::sweep::Metric`).
+    pub metric: String,
 }
 
 /// `[checks]`: diagnostic thresholds. The defaults sit a little above what the shipped paper

@@ -9,20 +9,13 @@
 use std::path::Path;
 
 use rayon::prelude::*;
-use serde::Deserialize;
 
 use crate::scenario::Scenario;
 use crate::sim::{self, RunResult};
 
-/// A `[sweep]` section in a scenario file: the defaults of `shoal sweep`.
-#[derive(Debug, Clone, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub struct SweepSpec {
-    /// Parameters as `path=lo:hi:n`.
-    pub params: Vec<String>,
-    /// A metric name, see [`Metric`].
-    pub metric: String,
-}
+/// The `[sweep]` section's schema lives with the scenario's (so that the scenario module does
+/// not depend on this one).
+pub use crate::scenario::SweepSpec;
 
 /// One swept parameter.
 #[derive(Debug, Clone, PartialEq)]
