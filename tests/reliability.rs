@@ -376,7 +376,7 @@ fn help_documents_the_exit_codes() {
 
 #[test]
 fn platform_limits_are_measured_from_the_trajectory() {
-    // the platform's travel and acceleration in summary.json are what the written trajectory
+    // the platform excursion and acceleration in summary.json are what the written trajectory
     // shows: recomputed here from trajectory.csv, and travel <= peak speed x duration
     let dir = tmp("platform");
     let base = std::fs::read_to_string("scenarios/paper/school_of_two.toml").unwrap();
@@ -409,7 +409,7 @@ fn platform_limits_are_measured_from_the_trajectory() {
         speed = speed.max(b[3].hypot(b[4]));
     }
     let close = |x: f64, y: f64| (x - y).abs() <= 1e-9 * (1.0 + y.abs());
-    assert!(close(d["max_platform_travel"].as_f64().unwrap(), travel));
+    assert!(close(d["max_platform_excursion"].as_f64().unwrap(), travel));
     assert!(close(d["max_platform_acceleration"].as_f64().unwrap(), acc));
     assert!(travel > 0.1 && travel <= speed * 2.0 * std::f64::consts::PI);
 }

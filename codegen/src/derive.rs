@@ -364,16 +364,7 @@ fn solve_free(cs: &ChartSubs, r: &[Atom], free: &[usize]) -> Result<Vec<Atom>, D
     if free.len() > CRAMER_MAX {
         return Ok(crate::linalg::solve_ldl(&kmat, &rhs));
     }
-    let inv_det = Atom::num(1) / mat_det(&kmat);
-    Ok((0..free.len())
-        .map(|l| {
-            let mut ml = kmat.clone();
-            for (row, f) in ml.iter_mut().zip(&rhs) {
-                row[l] = f.clone();
-            }
-            mat_det(&ml) * &inv_det
-        })
-        .collect())
+    Ok(crate::linalg::solve_cramer(&kmat, &rhs))
 }
 
 /// The actuator force that holds bordered coordinate `q` on its prescribed motion.
@@ -435,16 +426,7 @@ fn solve_bordered(
             .map(|e| unknowns.iter().map(|u| e.derivative(sym(u))).collect())
             .collect();
         let rhs: Vec<Atom> = eqs.iter().map(|e| -zeroed(e)).collect();
-        let inv_det = Atom::num(1) / mat_det(&kmat);
-        return (0..unknowns.len())
-            .map(|l| {
-                let mut ml = kmat.clone();
-                for (row, f) in ml.iter_mut().zip(&rhs) {
-                    row[l] = f.clone();
-                }
-                mat_det(&ml) * &inv_det
-            })
-            .collect();
+        return crate::linalg::solve_cramer(&kmat, &rhs);
     }
     let kmat: Vec<Vec<Atom>> = free
         .iter()

@@ -35,6 +35,21 @@ pub fn mat_det(m: &[Vec<Atom>]) -> Atom {
     out
 }
 
+/// Solve `K x = f` by Cramer's rule: `x_l = det K_l / det K`, `K_l` with column `l` replaced
+/// by `f` (a closed form per unknown, for small systems).
+pub fn solve_cramer(k: &[Vec<Atom>], f: &[Atom]) -> Vec<Atom> {
+    let inv_det = Atom::num(1) / mat_det(k);
+    (0..f.len())
+        .map(|l| {
+            let mut ml = k.to_vec();
+            for (row, fi) in ml.iter_mut().zip(f) {
+                row[l] = fi.clone();
+            }
+            mat_det(&ml) * &inv_det
+        })
+        .collect()
+}
+
 /// Solve `K x = f` for symmetric positive definite `K` by LDL^T elimination, symbolically:
 /// `D_j = K_jj - sum_k L_jk^2 D_k`, `L_ij = (K_ij - sum_k L_ik L_jk D_k) / D_j`, then forward
 /// and back substitution. No pivoting: every `D_j` of an SPD matrix is positive. Zero entries

@@ -82,7 +82,7 @@ pub struct Diagnostics {
     /// Largest platform speed [m/s].
     pub max_platform_speed: f64,
     /// Largest distance of the platform from its start [m], from the samples.
-    pub max_platform_travel: f64,
+    pub max_platform_excursion: f64,
     /// Largest platform acceleration between consecutive samples [m/s^2]: the change of the
     /// sampled velocity over the output interval (a mean over each interval, so a lower bound
     /// of the peak), from the trajectory rather than the controller's command.
@@ -278,8 +278,8 @@ pub fn run(
             diag.max_platform_speed = diag
                 .max_platform_speed
                 .max((y[2] * y[2] + y[3] * y[3]).sqrt());
-            diag.max_platform_travel = diag
-                .max_platform_travel
+            diag.max_platform_excursion = diag
+                .max_platform_excursion
                 .max((y[0] - y0[0]).hypot(y[1] - y0[1]));
             if let Some(prev) = samples.last() {
                 let prev: &Sample = prev;

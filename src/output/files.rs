@@ -75,7 +75,7 @@ pub fn summary(name: &str, res: &RunResult) -> Value {
             "heading_max_error": opt(d.heading_max_error),
             "waypoints_reached": reached,
             "max_platform_speed": d.max_platform_speed,
-            "max_platform_travel": d.max_platform_travel,
+            "max_platform_excursion": d.max_platform_excursion,
             "max_platform_acceleration": d.max_platform_acceleration,
         },
         "stats": {
