@@ -54,9 +54,17 @@ enum Cmd {
         strict: bool,
     },
     /// Run a grid of variants of one scenario in parallel; writes DIR/sweep.csv and a heatmap.
-    #[command(after_help = EXIT_CODES)]
+    /// `--shard I/N` runs one shard (DIR/part-I.csv); `shoal sweep merge DIR` joins them.
+    #[command(
+        after_help = EXIT_CODES,
+        args_conflicts_with_subcommands = true,
+        subcommand_negates_reqs = true
+    )]
     Sweep {
-        file: PathBuf,
+        #[command(subcommand)]
+        action: Option<SweepCmd>,
+        #[arg(required = true)]
+        file: Option<PathBuf>,
         /// `path=lo:hi:n`, e.g. `robots.1.joint.phase=0:6.283:32`; repeat for a grid (at most
         /// 1,000,000 points in all). Defaults to the file's [sweep] section.
         #[arg(long = "param")]
@@ -65,11 +73,30 @@ enum Cmd {
         /// `max_momentum_error`. Defaults to the file's [sweep] section.
         #[arg(long)]
         metric: Option<String>,
-        #[arg(long)]
-        out: PathBuf,
-        /// Worker threads, 1 to 256 (default: one per core).
+        #[arg(long, required = true)]
+        out: Option<PathBuf>,
+        /// Worker threads, 1 to 256 (default: SLURM_CPUS_PER_TASK where Slurm sets it, else one
+        /// per core).
         #[arg(long)]
         jobs: Option<usize>,
+        /// Run only shard I of N (0 <= I < N): the grid points k with k % N == I, written to
+        /// DIR/part-I.csv and DIR/part-I.json; no heatmap. Re-running a shard rewrites the same
+        /// files.
+        #[arg(long)]
+        shard: Option<String>,
+        /// Skip the heatmap.
+        #[arg(long)]
+        no_figures: bool,
+    },
+}
+
+#[derive(Subcommand)]
+enum SweepCmd {
+    /// Join the shards in DIR into DIR/sweep.csv and the heatmap, the same files, byte for
+    /// byte, as one unsharded sweep; a missing or unfinished shard is named (exit 1).
+    #[command(after_help = EXIT_CODES)]
+    Merge {
+        dir: PathBuf,
         /// Skip the heatmap.
         #[arg(long)]
         no_figures: bool,
@@ -282,15 +309,31 @@ fn main() -> ExitCode {
             strict,
         } => paper(&scenarios, &out, Flags { no_figures, strict }),
         Cmd::Sweep {
+            action: Some(SweepCmd::Merge { dir, no_figures }),
+            ..
+        } => merge(&dir, no_figures).map_err(Failure::Error),
+        Cmd::Sweep {
+            action: None,
             file,
             params,
             metric,
             out,
             jobs,
+            shard,
             no_figures,
-        } => {
-            sweep(&file, &params, metric.as_deref(), &out, jobs, no_figures).map_err(Failure::Error)
-        }
+        } => match (file, out) {
+            (Some(file), Some(out)) => sweep(
+                &file,
+                &params,
+                metric.as_deref(),
+                &out,
+                jobs,
+                shard.as_deref(),
+                no_figures,
+            )
+            .map_err(Failure::Error),
+            _ => Err(Failure::Error("sweep needs FILE and --out DIR".into())),
+        },
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -406,32 +449,102 @@ fn paper(dir: &Path, out: &Path, flags: Flags) -> Result<(), Failure> {
     worst.map_or(Ok(()), Err)
 }
 
+/// The worker threads: `--jobs`, else `SLURM_CPUS_PER_TASK` (what Slurm gave this task), else
+/// none (rayon's default, one per core).
+fn worker_threads(jobs: Option<usize>) -> Result<Option<usize>, String> {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    if let Some(j) = jobs {
+        if !(1..=MAX_JOBS).contains(&j) {
+            return Err(format!(
+                "--jobs {j}: use 1 to {MAX_JOBS} worker threads (this machine has {cores} cores)"
+            ));
+        }
+        return Ok(Some(j));
+    }
+    match std::env::var("SLURM_CPUS_PER_TASK") {
+        Ok(v) => match v.trim().parse::<usize>() {
+            Ok(j) if (1..=MAX_JOBS).contains(&j) => Ok(Some(j)),
+            _ => Err(format!(
+                "SLURM_CPUS_PER_TASK = `{v}`: expected 1 to {MAX_JOBS} (or pass --jobs)"
+            )),
+        },
+        Err(_) => Ok(None),
+    }
+}
+
 fn sweep(
     file: &Path,
     params: &[String],
     metric: Option<&str>,
     out: &Path,
     jobs: Option<usize>,
+    shard: Option<&str>,
     no_figures: bool,
 ) -> Result<(), String> {
-    if let Some(j) = jobs {
-        if !(1..=MAX_JOBS).contains(&j) {
-            return Err(format!(
-                "--jobs {j}: use 1 to {MAX_JOBS} worker threads (this machine has {} cores)",
-                std::thread::available_parallelism().map_or(1, |n| n.get())
-            ));
-        }
-    }
+    let jobs = worker_threads(jobs)?;
+    let shard = shard
+        .map(shoal::sweep::shard::Shard::parse)
+        .transpose()
+        .map_err(|e| e.to_string())?;
     // everything is checked before the grid runs: parameters, metric, grid size, --out
     let sw = shoal::sweep::Sweep::load(file, params, metric).map_err(|e| e.to_string())?;
-    let mut dir = output::safe::OutDir::open(out).map_err(|e| e.to_string())?;
     if let Some(j) = jobs {
         rayon::ThreadPoolBuilder::new()
             .num_threads(j)
             .build_global()
             .map_err(|e| e.to_string())?;
     }
-    let pb = ProgressBar::new(sw.len() as u64);
+    if let Some(sh) = shard {
+        // a shard writes only its own two files: other shards may be writing beside it
+        if out.exists() && !out.is_dir() {
+            return Err(format!(
+                "{} exists and is not a folder; --out names the folder to write into",
+                out.display()
+            ));
+        }
+        let ks = sh.points(sw.len());
+        let pb = sweep_bar(ks.len(), &format!("{} {}/{}", sw.name, sh.index, sh.count));
+        let points = sw.run_points(&ks, || pb.inc(1));
+        pb.finish_and_clear();
+        let path = shoal::sweep::shard::write_part(out, &sw, sh, &ks, &points)
+            .map_err(|e| e.to_string())?;
+        let failed = points.iter().filter(|p| p.metric.is_err()).count();
+        println!(
+            "{}: shard {}/{}: {} of {} points, {failed} without a value; wrote {}",
+            sw.name,
+            sh.index,
+            sh.count,
+            points.len(),
+            sw.len(),
+            path.display()
+        );
+        if failed > 0 && failed == points.len() {
+            return Err(format!(
+                "every one of the shard's {} points failed; the first: {}",
+                points.len(),
+                points[0].metric.as_ref().err().cloned().unwrap_or_default()
+            ));
+        }
+        return Ok(());
+    }
+    let mut dir = output::safe::OutDir::open(out).map_err(|e| e.to_string())?;
+    let pb = sweep_bar(sw.len(), &sw.name);
+    let res = sw.run(|| pb.inc(1));
+    pb.finish_and_clear();
+    let csv = res.csv();
+    finish_sweep(&res, &csv, &mut dir, no_figures)
+}
+
+/// `shoal sweep merge DIR`.
+fn merge(dir: &Path, no_figures: bool) -> Result<(), String> {
+    let merged = shoal::sweep::shard::merge(dir).map_err(|e| e.to_string())?;
+    let mut out = output::safe::OutDir::open(dir).map_err(|e| e.to_string())?;
+    println!("{}: merged {} shards", merged.result.name, merged.shards);
+    finish_sweep(&merged.result, &merged.csv, &mut out, no_figures)
+}
+
+fn sweep_bar(len: usize, prefix: &str) -> ProgressBar {
+    let pb = ProgressBar::new(len as u64);
     pb.set_style(
         ProgressStyle::with_template(
             "{prefix:>24} [{bar:40}] {pos:>5}/{len:5} runs  {elapsed_precise} (eta {eta})",
@@ -439,19 +552,28 @@ fn sweep(
         .unwrap_or_else(|_| ProgressStyle::default_bar())
         .progress_chars("=> "),
     );
-    pb.set_prefix(sw.name.clone());
-    let res = sw.run(|| pb.inc(1));
-    pb.finish_and_clear();
+    pb.set_prefix(prefix.to_string());
+    pb
+}
+
+/// Write `sweep.csv` and the heatmap, and report: the same for one sweep and a merged one.
+fn finish_sweep(
+    res: &shoal::sweep::SweepResult,
+    csv: &str,
+    dir: &mut output::safe::OutDir,
+    no_figures: bool,
+) -> Result<(), String> {
+    let out = dir.path().to_path_buf();
     let io = |e: std::io::Error| format!("{}: {e}", out.display());
-    dir.write("sweep.csv", res.csv().as_bytes()).map_err(io)?;
+    dir.write("sweep.csv", csv.as_bytes()).map_err(io)?;
     if no_figures {
     } else if res.params.len() <= 2 {
         let tmp = out.join(format!(".figures-tmp-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&tmp);
         std::fs::create_dir_all(&tmp).map_err(io)?;
-        shoal::plot::sweep_figure(&tmp.join("sweep.svg"), &res)
+        shoal::plot::sweep_figure(&tmp.join("sweep.svg"), res)
             .map_err(|e| format!("{}: figure: {e}", out.display()))?;
-        adopt(&mut dir, &tmp)?;
+        adopt(dir, &tmp)?;
     } else {
         eprintln!(
             "note: no heatmap: a sweep over {} parameters has no 2-D picture (sweep 1 or 2 parameters for one)",

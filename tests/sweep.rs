@@ -8,7 +8,12 @@
 //! - a point whose run cannot start is reported with its reason in `status`, never as a NaN;
 //! - bad parameters, paths and metrics stop the sweep before it runs, naming the cause;
 //! - the CLI writes `sweep.csv` (columns: the parameter paths, the metric, `status`) and the
-//!   heatmap as SVG and PNG.
+//!   heatmap as SVG and PNG;
+//! - sharded (`--shard I/N`, then `shoal sweep merge DIR`), a sweep writes the same
+//!   `sweep.csv`, SVG and PNG, byte for byte, as one unsharded run, for any N (the shards are
+//!   independent runs of the same points, and numbers are written shortest-round-trip);
+//!   re-running a shard is idempotent; a missing, unfinished, cut-off or foreign part is named
+//!   by the merge, which exits 1; shards honour SLURM_CPUS_PER_TASK and reject a bad one.
 
 use shoal::scenario::Scenario;
 use shoal::sim::run;
@@ -195,4 +200,153 @@ fn cli_writes_csv_and_heatmap() {
     assert!(svg.contains("robots.1.joint.phase") && svg.contains("r0_displacement"));
     assert!(std::fs::metadata(dir.join("sweep.png")).unwrap().len() > 1000);
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+fn shoal(args: &[&str], dir: &Path, env: &[(&str, &str)]) -> (i32, String, String) {
+    let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_shoal"));
+    c.args(args).arg(dir);
+    for (k, v) in env {
+        c.env(k, v);
+    }
+    let out = c.output().unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+const GRID: [&str; 4] = [
+    "--param",
+    "robots.1.joint.phase=0:6.283:5",
+    "--param",
+    "robots.1.heading=0:3.1416:3",
+];
+
+fn shard_args(shard: &str) -> Vec<&str> {
+    let mut a = vec!["sweep", FILE];
+    a.extend(GRID);
+    a.extend(["--shard", shard, "--out"]);
+    a
+}
+
+#[test]
+fn shards_merge_to_the_single_sweep_byte_for_byte() {
+    let base = std::env::temp_dir().join(format!("shoal-shard-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&base);
+    let single = base.join("single");
+    let mut a = vec!["sweep", FILE];
+    a.extend(GRID);
+    a.push("--out");
+    let (code, _, err) = shoal(&a, &single, &[]);
+    assert_eq!(code, 0, "{err}");
+    for n in [1usize, 2, 4, 7, 20] {
+        // 20 shards of 15 points: five shards are empty, and still merge
+        let dir = base.join(format!("n{n}"));
+        for i in 0..n {
+            let spec = format!("{i}/{n}");
+            let (code, _, err) = shoal(&shard_args(&spec), &dir, &[("SLURM_CPUS_PER_TASK", "1")]);
+            assert_eq!(code, 0, "{spec}: {err}");
+        }
+        let (code, _, err) = shoal(&["sweep", "merge"], &dir, &[]);
+        assert_eq!(code, 0, "n = {n}: {err}");
+        for f in ["sweep.csv", "sweep.svg", "sweep.png"] {
+            assert_eq!(
+                std::fs::read(single.join(f)).unwrap(),
+                std::fs::read(dir.join(f)).unwrap(),
+                "{f} differs with {n} shards"
+            );
+        }
+    }
+    // idempotent: re-running a shard rewrites the same bytes, and the merge is unchanged
+    let dir = base.join("n4");
+    let before = std::fs::read(dir.join("part-2.csv")).unwrap();
+    let (code, _, err) = shoal(&shard_args("2/4"), &dir, &[]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(before, std::fs::read(dir.join("part-2.csv")).unwrap());
+    let (code, _, err) = shoal(&["sweep", "merge"], &dir, &[]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(
+        std::fs::read(single.join("sweep.csv")).unwrap(),
+        std::fs::read(dir.join("sweep.csv")).unwrap()
+    );
+
+    // a shard that died before its JSON: named, exit 1
+    std::fs::remove_file(dir.join("part-1.json")).unwrap();
+    let (code, _, err) = shoal(&["sweep", "merge"], &dir, &[]);
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains("shard 1 (part-1.json absent: it did not finish)"),
+        "{err}"
+    );
+    assert!(err.contains("--shard I/4"), "{err}");
+    // two missing, one never started
+    std::fs::remove_file(dir.join("part-3.csv")).unwrap();
+    std::fs::remove_file(dir.join("part-3.json")).unwrap();
+    let (code, _, err) = shoal(&["sweep", "merge"], &dir, &[]);
+    assert_eq!(code, 1);
+    assert!(
+        err.contains("2 of 4 shard(s)") && err.contains("shard 3 (part-3.csv absent)"),
+        "{err}"
+    );
+    let (code, _, err) = shoal(&shard_args("1/4"), &dir, &[]);
+    assert_eq!(code, 0, "{err}");
+    let (code, _, err) = shoal(&shard_args("3/4"), &dir, &[]);
+    assert_eq!(code, 0, "{err}");
+
+    // a part cut off
+    let p0 = dir.join("part-0.csv");
+    let full = std::fs::read_to_string(&p0).unwrap();
+    std::fs::write(&p0, &full[..full.len() - 10]).unwrap();
+    let (code, _, err) = shoal(&["sweep", "merge"], &dir, &[]);
+    assert_eq!(code, 1);
+    assert!(
+        err.contains("part-0.csv:") && err.contains("cut off"),
+        "{err}"
+    );
+    // a row's values changed by hand
+    std::fs::write(&p0, full.replacen("0e0,0e0", "0e0,1e0", 1)).unwrap();
+    let (code, _, err) = shoal(&["sweep", "merge"], &dir, &[]);
+    assert_eq!(code, 1);
+    assert!(err.contains("part-0.csv:2:"), "{err}");
+    std::fs::write(&p0, &full).unwrap();
+    // a part of another sweep in the same folder
+    let other = base.join("other");
+    let mut a = vec!["sweep", FILE, "--param", "robots.1.heading=0:1:15"];
+    a.extend(["--shard", "0/4", "--out"]);
+    let (code, _, err) = shoal(&a, &other, &[]);
+    assert_eq!(code, 0, "{err}");
+    std::fs::copy(other.join("part-0.json"), dir.join("part-0.json")).unwrap();
+    let (code, _, err) = shoal(&["sweep", "merge"], &dir, &[]);
+    assert_eq!(code, 1);
+    assert!(err.contains("belongs to another sweep"), "{err}");
+    // an empty folder
+    let empty = base.join("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    let (code, _, err) = shoal(&["sweep", "merge"], &empty, &[]);
+    assert_eq!(code, 1);
+    assert!(err.contains("no part-*.json"), "{err}");
+    let _ = std::fs::remove_dir_all(&base);
+}
+
+#[test]
+fn bad_shards_and_thread_counts_are_refused() {
+    let dir = std::env::temp_dir().join(format!("shoal-shard-bad-{}", std::process::id()));
+    for (spec, want) in [
+        ("4/4", "I counts from 0"),
+        ("1/0", "N must be 1 to"),
+        ("x/4", "`x` is not a whole number"),
+        ("3", "expected I/N"),
+    ] {
+        let (code, _, err) = shoal(&shard_args(spec), &dir, &[]);
+        assert_eq!(code, 1, "{spec}");
+        assert!(err.contains(want), "{spec}: {err}");
+    }
+    let (code, _, err) = shoal(&shard_args("0/2"), &dir, &[("SLURM_CPUS_PER_TASK", "lots")]);
+    assert_eq!(code, 1);
+    assert!(err.contains("SLURM_CPUS_PER_TASK = `lots`"), "{err}");
+    assert!(
+        !dir.exists(),
+        "nothing is written before the inputs are checked"
+    );
 }

@@ -13,6 +13,8 @@ use rayon::prelude::*;
 use crate::scenario::Scenario;
 use crate::sim::{self, RunResult};
 
+pub mod shard;
+
 /// The `[sweep]` section's schema lives with the scenario's (so that the scenario module does
 /// not depend on this one).
 pub use crate::scenario::SweepSpec;
@@ -92,6 +94,11 @@ impl Param {
             "" => self.path.clone(),
             u => format!("{} [{u}]", self.path),
         }
+    }
+
+    /// `path=lo:hi:n`, with the shortest decimals that read back to the same numbers.
+    pub fn spec(&self) -> String {
+        format!("{}={:e}:{:e}:{}", self.path, self.lo, self.hi, self.n)
     }
 
     /// The `j`-th value.
@@ -176,6 +183,45 @@ impl Metric {
                 .ok_or_else(|| "max_momentum_error: the platform is not free".into()),
         }
     }
+}
+
+/// Parameter values of point `k` of the row-major grid over `params` (the first varies slowest).
+pub fn grid_values(params: &[Param], mut k: usize) -> Vec<f64> {
+    let mut out = vec![0.0; params.len()];
+    for (j, p) in params.iter().enumerate().rev() {
+        out[j] = p.value(k % p.n);
+        k /= p.n;
+    }
+    out
+}
+
+/// The first line of `sweep.csv`: one column per parameter (its path), the metric, `status`.
+pub fn csv_header(params: &[Param], metric: Metric) -> String {
+    let mut s = String::new();
+    for p in params {
+        s.push_str(&p.path);
+        s.push(',');
+    }
+    s.push_str(&metric.name());
+    s.push_str(",status\n");
+    s
+}
+
+/// One point's line of `sweep.csv` (with its newline). Numbers are written with the shortest
+/// decimals that read back to the same `f64`, so a merged sweep is byte for byte a single one.
+pub fn csv_row(pt: &Point) -> String {
+    let mut s = String::new();
+    for v in &pt.values {
+        s.push_str(&format!("{v:e},"));
+    }
+    match &pt.metric {
+        Ok(m) => s.push_str(&format!("{m:e},ok\n")),
+        Err(why) => {
+            let why = why.replace('"', "'").replace('\n', " ");
+            s.push_str(&format!(",\"{why}\"\n"));
+        }
+    }
+    s
 }
 
 /// Errors that stop a sweep before it runs.
@@ -272,13 +318,27 @@ impl Sweep {
     /// Read `file`; `params` and `metric` override the file's `[sweep]` section.
     pub fn load(file: &Path, params: &[String], metric: Option<&str>) -> Result<Sweep, SweepError> {
         let fname = file.display().to_string();
+        let src = std::fs::read_to_string(file).map_err(|e| SweepError::Scenario {
+            file: fname.clone(),
+            why: e.to_string(),
+        })?;
+        Sweep::from_source(&fname, &src, params, metric)
+    }
+
+    /// As [`Sweep::load`], from the scenario's text; `file` names it in messages.
+    pub fn from_source(
+        file: &str,
+        src: &str,
+        params: &[String],
+        metric: Option<&str>,
+    ) -> Result<Sweep, SweepError> {
+        let fname = file.to_string();
         let scen_err = |why: String| SweepError::Scenario {
             file: fname.clone(),
             why,
         };
-        let sc = Scenario::load(file).map_err(|e| scen_err(e.to_string()))?;
-        let src = std::fs::read_to_string(file).map_err(|e| scen_err(e.to_string()))?;
-        let mut base: toml::Value = toml::from_str(&src).map_err(|e| scen_err(e.to_string()))?;
+        let sc = Scenario::parse(file, src).map_err(|e| scen_err(e.to_string()))?;
+        let mut base: toml::Value = toml::from_str(src).map_err(|e| scen_err(e.to_string()))?;
         if let toml::Value::Table(t) = &mut base {
             t.remove("sweep");
         }
@@ -293,7 +353,7 @@ impl Sweep {
         };
         if params.is_empty() {
             return Err(SweepError::NoParams {
-                file: file.display().to_string(),
+                file: file.to_string(),
             });
         }
         let params = params
@@ -373,13 +433,8 @@ impl Sweep {
     }
 
     /// Parameter values of grid point `k`.
-    pub fn values(&self, mut k: usize) -> Vec<f64> {
-        let mut out = vec![0.0; self.params.len()];
-        for (j, p) in self.params.iter().enumerate().rev() {
-            out[j] = p.value(k % p.n);
-            k /= p.n;
-        }
-        out
+    pub fn values(&self, k: usize) -> Vec<f64> {
+        grid_values(&self.params, k)
     }
 
     /// The scenario with the parameters set to `values`.
@@ -407,15 +462,30 @@ impl Sweep {
 
     /// Run every point in parallel; `done` is called once per finished point (any thread).
     pub fn run(&self, done: impl Fn() + Sync) -> SweepResult {
-        let points = (0..self.len())
-            .into_par_iter()
-            .map(|k| {
+        let all: Vec<usize> = (0..self.len()).collect();
+        self.result(self.run_points(&all, done))
+    }
+
+    /// Run the grid points `ks` (indices into the row-major grid) in parallel, in the order
+    /// given; `done` is called once per finished point (any thread).
+    pub fn run_points(&self, ks: &[usize], done: impl Fn() + Sync) -> Vec<Point> {
+        ks.par_iter()
+            .map(|&k| {
                 let values = self.values(k);
                 let metric = self.run_point(&values);
                 done();
                 Point { values, metric }
             })
-            .collect();
+            .collect()
+    }
+
+    /// The parameters as `path=lo:hi:n`, in a form [`Param::parse`] reads back exactly.
+    pub fn param_specs(&self) -> Vec<String> {
+        self.params.iter().map(Param::spec).collect()
+    }
+
+    /// A result of this sweep's grid from its points (row-major, all of them).
+    pub fn result(&self, points: Vec<Point>) -> SweepResult {
         SweepResult {
             name: self.name.clone(),
             params: self.params.clone(),
@@ -429,24 +499,9 @@ impl SweepResult {
     /// `sweep.csv`: one column per parameter (its path), the metric, and `status` (`ok` or the
     /// reason a point has no value; the metric is then empty).
     pub fn csv(&self) -> String {
-        let mut s = String::new();
-        for p in &self.params {
-            s.push_str(&p.path);
-            s.push(',');
-        }
-        s.push_str(&self.metric.name());
-        s.push_str(",status\n");
+        let mut s = csv_header(&self.params, self.metric);
         for pt in &self.points {
-            for v in &pt.values {
-                s.push_str(&format!("{v:e},"));
-            }
-            match &pt.metric {
-                Ok(m) => s.push_str(&format!("{m:e},ok\n")),
-                Err(why) => {
-                    let why = why.replace('"', "'").replace('\n', " ");
-                    s.push_str(&format!(",\"{why}\"\n"));
-                }
-            }
+            s.push_str(&csv_row(pt));
         }
         s
     }
