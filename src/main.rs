@@ -260,9 +260,9 @@ fn run_prepared(
     for w in &exceeded {
         eprintln!("warning: {}: {w}", file.display());
     }
-    let mut warnings = setup.warnings.clone();
-    warnings.extend(exceeded.iter().cloned());
-    let summary = output::summary_full(&sc.name, &res, &notes, &warnings);
+    // the same summary the library gives (`output::run_summary`), with the CLI's figure notes
+    let figure_notes = &notes[setup.notes.len() + res.notes.len()..];
+    let summary = output::run_summary(&sc.name, setup, &res, figure_notes);
     let text = serde_json::to_string_pretty(&summary).unwrap_or_default() + "\n";
     dir.write("summary.json", text.as_bytes()).map_err(io)?;
     let ending = if let Some(st) = &res.stopped {

@@ -570,8 +570,33 @@ pub fn emit_runtime(
         .map(|((k, (_, c)), kind)| {
             let (n, d) = (&k.name, &k.doc);
             let t = c.total();
-            quote!(crate::model::KernelInfo { name: #n, kind: #kind, doc: #d, ops: #t },)
+            let ins = k
+                .args
+                .iter()
+                .filter(|a| a.group == ArgGroup::State)
+                .map(|a| s_lit(&a.name));
+            let outs = k.outputs.iter().map(|(o, _)| s_lit(o));
+            quote!(crate::model::KernelInfo { name: #n, kind: #kind, doc: #d, ops: #t, inputs: &[#(#ins),*], outputs: &[#(#outs),*] },)
         });
+    // every kernel by its index, on slices in the order of its `inputs` and `outputs`
+    let call_arms = kernels.iter().enumerate().map(|(j, k)| {
+        let f = format_ident!("{}", k.name);
+        let in_ty = format_ident!("{}In", camel(&k.name));
+        let fields = k
+            .args
+            .iter()
+            .filter(|a| a.group == ArgGroup::State)
+            .enumerate()
+            .map(|(i, a)| {
+                let id = format_ident!("{}", a.name);
+                quote!(#id: x[#i],)
+            });
+        let outs = k.outputs.iter().enumerate().map(|(i, (o, _))| {
+            let id = format_ident!("{}", o);
+            quote!(out[#i] = o.#id;)
+        });
+        quote!(#j => { let o = #f(&Params::from_slice(p), &#in_ty { #(#fields)* }); #(#outs)* })
+    });
     let modes = rt.modes.iter().map(|m| {
         let c: Vec<usize> = m.prescribed.iter().map(|p| p.0).collect();
         let v: Vec<usize> = m.prescribed.iter().map(|p| p.1).collect();
@@ -798,6 +823,12 @@ pub fn emit_runtime(
         #[allow(unused_variables)]
         impl crate::model::Model for Runtime {
             fn descriptor(&self) -> &'static crate::model::Descriptor { &DESCRIPTOR }
+            fn call_kernel(&self, kernel: usize, p: &[f64], x: &[f64], out: &mut [f64]) {
+                match kernel {
+                    #(#call_arms)*
+                    _ => panic!("kernel {kernel} out of range"),
+                }
+            }
             #[inline]
             fn rates(&self, mode: usize, p: &[f64], q: &[f64], u: &[f64], ud: &[f64], qdd: &[f64], vel: [f64; 2], acc: [f64; 2], qdot: &mut [f64], udot: &mut [f64]) {
                 match mode {

@@ -118,6 +118,8 @@ pub enum SimError {
     },
     #[error("invalid setup: {0}")]
     Setup(String),
+    #[error("interrupted at t = {t}")]
+    Interrupted { t: f64 },
     #[error("the chart of robot {robot} (model `{model}`) is singular at t = {t}: det = {det:e} (it was {det0:e} at t = 0); the model's runtime chart cannot represent this configuration\nstate: {}", fmt_state(state))]
     Singular {
         t: f64,
@@ -150,9 +152,23 @@ pub fn state_names(sys: &System) -> Vec<String> {
 /// Run a simulation. `progress` is called with the simulated time after each accepted step.
 pub fn run(
     sys: &System,
-    mut controller: Option<HeadingController>,
+    controller: Option<HeadingController>,
     opts: &RunOptions,
     mut progress: impl FnMut(f64),
+) -> Result<RunResult, SimError> {
+    run_with(sys, controller, opts, |t| {
+        progress(t);
+        std::ops::ControlFlow::Continue(())
+    })
+}
+
+/// As [`run`], but `progress` may stop the run (a Ctrl-C seen by a caller):
+/// `ControlFlow::Break` ends it with [`SimError::Interrupted`].
+pub fn run_with(
+    sys: &System,
+    mut controller: Option<HeadingController>,
+    opts: &RunOptions,
+    mut progress: impl FnMut(f64) -> std::ops::ControlFlow<()>,
 ) -> Result<RunResult, SimError> {
     if sys.robots.is_empty() {
         return Err(SimError::Setup("no robots".into()));
@@ -358,7 +374,9 @@ pub fn run(
         }
         integ.step(&mut rhs, t_end).map_err(to_err)?;
         singular(integ.t, &integ.y)?;
-        progress(integ.t);
+        if progress(integ.t).is_break() {
+            return Err(SimError::Interrupted { t: integ.t });
+        }
         if let Some(c) = controller.as_mut() {
             if c.after_step(integ.t, sys, &integ.y) {
                 integ.reset_derivative();

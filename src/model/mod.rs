@@ -42,6 +42,10 @@ pub struct KernelInfo {
     pub doc: &'static str,
     /// Operations after CSE.
     pub ops: usize,
+    /// Its inputs besides the parameters, in order (the state and input arguments).
+    pub inputs: &'static [&'static str],
+    /// Its outputs, in order.
+    pub outputs: &'static [&'static str],
 }
 
 /// A joint mode: the coordinates that follow a prescribed gait.
@@ -209,6 +213,11 @@ pub struct Turn {
 /// A model the runtime can integrate, implemented by each generated module with a `[runtime]`.
 pub trait Model: Send + Sync + std::fmt::Debug {
     fn descriptor(&self) -> &'static Descriptor;
+    /// Call kernel number `kernel` (an index into the descriptor's `kernels`) with the
+    /// parameters `p` (declaration order), its inputs `x` and outputs `out` in the order of its
+    /// [`KernelInfo`]'s `inputs` and `outputs`. Panics on a wrong index or length: use
+    /// [`call_kernel`], which checks them.
+    fn call_kernel(&self, kernel: usize, p: &[f64], x: &[f64], out: &mut [f64]);
     /// Rates on a platform with velocity `vel` and acceleration `acc` (ignored by models
     /// without a platform): writes `qdot` (coordinates) and the free entries of `udot`.
     #[allow(clippy::too_many_arguments)]
@@ -254,6 +263,105 @@ pub trait Model: Send + Sync + std::fmt::Debug {
 /// Every generated model with a `[runtime]` section.
 pub fn all() -> &'static [&'static dyn Model] {
     crate::generated::RUNTIME_MODELS
+}
+
+/// Why a kernel call by name was refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum KernelCallError {
+    #[error("no model `{model}` (the models: {known})")]
+    NoModel { model: String, known: String },
+    #[error("model `{model}` has no kernel `{kernel}` (its kernels: {known})")]
+    NoKernel {
+        model: String,
+        kernel: String,
+        known: String,
+    },
+    #[error("model `{model}`: {what}")]
+    Shape { model: String, what: String },
+}
+
+/// A model by name, or an error listing the models.
+pub fn model_named(name: &str) -> Result<&'static dyn Model, KernelCallError> {
+    find(name).ok_or_else(|| KernelCallError::NoModel {
+        model: name.to_string(),
+        known: all()
+            .iter()
+            .map(|m| m.descriptor().name)
+            .collect::<Vec<_>>()
+            .join(", "),
+    })
+}
+
+/// Index and descriptor of kernel `kernel` of `model`.
+pub fn kernel_named(
+    model: &dyn Model,
+    kernel: &str,
+) -> Result<(usize, &'static KernelInfo), KernelCallError> {
+    let d = model.descriptor();
+    d.kernels
+        .iter()
+        .enumerate()
+        .find(|(_, k)| k.name == kernel)
+        .ok_or_else(|| KernelCallError::NoKernel {
+            model: d.name.to_string(),
+            kernel: kernel.to_string(),
+            known: d.kernels.iter().map(|k| k.name).collect::<Vec<_>>().join(", "),
+        })
+}
+
+/// Call a kernel by name over `n` points at once: `inputs[i]` holds input `i` (in the order of
+/// the kernel's `inputs`) at every point, or one value used at every point; returns one column
+/// per output. `params` is in declaration order (missing trailing ones: not allowed).
+pub fn call_kernel(
+    model: &dyn Model,
+    kernel: &str,
+    params: &[f64],
+    inputs: &[&[f64]],
+) -> Result<Vec<Vec<f64>>, KernelCallError> {
+    let d = model.descriptor();
+    let (ki, info) = kernel_named(model, kernel)?;
+    let shape = |what: String| KernelCallError::Shape {
+        model: d.name.to_string(),
+        what,
+    };
+    if params.len() != d.params.len() {
+        return Err(shape(format!(
+            "{} parameters given, the model has {} ({})",
+            params.len(),
+            d.params.len(),
+            d.params.iter().map(|p| p.name).collect::<Vec<_>>().join(", ")
+        )));
+    }
+    if inputs.len() != info.inputs.len() {
+        return Err(shape(format!(
+            "kernel `{kernel}` takes {} inputs ({}), {} given",
+            info.inputs.len(),
+            info.inputs.join(", "),
+            inputs.len()
+        )));
+    }
+    let n = inputs.iter().map(|c| c.len()).max().unwrap_or(1);
+    for (name, c) in info.inputs.iter().zip(inputs) {
+        if c.len() != n && c.len() != 1 {
+            return Err(shape(format!(
+                "kernel `{kernel}`: input `{name}` has {} values, others have {n} (give {n} or 1)",
+                c.len()
+            )));
+        }
+    }
+    let mut outs = vec![Vec::with_capacity(n); info.outputs.len()];
+    let mut x = vec![0.0; inputs.len()];
+    let mut o = vec![0.0; info.outputs.len()];
+    for j in 0..n {
+        for (xi, c) in x.iter_mut().zip(inputs) {
+            *xi = if c.len() == 1 { c[0] } else { c[j] };
+        }
+        model.call_kernel(ki, params, &x, &mut o);
+        for (col, v) in outs.iter_mut().zip(&o) {
+            col.push(*v);
+        }
+    }
+    Ok(outs)
 }
 
 /// The generated model named `name`.

@@ -119,6 +119,23 @@ pub fn summary_full(name: &str, res: &RunResult, notes: &[String], warnings: &[S
     s
 }
 
+/// `summary.json` of a run of `setup`, as `shoal run` writes it: the setup's and the run's
+/// notes, then `extra_notes` (the CLI's, about skipped figures); the setup's warnings, then every
+/// `[checks]` threshold the run exceeded.
+pub fn run_summary(
+    name: &str,
+    setup: &crate::scenario::Setup,
+    res: &RunResult,
+    extra_notes: &[String],
+) -> Value {
+    let mut notes = setup.notes.clone();
+    notes.extend(res.notes.iter().cloned());
+    notes.extend(extra_notes.iter().cloned());
+    let mut warnings = setup.warnings.clone();
+    warnings.extend(setup.checks.exceeded(res));
+    summary_full(name, res, &notes, &warnings)
+}
+
 /// Write both files into `dir`, each atomically, summary.json last.
 pub fn write(dir: &Path, name: &str, res: &RunResult, notes: &[String]) -> std::io::Result<()> {
     std::fs::create_dir_all(dir)?;

@@ -1,0 +1,39 @@
+"""Type stubs of the native module (python/src/lib.rs)."""
+
+from typing import Optional
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+
+class ScenarioError(ValueError):
+    message: str
+    file: str
+    line: Optional[int]
+    column: Optional[int]
+    key: Optional[str]
+
+class SweepError(ValueError): ...
+
+class SimulationError(RuntimeError):
+    t: Optional[float]
+
+class KernelError(ValueError): ...
+
+def scenario_check(label: str, text: str) -> tuple[str, str]: ...
+def scenario_with_values(label: str, text: str, values: dict[str, float]) -> str: ...
+def run(
+    label: str, text: str
+) -> tuple[npt.NDArray[np.float64], list[str], npt.NDArray[np.float64], str]: ...
+def models_json() -> str: ...
+def call_kernel(
+    model: str, kernel: str, params: list[float], inputs: list[npt.NDArray[np.float64]]
+) -> list[npt.NDArray[np.float64]]: ...
+def sweep(
+    label: str,
+    text: str,
+    params: list[str],
+    metric: Optional[str] = None,
+    threads: Optional[int] = None,
+) -> tuple[list[str], list[int], npt.NDArray[np.float64], str, npt.NDArray[np.float64], list[str]]: ...
