@@ -170,20 +170,8 @@ fn prepare(file: &Path) -> Result<Prepared, String> {
 
 /// Move the files of a temporary figure folder into `out`, each by one rename.
 fn adopt(out: &mut output::safe::OutDir, tmp: &Path) -> Result<(), String> {
-    let mut names: Vec<String> = std::fs::read_dir(tmp)
-        .map_err(|e| format!("{}: {e}", tmp.display()))?
-        .filter_map(|e| e.ok())
-        .map(|e| e.file_name().to_string_lossy().into_owned())
-        .collect();
-    names.sort();
-    for n in names {
-        out.own(&n)
-            .map_err(|e| format!("{}: {e}", out.path().display()))?;
-        std::fs::rename(tmp.join(&n), out.path().join(&n))
-            .map_err(|e| format!("{}: {e}", out.path().display()))?;
-    }
-    let _ = std::fs::remove_dir_all(tmp);
-    Ok(())
+    out.adopt(tmp)
+        .map_err(|e| format!("{}: {e}", out.path().display()))
 }
 
 /// Run one prepared scenario into `out` (CSV, JSON, figures); returns the summary, the run and
@@ -564,21 +552,8 @@ fn finish_sweep(
     no_figures: bool,
 ) -> Result<(), String> {
     let out = dir.path().to_path_buf();
-    let io = |e: std::io::Error| format!("{}: {e}", out.display());
-    dir.write("sweep.csv", csv.as_bytes()).map_err(io)?;
-    if no_figures {
-    } else if res.params.len() <= 2 {
-        let tmp = out.join(format!(".figures-tmp-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&tmp);
-        std::fs::create_dir_all(&tmp).map_err(io)?;
-        shoal::plot::sweep_figure(&tmp.join("sweep.svg"), res)
-            .map_err(|e| format!("{}: figure: {e}", out.display()))?;
-        adopt(dir, &tmp)?;
-    } else {
-        eprintln!(
-            "note: no heatmap: a sweep over {} parameters has no 2-D picture (sweep 1 or 2 parameters for one)",
-            res.params.len()
-        );
+    for note in shoal::sweep::write_files(res, csv, dir, !no_figures)? {
+        eprintln!("note: {note}");
     }
     println!(
         "{}: {} points, {} without a value; wrote {}",

@@ -9,7 +9,10 @@
 //!   is `(|e0| + (|e0'| + 2|e0|) t) exp(-2 t)`, about 1e-11; we assert 1e-6 (the integrator's
 //!   tolerance is the floor);
 //! - the same run with the paper's wheel place (`d_h = lambda_h / 2`) equals the two_link run;
-//! - bad model names, parameters, coordinates and gaits are errors naming the key and line.
+//! - bad model names, parameters, coordinates and gaits are errors naming the key and line;
+//! - a kernel called by name (`model::call_kernel`, what the Python bindings use) gives the
+//!   typed kernel's outputs bit for bit, in its descriptor's input and output order, and wrong
+//!   names or lengths are errors naming them.
 
 use shoal::scenario::{Scenario, ScenarioError};
 use shoal::sim::run;
@@ -261,4 +264,82 @@ fn new_models_run_and_sweep_from_the_cli() {
     assert_eq!(csv.lines().count(), 4, "{csv}");
     assert!(csv.lines().skip(1).all(|l| l.ends_with(",ok")), "{csv}");
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn kernels_called_by_name_equal_the_typed_kernels() {
+    use shoal::generated::two_link as tl;
+    use shoal::model::{call_kernel, model_named, KernelCallError};
+    let m = model_named("two_link").unwrap();
+    let p = tl::Params::TYPICAL;
+    let input = tl::RegularSpringIn {
+        x: 0.3,
+        y: -1.2,
+        theta: 0.7,
+        alpha: 0.4,
+        alphadot: -0.2,
+        v: 1.1,
+        Xddot: 0.5,
+        Xdot: -0.3,
+        Yddot: 0.25,
+        Ydot: 0.9,
+    };
+    let want = tl::regular_spring(&p, &input);
+    let info = m
+        .descriptor()
+        .kernels
+        .iter()
+        .find(|k| k.name == "regular_spring")
+        .unwrap();
+    assert_eq!(
+        info.inputs,
+        ["x", "y", "theta", "alpha", "alphadot", "v", "Xddot", "Xdot", "Yddot", "Ydot"]
+    );
+    let cols: Vec<Vec<f64>> = [0.3, -1.2, 0.7, 0.4, -0.2, 1.1, 0.5, -0.3, 0.25, 0.9]
+        .iter()
+        .map(|&v| vec![v, v])
+        .collect();
+    let refs: Vec<&[f64]> = cols.iter().map(|c| c.as_slice()).collect();
+    let got = call_kernel(m, "regular_spring", &p.to_vec(), &refs).unwrap();
+    let typed = [
+        want.alphaddot,
+        want.vdot,
+        want.xdot,
+        want.ydot,
+        want.thetadot,
+        want.alphadot,
+    ];
+    assert_eq!(info.outputs.len(), typed.len());
+    for (o, w) in got.iter().zip(typed) {
+        assert_eq!(o.len(), 2);
+        assert_eq!(o[0].to_bits(), w.to_bits());
+        assert_eq!(o[1].to_bits(), w.to_bits());
+    }
+    // every kernel of every model answers by name with its declared number of outputs
+    for model in shoal::model::all() {
+        let d = model.descriptor();
+        for k in d.kernels {
+            let ones: Vec<Vec<f64>> = k.inputs.iter().map(|_| vec![0.3]).collect();
+            let refs: Vec<&[f64]> = ones.iter().map(|c| c.as_slice()).collect();
+            let out = call_kernel(*model, k.name, &d.typical(), &refs).unwrap();
+            assert_eq!(out.len(), k.outputs.len(), "{}.{}", d.name, k.name);
+        }
+    }
+    assert!(matches!(
+        call_kernel(m, "nope", &p.to_vec(), &refs),
+        Err(KernelCallError::NoKernel { .. })
+    ));
+    let e = call_kernel(m, "regular_spring", &p.to_vec(), &refs[..3]).unwrap_err();
+    assert!(e.to_string().contains("takes 10 inputs"), "{e}");
+    let short = [1.0, 2.0, 3.0];
+    let mut bad = refs.clone();
+    bad[1] = &short;
+    let e = call_kernel(m, "regular_spring", &p.to_vec(), &bad).unwrap_err();
+    assert!(e.to_string().contains("input `y` has 3 values"), "{e}");
+    let e = call_kernel(m, "regular_spring", &[1.0], &refs).unwrap_err();
+    assert!(e.to_string().contains("1 parameters given"), "{e}");
+    assert!(model_named("nope")
+        .unwrap_err()
+        .to_string()
+        .contains("two_link"));
 }

@@ -37,3 +37,14 @@ def sweep(
     metric: Optional[str] = None,
     threads: Optional[int] = None,
 ) -> tuple[list[str], list[int], npt.NDArray[np.float64], str, npt.NDArray[np.float64], list[str]]: ...
+def sweep_shard(
+    label: str,
+    text: str,
+    params: list[str],
+    metric: Optional[str],
+    index: int,
+    count: int,
+    out: str,
+    threads: Optional[int] = None,
+) -> str: ...
+def sweep_merge(dir: str, figures: bool = True) -> int: ...

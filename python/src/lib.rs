@@ -47,24 +47,29 @@ const SIGNAL_CHECK: Duration = Duration::from_millis(50);
 
 fn scenario_err(py: Python<'_>, e: &ScErr) -> PyErr {
     let err = ScenarioError::new_err(e.to_string());
-    let (file, line, column, key, message): (&str, Option<usize>, Option<usize>, Option<&str>, String) =
-        match e {
-            ScErr::Io { path, source } => (path, None, None, None, source.to_string()),
-            ScErr::Parse {
-                path,
-                line,
-                column,
-                message,
-            } => (path, Some(*line), Some(*column), None, message.clone()),
-            ScErr::Invalid { path, message } => (path, None, None, None, message.clone()),
-            ScErr::InvalidAt {
-                path,
-                line,
-                column,
-                key,
-                message,
-            } => (path, Some(*line), Some(*column), Some(key), message.clone()),
-        };
+    let (file, line, column, key, message): (
+        &str,
+        Option<usize>,
+        Option<usize>,
+        Option<&str>,
+        String,
+    ) = match e {
+        ScErr::Io { path, source } => (path, None, None, None, source.to_string()),
+        ScErr::Parse {
+            path,
+            line,
+            column,
+            message,
+        } => (path, Some(*line), Some(*column), None, message.clone()),
+        ScErr::Invalid { path, message } => (path, None, None, None, message.clone()),
+        ScErr::InvalidAt {
+            path,
+            line,
+            column,
+            key,
+            message,
+        } => (path, Some(*line), Some(*column), Some(key), message.clone()),
+    };
     let v = err.value(py);
     let _ = v.setattr("file", file);
     let _ = v.setattr("line", line);
@@ -95,9 +100,8 @@ fn scenario_with_values(
     text: &str,
     values: HashMap<String, f64>,
 ) -> PyResult<String> {
-    let mut doc: toml::Value = toml::from_str(text).map_err(|e| {
-        ScenarioError::new_err(format!("{label}: {e}"))
-    })?;
+    let mut doc: toml::Value =
+        toml::from_str(text).map_err(|e| ScenarioError::new_err(format!("{label}: {e}")))?;
     let mut keys: Vec<_> = values.into_iter().collect();
     keys.sort_by(|a, b| a.0.cmp(&b.0));
     for (k, v) in keys {
@@ -169,8 +173,8 @@ fn run<'py>(py: Python<'py>, label: &str, text: &str) -> PyResult<RunOut<'py>> {
     let t: Vec<f64> = rows.iter().map(|r| r[0]).collect();
     let (n, m) = (rows.len(), columns.len());
     let flat: Vec<f64> = rows.into_iter().flatten().collect();
-    let array = Array2::from_shape_vec((n, m), flat)
-        .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    let array =
+        Array2::from_shape_vec((n, m), flat).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
     Ok((
         t.into_pyarray(py),
         columns,
@@ -206,6 +210,10 @@ fn models_json() -> String {
                     "name": k.name, "kind": k.kind, "doc": k.doc, "ops": k.ops,
                     "inputs": k.inputs, "outputs": k.outputs
                 })).collect::<Vec<_>>(),
+                "shorthand": d.shorthand.map(|sh| {
+                    let n = |ix: &[usize]| ix.iter().map(|&i| d.params[i].name).collect::<Vec<_>>();
+                    serde_json::json!({"head": n(&sh.head), "tail": n(&sh.tail), "spring": n(&sh.spring)})
+                }),
                 "modes": d.modes.iter().map(|md| serde_json::json!({
                     "prescribed": md.coordinates.iter().chain(md.bordered).map(|&i| d.coordinates[i].name).collect::<Vec<_>>(),
                 })).collect::<Vec<_>>(),
@@ -300,6 +308,56 @@ fn sweep<'py>(
     ))
 }
 
+/// Run shard `index` of `count` of a sweep into `out` (`part-I.csv`, `part-I.json`), as
+/// `shoal sweep FILE --shard I/N --out DIR`; returns the CSV's path.
+#[pyfunction]
+#[pyo3(signature = (label, text, params, metric, index, count, out, threads=None))]
+#[allow(clippy::too_many_arguments)]
+fn sweep_shard(
+    py: Python<'_>,
+    label: &str,
+    text: &str,
+    params: Vec<String>,
+    metric: Option<String>,
+    index: usize,
+    count: usize,
+    out: std::path::PathBuf,
+    threads: Option<usize>,
+) -> PyResult<String> {
+    use shoal::sweep::shard;
+    let sh = shard::Shard::parse(&format!("{index}/{count}"))
+        .map_err(|e| SweepError::new_err(e.to_string()))?;
+    let sw = shoal::sweep::Sweep::from_source(label, text, &params, metric.as_deref())
+        .map_err(|e| SweepError::new_err(e.to_string()))?;
+    let mut b = rayon::ThreadPoolBuilder::new();
+    if let Some(n) = threads {
+        b = b.num_threads(n.max(1));
+    }
+    let pool = b.build().map_err(|e| SweepError::new_err(e.to_string()))?;
+    py.detach(|| {
+        let ks = sh.points(sw.len());
+        let points = pool.install(|| sw.run_points(&ks, || {}));
+        shard::write_part(&out, &sw, sh, &ks, &points)
+    })
+    .map(|p| p.display().to_string())
+    .map_err(|e| SweepError::new_err(e.to_string()))
+}
+
+/// Merge the shards in `dir` into `sweep.csv` and the heatmap, as `shoal sweep merge DIR`;
+/// returns the number of points.
+#[pyfunction]
+#[pyo3(signature = (dir, figures=true))]
+fn sweep_merge(py: Python<'_>, dir: std::path::PathBuf, figures: bool) -> PyResult<usize> {
+    py.detach(|| {
+        let merged = shoal::sweep::shard::merge(&dir).map_err(|e| e.to_string())?;
+        let mut out = shoal::output::safe::OutDir::open(&dir)
+            .map_err(|e| format!("{}: {e}", dir.display()))?;
+        shoal::sweep::write_files(&merged.result, &merged.csv, &mut out, figures)?;
+        Ok::<usize, String>(merged.result.points.len())
+    })
+    .map_err(SweepError::new_err)
+}
+
 #[pymodule]
 fn _shoal(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
@@ -313,6 +371,8 @@ fn _shoal(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(models_json, m)?)?;
     m.add_function(wrap_pyfunction!(call_kernel, m)?)?;
     m.add_function(wrap_pyfunction!(sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep_shard, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep_merge, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

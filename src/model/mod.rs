@@ -305,7 +305,12 @@ pub fn kernel_named(
         .ok_or_else(|| KernelCallError::NoKernel {
             model: d.name.to_string(),
             kernel: kernel.to_string(),
-            known: d.kernels.iter().map(|k| k.name).collect::<Vec<_>>().join(", "),
+            known: d
+                .kernels
+                .iter()
+                .map(|k| k.name)
+                .collect::<Vec<_>>()
+                .join(", "),
         })
 }
 
@@ -329,7 +334,11 @@ pub fn call_kernel(
             "{} parameters given, the model has {} ({})",
             params.len(),
             d.params.len(),
-            d.params.iter().map(|p| p.name).collect::<Vec<_>>().join(", ")
+            d.params
+                .iter()
+                .map(|p| p.name)
+                .collect::<Vec<_>>()
+                .join(", ")
         )));
     }
     if inputs.len() != info.inputs.len() {
@@ -340,7 +349,12 @@ pub fn call_kernel(
             inputs.len()
         )));
     }
-    let n = inputs.iter().map(|c| c.len()).max().unwrap_or(1);
+    // the points: the first input with other than one value sets their number
+    let n = inputs
+        .iter()
+        .map(|c| c.len())
+        .find(|&l| l != 1)
+        .unwrap_or(1);
     for (name, c) in info.inputs.iter().zip(inputs) {
         if c.len() != n && c.len() != 1 {
             return Err(shape(format!(

@@ -97,6 +97,22 @@ impl OutDir {
         Ok(())
     }
 
+    /// Move every file of the folder `tmp` into this one (each by one rename, recorded in the
+    /// manifest), then remove `tmp`.
+    pub fn adopt(&mut self, tmp: &Path) -> std::io::Result<()> {
+        let mut names: Vec<String> = std::fs::read_dir(tmp)?
+            .filter_map(|e| e.ok())
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .collect();
+        names.sort();
+        for n in names {
+            self.own(&n)?;
+            std::fs::rename(tmp.join(&n), self.dir.join(&n))?;
+        }
+        let _ = std::fs::remove_dir_all(tmp);
+        Ok(())
+    }
+
     fn save_manifest(&self) -> std::io::Result<()> {
         let mut text = self.written.join("\n");
         text.push('\n');
