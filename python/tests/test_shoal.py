@@ -106,6 +106,10 @@ def test_result_arrays_are_numpy_and_not_copies():
     df = r.to_pandas()
     assert list(df.columns) == list(r.columns) and df.shape == r.array.shape
     assert isinstance(df, pd.DataFrame)
+    pl = pytest.importorskip("polars")
+    pf = r.to_polars()
+    assert isinstance(pf, pl.DataFrame) and pf.columns == list(r.columns)
+    assert np.array_equal(pf.to_numpy(), r.array)
 
 
 def test_models_come_from_the_generated_descriptors():
