@@ -20,6 +20,10 @@
 //! affine in the platform acceleration. The roles (heading, joint, forward speed) are named in
 //! the model file's `[runtime]` section.
 
+pub mod limits;
+
+pub use limits::Limits;
+
 use crate::model::{ControlInfo, Turn};
 use crate::system::{RobotState, System};
 
@@ -169,6 +173,13 @@ pub struct HeadingController {
     pub waypoint: usize,
     /// Times at which each waypoint was reached (or advanced past).
     pub reached: Vec<Option<f64>>,
+    /// The platform's limits; every command is made admissible ([`limits`]).
+    pub limits: Limits,
+    /// Regulation of the platform towards its start, `a_reg = -k (X - X0) - d V`
+    /// (`[k, d]`, [1/s^2, 1/s]): the heading laws add its component along the null
+    /// direction of `c` (the heading is untouched); the two-task laws add it whole, and the
+    /// limits keep their primary task exact while it displaces the secondary one.
+    pub regulation: Option<[f64; 2]>,
 }
 
 /// The controller's command at one instant.
@@ -178,6 +189,10 @@ pub struct Command {
     pub accel: [f64; 2],
     pub theta_des: f64,
     pub thetadot_des: f64,
+    /// What the law asked for before the platform's limits [m/s^2].
+    pub demand: [f64; 2],
+    /// The limits kept the primary task from being met.
+    pub saturated: bool,
 }
 
 fn wrap(a: f64) -> f64 {
@@ -199,7 +214,17 @@ impl HeadingController {
             target,
             waypoint: 0,
             reached: vec![None; n],
+            limits: Limits::default(),
+            regulation: None,
         }
+    }
+
+    /// The same controller within a platform's `limits`, regulating the platform with gains
+    /// `regulation = [k, d]` if given.
+    pub fn with_limits(mut self, limits: Limits, regulation: Option<[f64; 2]>) -> Self {
+        self.limits = limits;
+        self.regulation = regulation;
+        self
     }
 
     /// `(theta_des, thetadot_des, thetaddot_des)` at time `t` for the robot at pose `s`.
@@ -236,8 +261,46 @@ impl HeadingController {
         }
     }
 
-    /// The platform acceleration for robot 0 of `sys` at state `y`.
+    /// The platform acceleration for robot 0 of `sys` at state `y`, within the limits.
     pub fn command(&self, t: f64, sys: &System, y: &[f64]) -> Command {
+        let (mut cmd, primary, null) = self.wish(t, sys, y);
+        let x = [y[0], y[1]];
+        let v = sys.platform_velocity(y);
+        if let Some([k, d]) = self.regulation {
+            let c0 = self.limits.centre;
+            let reg = [
+                -k * (x[0] - c0[0]) - d * v[0],
+                -k * (x[1] - c0[1]) - d * v[1],
+            ];
+            match null {
+                // along the null direction only: the heading is untouched
+                Some(n) => {
+                    let s = reg[0] * n[0] + reg[1] * n[1];
+                    cmd.accel[0] += s * n[0];
+                    cmd.accel[1] += s * n[1];
+                }
+                None => {
+                    cmd.accel[0] += reg[0];
+                    cmd.accel[1] += reg[1];
+                }
+            }
+        }
+        cmd.demand = cmd.accel;
+        let lim = self.limits.apply(cmd.accel, primary, x, v);
+        cmd.accel = lim.accel;
+        cmd.saturated = lim.saturated;
+        cmd
+    }
+
+    /// The law's wish, its primary task `g . a = w`, and the unit null direction of the
+    /// heading laws (`None` for the two-task laws, which use both directions).
+    #[allow(clippy::type_complexity)]
+    fn wish(
+        &self,
+        t: f64,
+        sys: &System,
+        y: &[f64],
+    ) -> (Command, Option<([f64; 2], f64)>, Option<[f64; 2]>) {
         let s = sys.robot_state(t, y, 0);
         let ps = pose(sys, &s);
         let vel = sys.platform_velocity(y);
@@ -275,11 +338,25 @@ impl HeadingController {
                 [aldd_cmd - cp.udot0[j], vd_cmd - cp.udot0[v]],
                 self.epsilon,
             );
-            return Command {
-                accel,
-                theta_des: th_d,
-                thetadot_des: thd_d,
-            };
+            // the heading row: d_speed vdot + d_joint_rate alphaddot = cmd - d_joint alphadot
+            let g = [
+                tr.d_speed * cp.udot_da[v][0] + tr.d_joint_rate * cp.udot_da[j][0],
+                tr.d_speed * cp.udot_da[v][1] + tr.d_joint_rate * cp.udot_da[j][1],
+            ];
+            let w = cmd
+                - tr.d_joint * alphadot
+                - tr.d_speed * cp.udot0[v]
+                - tr.d_joint_rate * cp.udot0[j];
+            return (
+                Command {
+                    accel,
+                    theta_des: th_d,
+                    thetadot_des: thd_d,
+                    ..Command::default()
+                },
+                Some((g, w)),
+                None,
+            );
         }
         if let Law::Pursuit {
             v_ref,
@@ -294,19 +371,23 @@ impl HeadingController {
             let cp = sys.coupling(&s, 0, vel);
             let (j, v) = (c.joint_velocity, c.speed);
             // [alphaddot; vdot] = r0 + J a, solved for the two task accelerations.
+            let joint = -d_alpha * alphadot - k_alpha * (alpha - alpha_des) - cp.udot0[j];
             let accel = solve_tasks(
                 [cp.udot_da[j], cp.udot_da[v]],
-                [
-                    -d_alpha * alphadot - k_alpha * (alpha - alpha_des) - cp.udot0[j],
-                    k_v * (v_ref - speed) - cp.udot0[v],
-                ],
+                [joint, k_v * (v_ref - speed) - cp.udot0[v]],
                 self.epsilon,
             );
-            return Command {
-                accel,
-                theta_des: th_d,
-                thetadot_des: thd_d,
-            };
+            // the joint task steers: it is the primary one
+            return (
+                Command {
+                    accel,
+                    theta_des: th_d,
+                    thetadot_des: thd_d,
+                    ..Command::default()
+                },
+                Some((cp.udot_da[j], joint)),
+                None,
+            );
         }
         let cmd = thdd_d - self.d1 * (thetadot - thd_d) - self.d2 * (ps.theta - th_d);
         let u = cmd - phi;
@@ -348,11 +429,21 @@ impl HeadingController {
             a[0] += sgain * n[0];
             a[1] += sgain * n[1];
         }
-        Command {
-            accel: a,
-            theta_des: th_d,
-            thetadot_des: thd_d,
-        }
+        let cn = c2.sqrt();
+        let null = (cn > 0.0).then(|| [-c_y / cn, c_x / cn]);
+        // the law's own heading acceleration is the primary task (the paper's regularized law
+        // does not meet thetaddot_cmd exactly; the limits keep what it does meet)
+        let w = c_x * a[0] + c_y * a[1];
+        (
+            Command {
+                accel: a,
+                theta_des: th_d,
+                thetadot_des: thd_d,
+                ..Command::default()
+            },
+            Some(([c_x, c_y], w)),
+            null,
+        )
     }
 
     /// The joint angle the pursuit law steers with (see [`Law::Pursuit`]). For targets other

@@ -87,6 +87,13 @@ pub struct Diagnostics {
     /// sampled velocity over the output interval (a mean over each interval, so a lower bound
     /// of the peak), from the trajectory rather than the controller's command.
     pub max_platform_acceleration: f64,
+    /// Largest |X - X0| and |Y - Y0| [m], from the samples (a workspace is a rectangle).
+    pub max_platform_offset: [f64; 2],
+    /// Time the platform's limits kept the controller's primary task from being met [s]
+    /// (samples where it was, times the output interval; controlled runs).
+    pub saturated_seconds: Option<f64>,
+    /// Largest acceleration the law asked for before the limits [m/s^2] (controlled runs).
+    pub peak_demand: Option<f64>,
 }
 
 /// A finished run.
@@ -136,6 +143,44 @@ pub const MAX_ROWS: usize = 10_000_000;
 
 /// A chart whose determinant falls below this fraction of its value at t = 0 is singular.
 pub const SINGULAR_RATIO: f64 = 1e-8;
+
+/// Why a robot is not on a platform of `size` (`[width, depth]`, centred on the origin of the
+/// robots' coordinates): the first drawn point outside it.
+fn off_platform(sys: &System, t: f64, y: &[f64], size: [f64; 2]) -> Option<String> {
+    let mut pts = [0.0; 64];
+    for i in 0..sys.robots.len() {
+        let r = &sys.robots[i];
+        let d = r.descriptor();
+        let n = d.points.len().min(32);
+        let s = sys.robot_state(t, y, i);
+        if !r
+            .model
+            .draw(&r.params, s.q(), &mut pts[..2 * d.points.len().min(32)])
+        {
+            // no drawing: the reference point
+            let [px, py] = d.position;
+            pts[0] = s.q()[px];
+            pts[1] = s.q()[py];
+            if pts[0].abs() > 0.5 * size[0] || pts[1].abs() > 0.5 * size[1] {
+                return Some(format!(
+                    "robot {i} left the platform ({} m x {} m): its position is ({:.4}, {:.4}) m",
+                    size[0], size[1], pts[0], pts[1]
+                ));
+            }
+            continue;
+        }
+        for k in 0..n {
+            let (x, yy) = (pts[2 * k], pts[2 * k + 1]);
+            if x.abs() > 0.5 * size[0] || yy.abs() > 0.5 * size[1] {
+                return Some(format!(
+                    "robot {i} left the platform ({} m x {} m): its point `{}` is at ({x:.4}, {yy:.4}) m at t = {t:.6} s",
+                    size[0], size[1], d.points[k]
+                ));
+            }
+        }
+    }
+    None
+}
 
 fn fmt_state(s: &[(String, f64)]) -> String {
     s.iter()
@@ -249,6 +294,12 @@ pub fn run_with(
     };
     let mut herr: Vec<f64> = Vec::new();
     let mut stopped: Option<Stopped> = None;
+    let platform_size = controller.as_ref().and_then(|c| c.limits.size);
+    if let Some(size) = platform_size {
+        if let Some(m) = off_platform(sys, 0.0, &y0, size) {
+            return Err(SimError::Setup(format!("at t = 0: {m}")));
+        }
+    }
 
     let to_err = |e: IntegrationError| {
         let (t, state) = match &e {
@@ -303,6 +354,21 @@ pub fn run_with(
                 if dt > 0.0 {
                     let a = (y[2] - prev.y[2]).hypot(y[3] - prev.y[3]) / dt;
                     diag.max_platform_acceleration = diag.max_platform_acceleration.max(a);
+                }
+            }
+            for k in 0..2 {
+                diag.max_platform_offset[k] = diag.max_platform_offset[k].max((y[k] - y0[k]).abs());
+            }
+            if let Some(c) = &command {
+                diag.peak_demand = Some(
+                    diag.peak_demand
+                        .unwrap_or(0.0)
+                        .max(c.demand[0].hypot(c.demand[1])),
+                );
+                if c.saturated && next_out > 0 {
+                    *diag.saturated_seconds.get_or_insert(0.0) += opts.output_interval;
+                } else {
+                    diag.saturated_seconds.get_or_insert(0.0);
                 }
             }
             if let Some(c) = &command {
@@ -374,6 +440,17 @@ pub fn run_with(
         }
         integ.step(&mut rhs, t_end).map_err(to_err)?;
         singular(integ.t, &integ.y)?;
+        if let Some(size) = platform_size {
+            if let Some(message) = off_platform(sys, integ.t, &integ.y, size) {
+                stopped = Some(Stopped {
+                    limit: "platform_size",
+                    message,
+                    t: integ.t,
+                    state: names.iter().cloned().zip(integ.y.iter().copied()).collect(),
+                });
+                break;
+            }
+        }
         if progress(integ.t).is_break() {
             return Err(SimError::Interrupted { t: integ.t });
         }

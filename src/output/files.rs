@@ -77,6 +77,10 @@ pub fn summary(name: &str, res: &RunResult) -> Value {
             "max_platform_speed": d.max_platform_speed,
             "max_platform_excursion": d.max_platform_excursion,
             "max_platform_acceleration": d.max_platform_acceleration,
+            "max_platform_offset_x": d.max_platform_offset[0],
+            "max_platform_offset_y": d.max_platform_offset[1],
+            "saturated_seconds": opt(d.saturated_seconds),
+            "peak_demand": opt(d.peak_demand),
         },
         "stats": {
             "steps": res.stats.steps,

@@ -140,8 +140,25 @@ pub enum PlatformSpec {
     // struct variants, so that `deny_unknown_fields` applies to them too (a key written after
     // `[platform]` that belongs at the top is an error, not silently dropped)
     Fixed {},
-    Free { mass: f64 },
-    Driven {},
+    Free {
+        mass: f64,
+    },
+    Driven {
+        /// Largest |platform acceleration| [m/s^2].
+        #[serde(default)]
+        max_acceleration: Option<f64>,
+        /// Largest |platform velocity| [m/s].
+        #[serde(default)]
+        max_speed: Option<f64>,
+        /// `[width, depth]` of the rectangle the platform's centre stays in, centred on its
+        /// start [m] (needs `max_acceleration`: the platform brakes before its edges).
+        #[serde(default, deserialize_with = "validate::pair")]
+        workspace: Option<[f64; 2]>,
+        /// `[width, depth]` of the platform itself, centred on its origin [m]: a robot whose
+        /// drawn points leave it stops the run.
+        #[serde(default, deserialize_with = "validate::pair")]
+        size: Option<[f64; 2]>,
+    },
 }
 
 #[derive(Debug, Clone, Copy, Deserialize, PartialEq)]
@@ -244,6 +261,11 @@ pub struct ControllerSpec {
     pub alpha_min: f64,
     #[serde(default = "default_k_v")]
     pub k_v: f64,
+    /// Regulation of the platform towards its start through the free direction of the
+    /// command, `a_reg = -k (X - X0) - d V` [1/s^2, 1/s]; default 0.25 and 1.0 when the
+    /// platform has limits, else off.
+    pub platform_stiffness: Option<f64>,
+    pub platform_damping: Option<f64>,
 }
 
 fn default_alpha_min() -> f64 {
@@ -539,6 +561,62 @@ impl Scenario {
     }
 
     /// Validate and build the system, controller and run options.
+    /// The driven platform's limits from `[platform]`, checked.
+    fn platform_limits(&self, path: &str) -> Result<crate::control::Limits, ScenarioError> {
+        let at_key = |key: &str, message: String| {
+            let (line, column) = validate::key_position(&self.source, key);
+            ScenarioError::InvalidAt {
+                path: path.to_string(),
+                line,
+                column,
+                key: key.to_string(),
+                message,
+            }
+        };
+        let PlatformSpec::Driven {
+            max_acceleration,
+            max_speed,
+            workspace,
+            size,
+        } = self.platform
+        else {
+            return Ok(crate::control::Limits::default());
+        };
+        for (key, v) in [
+            ("platform.max_acceleration", max_acceleration),
+            ("platform.max_speed", max_speed),
+        ] {
+            if let Some(v) = v {
+                if !(v > 0.0) {
+                    return Err(at_key(key, format!("must be positive, got {v}")));
+                }
+            }
+        }
+        for (key, v) in [("platform.workspace", workspace), ("platform.size", size)] {
+            if let Some([w, h]) = v {
+                if !(w > 0.0 && h > 0.0) {
+                    return Err(at_key(
+                        key,
+                        format!("must be [width, depth], both positive [m], got [{w}, {h}]"),
+                    ));
+                }
+            }
+        }
+        if workspace.is_some() && max_acceleration.is_none() {
+            return Err(at_key(
+                "platform.workspace",
+                "needs platform.max_acceleration: the platform keeps to its workspace by braking before the edge".into(),
+            ));
+        }
+        Ok(crate::control::Limits {
+            max_acceleration,
+            max_speed,
+            half_workspace: workspace.map(|[w, h]| [0.5 * w, 0.5 * h]),
+            centre: [0.0, 0.0],
+            size,
+        })
+    }
+
     pub fn setup(&self, path: &str) -> Result<Setup, ScenarioError> {
         let bad = |m: String| ScenarioError::Invalid {
             path: path.to_string(),
@@ -644,8 +722,9 @@ impl Scenario {
                     format!("must be a positive mass [kg], got {mass}"),
                 ))
             }
-            PlatformSpec::Driven {} => Platform::Driven,
+            PlatformSpec::Driven { .. } => Platform::Driven,
         };
+        let limits = self.platform_limits(path)?;
         let mut robots = Vec::new();
         let mut notes = Vec::new();
         for i in 0..self.robots.len() {
@@ -768,7 +847,27 @@ impl Scenario {
                     }
                 };
                 transient = c.transient;
-                Some(HeadingController::new(law, c.d1, c.d2, c.epsilon, target))
+                // with limits, the platform is regulated unless the file says otherwise
+                let default_reg = if limits.any() {
+                    [0.25, 1.0]
+                } else {
+                    [0.0, 0.0]
+                };
+                let k = c.platform_stiffness.unwrap_or(default_reg[0]);
+                let d = c.platform_damping.unwrap_or(default_reg[1]);
+                for (key, v) in [
+                    ("controller.platform_stiffness", k),
+                    ("controller.platform_damping", d),
+                ] {
+                    if !(v >= 0.0) {
+                        return Err(at_key(key, format!("must be >= 0, got {v}")));
+                    }
+                }
+                let regulation = (k > 0.0 || d > 0.0).then_some([k, d]);
+                Some(
+                    HeadingController::new(law, c.d1, c.d2, c.epsilon, target)
+                        .with_limits(limits, regulation),
+                )
             }
         };
         if platform == Platform::Driven && controller.is_none() {
