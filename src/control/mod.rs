@@ -97,6 +97,10 @@ pub enum Target {
     },
 }
 
+/// Below this desired turning rate [rad/s] the platform is regulated itself, above it its
+/// guiding centre (see [`HeadingController::command`]).
+pub const GUIDING_MIN_RATE: f64 = 0.1;
+
 /// The control law.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Law {
@@ -268,9 +272,23 @@ impl HeadingController {
         let v = sys.platform_velocity(y);
         if let Some([k, d]) = self.regulation {
             let c0 = self.limits.centre;
+            // While the robot turns at a steady rate w, the command turns with it,
+            // a = A e^{i w t}, and the platform circles a guiding centre:
+            // V = V_c - i a / w, X = X_c - a / w^2. Regulating the centre leaves that
+            // circling (which the turn needs) alone and removes only the drift.
+            let w = cmd.thetadot_des;
+            let a = cmd.accel;
+            let (xc, vc) = if w.abs() > GUIDING_MIN_RATE {
+                (
+                    [x[0] + a[0] / (w * w), x[1] + a[1] / (w * w)],
+                    [v[0] - a[1] / w, v[1] + a[0] / w],
+                )
+            } else {
+                (x, v)
+            };
             let reg = [
-                -k * (x[0] - c0[0]) - d * v[0],
-                -k * (x[1] - c0[1]) - d * v[1],
+                -k * (xc[0] - c0[0]) - d * vc[0],
+                -k * (xc[1] - c0[1]) - d * vc[1],
             ];
             match null {
                 // along the null direction only: the heading is untouched

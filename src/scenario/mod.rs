@@ -587,7 +587,7 @@ impl Scenario {
             ("platform.max_speed", max_speed),
         ] {
             if let Some(v) = v {
-                if !(v > 0.0) {
+                if v.is_nan() || v <= 0.0 {
                     return Err(at_key(key, format!("must be positive, got {v}")));
                 }
             }
@@ -859,7 +859,7 @@ impl Scenario {
                     ("controller.platform_stiffness", k),
                     ("controller.platform_damping", d),
                 ] {
-                    if !(v >= 0.0) {
+                    if v.is_nan() || v < 0.0 {
                         return Err(at_key(key, format!("must be >= 0, got {v}")));
                     }
                 }
