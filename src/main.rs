@@ -552,7 +552,7 @@ fn finish_sweep(
     no_figures: bool,
 ) -> Result<(), String> {
     let out = dir.path().to_path_buf();
-    for note in shoal::sweep::write_files(res, csv, dir, !no_figures)? {
+    for note in shoal::plot::sweep_files(res, csv, dir, !no_figures)? {
         eprintln!("note: {note}");
     }
     println!(

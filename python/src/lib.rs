@@ -352,7 +352,7 @@ fn sweep_merge(py: Python<'_>, dir: std::path::PathBuf, figures: bool) -> PyResu
         let merged = shoal::sweep::shard::merge(&dir).map_err(|e| e.to_string())?;
         let mut out = shoal::output::safe::OutDir::open(&dir)
             .map_err(|e| format!("{}: {e}", dir.display()))?;
-        shoal::sweep::write_files(&merged.result, &merged.csv, &mut out, figures)?;
+        shoal::plot::sweep_files(&merged.result, &merged.csv, &mut out, figures)?;
         Ok::<usize, String>(merged.result.points.len())
     })
     .map_err(SweepError::new_err)

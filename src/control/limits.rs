@@ -360,11 +360,14 @@ mod tests {
         assert!(!r.saturated);
         assert!((g[0] * r.accel[0] + g[1] * r.accel[1] - 10.0).abs() < 1e-12);
         assert!(r.accel[0].hypot(r.accel[1]) <= 20.0);
-        // unreachable: the line lies outside the disk; the command goes furthest along g
+        // unreachable: the line lies outside the disk; the command goes furthest along g, up
+        // to the refinement on the circle (the `MU` term is constant there): a golden-section
+        // search cannot tell angles apart closer than sqrt(eps q / q'') ~ 1e-8 rad (q ~ 3e3,
+        // q'' ~ 5e3 here), i.e. ~2e-7 m/s^2 on the 20 m/s^2 circle
         let r = l.apply([0.0, 0.0], Some((g, 100.0)), [0.0, 0.0], [0.0, 0.0]);
         assert!(r.saturated && (r.accel[0].hypot(r.accel[1]) - 20.0).abs() < 1e-9);
         let gn = g[0].hypot(g[1]);
-        assert!((r.accel[0] - 20.0 * g[0] / gn).abs() < 1e-9, "{:?}", r);
+        assert!((r.accel[0] - 20.0 * g[0] / gn).abs() < 1e-6, "{:?}", r);
         // at the speed limit, moving +x: no acceleration along +x is admissible
         let r = l.apply([5.0, 0.0], None, [0.0, 0.0], [5.0, 0.0]);
         assert!(r.saturated && r.accel[0] <= 1e-12, "{:?}", r);

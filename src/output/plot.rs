@@ -631,3 +631,34 @@ pub fn sweep_figure(file: &Path, sw: &crate::sweep::SweepResult) -> Res {
     drop(root);
     svg_to_png(file)
 }
+
+/// Write a finished sweep into `dir`: `sweep.csv` (`csv`, from [`SweepResult::csv`] or a merge)
+/// and, when `figures` and the sweep has one or two parameters, the heatmap (`sweep.svg`,
+/// `sweep.png`). Returns notes about what was not drawn. The CLI and the Python bindings both
+/// write through this.
+pub fn sweep_files(
+    res: &crate::sweep::SweepResult,
+    csv: &str,
+    dir: &mut super::safe::OutDir,
+    figures: bool,
+) -> Result<Vec<String>, String> {
+    let out = dir.path().to_path_buf();
+    let io = |e: std::io::Error| format!("{}: {e}", out.display());
+    dir.write("sweep.csv", csv.as_bytes()).map_err(io)?;
+    let mut notes = Vec::new();
+    if !figures {
+    } else if res.params.len() <= 2 {
+        let tmp = out.join(format!(".figures-tmp-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&tmp);
+        std::fs::create_dir_all(&tmp).map_err(io)?;
+        sweep_figure(&tmp.join("sweep.svg"), res)
+            .map_err(|e| format!("{}: figure: {e}", out.display()))?;
+        dir.adopt(&tmp).map_err(io)?;
+    } else {
+        notes.push(format!(
+            "no heatmap: a sweep over {} parameters has no 2-D picture (sweep 1 or 2 parameters for one)",
+            res.params.len()
+        ));
+    }
+    Ok(notes)
+}
