@@ -78,7 +78,10 @@ pub enum Advance {
 #[derive(Debug, Clone, PartialEq)]
 pub enum Target {
     /// `theta_des = offset + rate t`.
-    Ramp { rate: f64, offset: f64 },
+    /// `offset + rate t`; with `rise > 0` the rate rises from 0 as `rate (1 - e^{-t/rise})`
+    /// (the heading `offset + rate (t - rise (1 - e^{-t/rise}))`), so that a robot at rest is
+    /// not asked for the whole rate at once.
+    Ramp { rate: f64, offset: f64, rise: f64 },
     /// `theta_des = offset + amplitude sin(frequency t)`.
     Sinusoid {
         amplitude: f64,
@@ -234,7 +237,15 @@ impl HeadingController {
     /// `(theta_des, thetadot_des, thetaddot_des)` at time `t` for the robot at pose `s`.
     pub fn desired(&self, t: f64, s: &Pose) -> (f64, f64, f64) {
         match &self.target {
-            Target::Ramp { rate, offset } => (offset + rate * t, *rate, 0.0),
+            Target::Ramp { rate, offset, rise } if *rise > 0.0 => {
+                let e = (-t / rise).exp();
+                (
+                    offset + rate * (t - rise * (1.0 - e)),
+                    rate * (1.0 - e),
+                    rate * e / rise,
+                )
+            }
+            Target::Ramp { rate, offset, .. } => (offset + rate * t, *rate, 0.0),
             Target::Sinusoid {
                 amplitude,
                 frequency,
@@ -595,4 +606,46 @@ pub fn alpha_reference(sys: &System, s: &RobotState, v: f64, omega: f64, alpha_m
         0.5 * (lo + hi)
     };
     sign * mag.min(alpha_max)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_ramp_with_a_rise_starts_at_rest_and_integrates_to_its_heading() {
+        let c = HeadingController::new(
+            Law::Paper,
+            4.0,
+            4.0,
+            1e-3,
+            Target::Ramp {
+                rate: 1.0,
+                offset: 0.5,
+                rise: 5.0,
+            },
+        );
+        let p = Pose {
+            x: 0.0,
+            y: 0.0,
+            theta: 0.0,
+        };
+        let (th0, thd0, thdd0) = c.desired(0.0, &p);
+        assert_eq!((th0, thd0), (0.5, 0.0));
+        assert!((thdd0 - 0.2).abs() < 1e-15);
+        // theta, its rate and acceleration agree with each other (central differences, h^2 error)
+        let h = 1e-4;
+        for t in [0.5, 3.0, 20.0] {
+            let (a, _, _) = c.desired(t - h, &p);
+            let (b, _, _) = c.desired(t + h, &p);
+            let (_, r, acc) = c.desired(t, &p);
+            assert!(((b - a) / (2.0 * h) - r).abs() < 1e-8, "t = {t}");
+            let (_, ra, _) = c.desired(t - h, &p);
+            let (_, rb, _) = c.desired(t + h, &p);
+            assert!(((rb - ra) / (2.0 * h) - acc).abs() < 1e-8, "t = {t}");
+        }
+        // long after the rise: the plain ramp, shifted by rate * rise
+        let (th, r, _) = c.desired(100.0, &p);
+        assert!((th - (0.5 + 100.0 - 5.0)).abs() < 1e-6 && (r - 1.0).abs() < 1e-8);
+    }
 }

@@ -305,6 +305,9 @@ pub enum TargetSpec {
         rate: f64,
         #[serde(default)]
         offset: f64,
+        /// Time over which the rate rises from 0 [s] (0: at once).
+        #[serde(default)]
+        rise: f64,
     },
     Sinusoid {
         amplitude: f64,
@@ -807,10 +810,19 @@ impl Scenario {
                     }
                 };
                 let target = match &c.target {
-                    TargetSpec::Ramp { rate, offset } => Target::Ramp {
-                        rate: *rate,
-                        offset: *offset,
-                    },
+                    TargetSpec::Ramp { rate, offset, rise } => {
+                        if rise.is_nan() || *rise < 0.0 {
+                            return Err(at_key(
+                                "controller.target.rise",
+                                format!("must be >= 0 s, got {rise}"),
+                            ));
+                        }
+                        Target::Ramp {
+                            rate: *rate,
+                            offset: *offset,
+                            rise: *rise,
+                        }
+                    }
                     TargetSpec::Sinusoid {
                         amplitude,
                         frequency,
