@@ -61,7 +61,14 @@ impl OutDir {
         }
         let manifest = dir.join(MANIFEST);
         if let Ok(old) = std::fs::read_to_string(&manifest) {
-            for name in old.lines().map(str::trim).filter(|n| is_plain_name(n)) {
+            // newest first: summary.json (written last) goes before the trajectory it
+            // vouches for, so a kill during this cleanup never leaves a summary without it
+            for name in old
+                .lines()
+                .rev()
+                .map(str::trim)
+                .filter(|n| is_plain_name(n))
+            {
                 let _ = std::fs::remove_file(dir.join(name));
             }
             std::fs::remove_file(&manifest)?;
