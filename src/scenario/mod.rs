@@ -564,18 +564,21 @@ impl Scenario {
     }
 
     /// Validate and build the system, controller and run options.
+    /// An error located at `key` of this scenario's file.
+    fn invalid_at(&self, path: &str, key: &str, message: String) -> ScenarioError {
+        let (line, column) = validate::key_position(&self.source, key);
+        ScenarioError::InvalidAt {
+            path: path.to_string(),
+            line,
+            column,
+            key: key.to_string(),
+            message,
+        }
+    }
+
     /// The driven platform's limits from `[platform]`, checked.
     fn platform_limits(&self, path: &str) -> Result<crate::control::Limits, ScenarioError> {
-        let at_key = |key: &str, message: String| {
-            let (line, column) = validate::key_position(&self.source, key);
-            ScenarioError::InvalidAt {
-                path: path.to_string(),
-                line,
-                column,
-                key: key.to_string(),
-                message,
-            }
-        };
+        let at_key = |key: &str, message: String| self.invalid_at(path, key, message);
         let PlatformSpec::Driven {
             max_acceleration,
             max_speed,
@@ -625,16 +628,7 @@ impl Scenario {
             path: path.to_string(),
             message: m,
         };
-        let at_key = |key: &str, message: String| {
-            let (line, column) = validate::key_position(&self.source, key);
-            ScenarioError::InvalidAt {
-                path: path.to_string(),
-                line,
-                column,
-                key: key.to_string(),
-                message,
-            }
-        };
+        let at_key = |key: &str, message: String| self.invalid_at(path, key, message);
         if let Some(why) = crate::output::safe::unsafe_name_reason(&self.name) {
             return Err(at_key(
                 "name",
