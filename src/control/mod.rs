@@ -202,6 +202,18 @@ pub struct Command {
     pub saturated: bool,
 }
 
+impl Command {
+    /// A law's wish: the acceleration and the heading it aims at (limits not yet applied).
+    fn aim(accel: [f64; 2], theta_des: f64, thetadot_des: f64) -> Command {
+        Command {
+            accel,
+            theta_des,
+            thetadot_des,
+            ..Command::default()
+        }
+    }
+}
+
 fn wrap(a: f64) -> f64 {
     let two_pi = std::f64::consts::TAU;
     a - two_pi * ((a + std::f64::consts::PI) / two_pi).floor()
@@ -376,16 +388,7 @@ impl HeadingController {
                 - tr.d_joint * alphadot
                 - tr.d_speed * cp.udot0[v]
                 - tr.d_joint_rate * cp.udot0[j];
-            return (
-                Command {
-                    accel,
-                    theta_des: th_d,
-                    thetadot_des: thd_d,
-                    ..Command::default()
-                },
-                Some((g, w)),
-                None,
-            );
+            return (Command::aim(accel, th_d, thd_d), Some((g, w)), None);
         }
         if let Law::Pursuit {
             v_ref,
@@ -408,12 +411,7 @@ impl HeadingController {
             );
             // the joint task steers: it is the primary one
             return (
-                Command {
-                    accel,
-                    theta_des: th_d,
-                    thetadot_des: thd_d,
-                    ..Command::default()
-                },
+                Command::aim(accel, th_d, thd_d),
                 Some((cp.udot_da[j], joint)),
                 None,
             );
@@ -463,16 +461,7 @@ impl HeadingController {
         // the law's own heading acceleration is the primary task (the paper's regularized law
         // does not meet thetaddot_cmd exactly; the limits keep what it does meet)
         let w = c_x * a[0] + c_y * a[1];
-        (
-            Command {
-                accel: a,
-                theta_des: th_d,
-                thetadot_des: thd_d,
-                ..Command::default()
-            },
-            Some(([c_x, c_y], w)),
-            null,
-        )
+        (Command::aim(a, th_d, thd_d), Some(([c_x, c_y], w)), null)
     }
 
     /// The joint angle the pursuit law steers with (see [`Law::Pursuit`]). For targets other
