@@ -1,8 +1,16 @@
 #!/usr/bin/env python3
-"""Work-precision for bench/compare: the school of two (scenarios/paper/school_of_two.toml,
-8 cycles), time against achieved error over rtol = 1e-4 .. 1e-12 (atol = rtol / 100), for
+"""Work-precision for bench/compare, time against achieved error over rtol = 1e-4 .. 1e-12
+(atol = rtol / 100), on two systems:
 
-  * shoal (`shoal run --no-figures`, its Dopri5; wall time from summary.json, best of 3);
+  * `school`: the school of two (scenarios/paper/school_of_two.toml, 8 cycles, free platform;
+    the reduced equations of bench/sympy_sim.py);
+  * `circle`: one passive spring-jointed robot on a driven platform under the paper's heading
+    law (scenarios/paper/circle.toml, 40 s; bench/sympy_driven.py, the law in every tool);
+
+for
+
+  * shoal (`shoal run --no-figures`, each of its integrators, DOP853 and Dopri5, chosen by the
+    scenario's `method`; wall time from summary.json, best of 3);
   * SymPy + SciPy `solve_ivp`, DOP853 and LSODA, on the reduced equations of
     bench/sympy_sim.py (derived once here; integration time only);
   * CasADi (PyPI `casadi`), the same reduced equations built as SX expressions, integrated by
@@ -13,7 +21,8 @@ The error is the final platform position against a reference: shoal at rtol 1e-1
 script checks against SciPy DOP853 at rtol 1e-13 (printed). Prints a Markdown table and draws
 the diagram (log error against log time) to the SVG/PNG path given.
 
-Usage: work_precision.py SHOAL_BINARY OUT_DIR
+Usage: work_precision.py SHOAL_BINARY OUT_DIR [school|circle ...]  (default: both)
+Writes OUT_DIR/work_precision.{json,svg} (school) and OUT_DIR/work_precision_circle.{json,svg}.
 """
 import json
 import math
@@ -27,16 +36,22 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 sys.path.insert(0, os.path.dirname(__file__))
-import sympy_sim as S  # noqa: E402  (derives the reduced equations once, at import)
 
 SHOAL = sys.argv[1]
 OUT = sys.argv[2]
+WHICH = sys.argv[3:] or ["school", "circle"]
 RTOLS = [10.0 ** -k for k in range(4, 13)]
-BASE = open("scenarios/paper/school_of_two.toml").read()
+SYSTEMS = {
+    "school": ("scenarios/paper/school_of_two.toml", "sympy_sim", "work_precision", "school of two, 8 cycles"),
+    "circle": ("scenarios/paper/circle.toml", "sympy_driven", "work_precision_circle",
+               "passive robot, driven platform, heading law, 40 s"),
+}
+BASE = None
+S = None
 
 
-def shoal_run(rtol):
-    text = []
+def shoal_run(rtol, method="dop853"):
+    text = [f'method = "{method}"']
     for line in BASE.splitlines():
         if line.startswith("rtol"):
             line = f"rtol = {rtol:e}"
@@ -67,7 +82,7 @@ def scipy_run(rtol, method):
     return dt, int(res.nfev), (float(res.y[0, -1]), float(res.y[1, -1]))
 
 
-def casadi_system():
+def casadi_school():
     import casadi as ca
     import sympy as sp
 
@@ -128,7 +143,18 @@ def casadi_run(ca, dae, rtol, jit):
 
 
 def main():
-    ref_t, _, ref = shoal_run(1e-13)
+    global BASE, S
+    import importlib
+    for which in WHICH:
+        scenario, module, stem, label = SYSTEMS[which]
+        BASE = open(scenario).read()
+        S = importlib.import_module(module)  # derives the reduced equations once, at import
+        print(f"== {which}: {label} ({scenario})")
+        one_system(stem, label, casadi_school if which == "school" else S.casadi_system)
+
+
+def one_system(stem, label, casadi_system):
+    ref_t, _, ref = shoal_run(1e-13, "dop853")
     chk = scipy_run(1e-13, "DOP853")
     print(f"reference: shoal at rtol 1e-13, platform ({ref[0]:.12f}, {ref[1]:.12f}); SciPy DOP853 at 1e-13 differs by "
           f"{math.hypot(chk[2][0] - ref[0], chk[2][1] - ref[1]):.1e} m")
@@ -139,7 +165,8 @@ def main():
         ca = None
     rows = {}
     for rtol in RTOLS:
-        rows.setdefault("shoal Dopri5", []).append((rtol,) + shoal_run(rtol))
+        rows.setdefault("shoal DOP853", []).append((rtol,) + shoal_run(rtol, "dop853"))
+        rows.setdefault("shoal Dopri5", []).append((rtol,) + shoal_run(rtol, "dopri5"))
         for m in ("DOP853", "LSODA"):
             r = scipy_run(rtol, m)
             if r:
@@ -160,12 +187,44 @@ def main():
             err = math.hypot(p[0] - ref[0], p[1] - ref[1])
             pts.setdefault(tool, []).append((dt, max(err, 1e-16)))
             print(f"| {tool} | {rtol:.0e} | {dt * 1e3:.2f} | {nfev if nfev is not None else ''} | {err:.1e} |")
+    ratios(pts)
     os.makedirs(OUT, exist_ok=True)
-    json.dump({t: v for t, v in pts.items()}, open(os.path.join(OUT, "work_precision.json"), "w"), indent=1)
-    draw(pts, os.path.join(OUT, "work_precision.svg"))
+    json.dump({t: v for t, v in pts.items()}, open(os.path.join(OUT, stem + ".json"), "w"), indent=1)
+    draw(pts, os.path.join(OUT, stem + ".svg"), label)
 
 
-def draw(pts, path):
+def time_at(curve, err):
+    """A tool's time at an achieved error, interpolated log-log between its two nearest points
+    (None outside the errors it reached)."""
+    c = sorted((math.log10(e), math.log10(t)) for t, e in curve)
+    le = math.log10(err)
+    for (e0, t0), (e1, t1) in zip(c, c[1:]):
+        if e0 <= le <= e1:
+            return 10 ** (t0 + (t1 - t0) * (le - e0) / (e1 - e0)) if e1 > e0 else 10 ** min(t0, t1)
+    return None
+
+
+def ratios(pts):
+    """At each decade of achieved error, the other tools' time over shoal's (its faster method)."""
+    others = [tool for tool in pts if not tool.startswith("shoal")]
+    print()
+    print("| error | shoal (faster method) | " + " | ".join(others) + " |")
+    print("|---|---|" + "---|" * len(others))
+    for k in range(3, 13):
+        err = 10.0 ** -k
+        ts = [time_at(v, err) for tool, v in pts.items() if tool.startswith("shoal")]
+        ts = [t for t in ts if t is not None]
+        if not ts:
+            continue
+        t = min(ts)
+        cells = []
+        for tool in others:
+            o = time_at(pts[tool], err)
+            cells.append("" if o is None else f"{o * 1e3:.3g} ms = {o / t:.3g}x")
+        print(f"| 1e-{k} | {t * 1e3:.3g} ms | " + " | ".join(cells) + " |")
+
+
+def draw(pts, path, label):
     """A small SVG by hand (no matplotlib needed): log10 error against log10 time."""
     W, H, L, B = 720, 480, 70, 50
     xs = [math.log10(t) for v in pts.values() for t, _ in v]
@@ -183,7 +242,7 @@ def draw(pts, path):
     for y in range(y0, y1 + 1):
         out.append(f'<line x1="{sx(x0)}" y1="{sy(y)}" x2="{sx(x1)}" y2="{sy(y)}" stroke="#ddd"/>'
                    f'<text x="{L - 6}" y="{sy(y) + 4}" text-anchor="end">1e{y}</text>')
-    out.append(f'<text x="{W / 2}" y="{H - 8}" text-anchor="middle">wall time (school of two, 8 cycles)</text>')
+    out.append(f'<text x="{W / 2}" y="{H - 8}" text-anchor="middle">wall time ({label})</text>')
     out.append(f'<text x="14" y="{H / 2}" transform="rotate(-90 14 {H / 2})" text-anchor="middle">final platform position error [m]</text>')
     for k, (tool, v) in enumerate(pts.items()):
         c = colours[k % len(colours)]

@@ -100,6 +100,7 @@ fn symmetric_robot_scissors_without_rolling() {
     let opts = RunOptions {
         duration: 8.0 * period,
         output_interval: period / 16.0,
+        method: shoal::integrator::Method::default_for(1e-12),
         tol: Tolerances {
             rtol: 1e-12,
             atol: 1e-14,

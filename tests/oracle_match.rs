@@ -35,6 +35,7 @@ fn opts() -> RunOptions {
     RunOptions {
         duration: T_END,
         output_interval: T_END / SAMPLES as f64,
+        method: shoal::integrator::Method::default_for(1e-12),
         tol: Tolerances {
             rtol: 1e-12,
             atol: 1e-14,

@@ -137,6 +137,7 @@ proptest! {
             duration: t_end,
             output_interval: t_end / samples as f64,
             tol: Tolerances { rtol: 1e-11, atol: 1e-13, ..Tolerances::default() },
+            method: shoal::integrator::Method::default_for(1e-11),
             transient: 0.0,
             budget: Default::default(),
         };

@@ -60,6 +60,7 @@ fn opts(duration: f64) -> RunOptions {
     RunOptions {
         duration,
         output_interval: SAMPLE,
+        method: shoal::integrator::Method::default_for(1e-12),
         tol: Tolerances {
             rtol: 1e-12,
             atol: 1e-14,

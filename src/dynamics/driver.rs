@@ -2,7 +2,7 @@
 //! a fixed output grid by dense output, and collects diagnostics.
 
 use crate::control::{Command, HeadingController};
-use crate::dynamics::integrator::{Dopri5, IntegrationError, Stats, Tolerances};
+use crate::dynamics::integrator::{IntegrationError, Integrator, Method, Stats, Tolerances};
 use crate::dynamics::system::{Platform, System};
 
 /// Run settings.
@@ -13,6 +13,8 @@ pub struct RunOptions {
     /// Time between output samples [s].
     pub output_interval: f64,
     pub tol: Tolerances,
+    /// The integration method.
+    pub method: Method,
     /// Heading errors are measured from this time on [s] (after the transient).
     pub transient: f64,
     /// Limits on the work of one run.
@@ -105,6 +107,8 @@ pub struct RunResult {
     pub positions: Vec<[usize; 2]>,
     pub samples: Vec<Sample>,
     pub stats: Stats,
+    /// The integration method that ran.
+    pub method: Method,
     pub diagnostics: Diagnostics,
     pub wall_seconds: f64,
     /// `Some` when a budget stopped the run early (the samples end there).
@@ -260,7 +264,7 @@ pub fn run_with(
         Ok(())
     };
     singular(0.0, &y0)?;
-    let mut integ = Dopri5::new(0.0, y0.clone(), opts.tol);
+    let mut integ = Integrator::new(opts.method, 0.0, y0.clone(), opts.tol);
     let mut samples = Vec::new();
     // the output grid k * output_interval, plus the final time if it is off the grid
     let n_grid = (opts.duration / opts.output_interval + 1e-9).floor() as usize;
@@ -318,11 +322,11 @@ pub fn run_with(
         // emit every sample that the last accepted step covers
         while next_out <= n_out {
             let t_out = out_time(next_out);
-            if t_out > integ.t + 1e-12 {
+            if t_out > integ.t() + 1e-12 {
                 break;
             }
             if next_out == 0 {
-                buf.copy_from_slice(&integ.y);
+                buf.copy_from_slice(integ.y());
             } else {
                 integ.dense(t_out, &mut buf);
             }
@@ -394,7 +398,7 @@ pub fn run_with(
             });
             next_out += 1;
         }
-        if integ.t >= opts.duration || next_out > n_out {
+        if integ.t() >= opts.duration || next_out > n_out {
             break;
         }
         let t_end = opts.duration;
@@ -404,14 +408,14 @@ pub fn run_with(
             sys.rhs(t, y, dy, a);
             Ok(())
         };
-        let budget_hit = if integ.stats.steps >= opts.budget.max_steps {
+        let budget_hit = if integ.stats().steps >= opts.budget.max_steps {
             Some(("max_steps", format!(
                 "the step budget max_steps = {} was used up at t = {:.6} s of {} s (last step size {:.3e} s){}",
                 opts.budget.max_steps,
-                integ.t,
+                integ.t(),
                 opts.duration,
                 integ.step_size(),
-                if integ.step_size() < 1e-9 * integ.t.abs().max(1.0) {
+                if integ.step_size() < 1e-9 * integ.t().abs().max(1.0) {
                     "; the step size has stalled: the dynamics are stiff or near-singular here (a very light platform, a very fast gait)"
                 } else {
                     "; raise max_steps in the scenario file to go on"
@@ -423,7 +427,7 @@ pub fn run_with(
                     "wall_limit",
                     format!(
                     "the wall-clock limit wall_limit = {w} s was reached at t = {:.6} s of {} s",
-                    integ.t, opts.duration
+                    integ.t(), opts.duration
                 ),
                 )),
                 _ => None,
@@ -433,29 +437,41 @@ pub fn run_with(
             stopped = Some(Stopped {
                 limit,
                 message,
-                t: integ.t,
-                state: names.iter().cloned().zip(integ.y.iter().copied()).collect(),
+                t: integ.t(),
+                state: names
+                    .iter()
+                    .cloned()
+                    .zip(integ.y().iter().copied())
+                    .collect(),
             });
             break;
         }
         integ.step(&mut rhs, t_end).map_err(to_err)?;
-        singular(integ.t, &integ.y)?;
+        if next_out <= n_out && out_time(next_out) <= integ.t() + 1e-12 {
+            // a sample falls in this step: its dense output, with this step's right-hand side
+            integ.prepare_dense(&mut rhs).map_err(to_err)?;
+        }
+        singular(integ.t(), integ.y())?;
         if let Some(size) = platform_size {
-            if let Some(message) = off_platform(sys, integ.t, &integ.y, size) {
+            if let Some(message) = off_platform(sys, integ.t(), integ.y(), size) {
                 stopped = Some(Stopped {
                     limit: "platform_size",
                     message,
-                    t: integ.t,
-                    state: names.iter().cloned().zip(integ.y.iter().copied()).collect(),
+                    t: integ.t(),
+                    state: names
+                        .iter()
+                        .cloned()
+                        .zip(integ.y().iter().copied())
+                        .collect(),
                 });
                 break;
             }
         }
-        if progress(integ.t).is_break() {
-            return Err(SimError::Interrupted { t: integ.t });
+        if progress(integ.t()).is_break() {
+            return Err(SimError::Interrupted { t: integ.t() });
         }
         if let Some(c) = controller.as_mut() {
-            if c.after_step(integ.t, sys, &integ.y) {
+            if c.after_step(integ.t(), sys, integ.y()) {
                 integ.reset_derivative();
             }
         }
@@ -480,7 +496,8 @@ pub fn run_with(
         names,
         positions,
         samples,
-        stats: integ.stats,
+        stats: integ.stats(),
+        method: integ.method(),
         diagnostics: diag,
         wall_seconds: start.elapsed().as_secs_f64(),
         stopped,

@@ -1,12 +1,16 @@
 //! Adaptive Dormand-Prince 5(4) integrator with dense output (Hairer, Norsett & Wanner,
 //! *Solving ODEs I*, II.4 and II.6).
 //!
+//! The 8th-order method is in [`crate::dynamics::dop853`]; [`Integrator`] holds either, as the
+//! scenario's `method` chooses ([`Method::default_for`] when it names none).
+//!
 //! Why not an ODE crate: the driver needs to act between accepted steps (the waypoint
 //! supervisor switches targets there), to stop on the first non-finite value with the time and
-//! the state, and to count right-hand-side evaluations exactly; the crates we looked at
-//! (`ode_solvers`, `diffsol`) either hide the step loop or bring a much larger dependency for a
-//! 6-stage explicit method. This file is the whole method, checked in `tests/integrator.rs`
-//! against closed-form solutions.
+//! the state, to count right-hand-side evaluations exactly, and (for DOP853) to pay for dense
+//! output only in steps that hold an output sample; the crates we looked at (`ode_solvers`,
+//! `diffsol`) either hide the step loop or bring a much larger dependency for explicit
+//! methods of a few hundred lines. Both methods are checked in `tests/integrator.rs` against
+//! closed-form solutions (observed order, dense-output order, stops).
 
 /// Integration tolerances and limits.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -135,7 +139,7 @@ impl Dopri5 {
     }
 }
 
-fn check_finite(t: f64, v: &[f64], state: &[f64]) -> Result<(), IntegrationError> {
+pub(crate) fn check_finite(t: f64, v: &[f64], state: &[f64]) -> Result<(), IntegrationError> {
     if let Some((index, &value)) = v.iter().enumerate().find(|(_, x)| !x.is_finite()) {
         return Err(IntegrationError::NonFinite {
             t,
@@ -387,5 +391,123 @@ impl Dopri5 {
     /// Start of the last accepted step.
     pub fn t_prev(&self) -> f64 {
         self.t_prev
+    }
+}
+
+/// The integration method a scenario chooses (`method = "dopri5" | "dop853"`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    /// Dormand-Prince 5(4), 7 stages (6 per step with first-same-as-last).
+    Dopri5,
+    /// Dormand-Prince 8(5,3), 12 stages per step, 3 more for a step with an output sample.
+    Dop853,
+}
+
+impl Method {
+    /// Below this `rtol` DOP853 needs less time than Dopri5 on the paper's scenarios
+    /// (`bench/compare wp`: the crossover measured on the school of two and the driven
+    /// passive robot; see the README's work-precision table).
+    pub const DOP853_BELOW_RTOL: f64 = 1e-6;
+
+    /// The method a scenario gets when it names none: whichever is faster at its tolerance.
+    pub fn default_for(rtol: f64) -> Method {
+        if rtol < Self::DOP853_BELOW_RTOL {
+            Method::Dop853
+        } else {
+            Method::Dopri5
+        }
+    }
+
+    /// The name scenario files use.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Dopri5 => "dopri5",
+            Method::Dop853 => "dop853",
+        }
+    }
+}
+
+/// One integrator of either method, behind the accessors the driver uses.
+pub enum Integrator {
+    Dopri5(Dopri5),
+    Dop853(crate::dynamics::dop853::Dop853),
+}
+
+impl Integrator {
+    pub fn new(method: Method, t0: f64, y0: Vec<f64>, tol: Tolerances) -> Self {
+        match method {
+            Method::Dopri5 => Integrator::Dopri5(Dopri5::new(t0, y0, tol)),
+            Method::Dop853 => Integrator::Dop853(crate::dynamics::dop853::Dop853::new(t0, y0, tol)),
+        }
+    }
+
+    pub fn method(&self) -> Method {
+        match self {
+            Integrator::Dopri5(_) => Method::Dopri5,
+            Integrator::Dop853(_) => Method::Dop853,
+        }
+    }
+
+    /// The current time.
+    pub fn t(&self) -> f64 {
+        match self {
+            Integrator::Dopri5(i) => i.t,
+            Integrator::Dop853(i) => i.t,
+        }
+    }
+
+    /// The current state.
+    pub fn y(&self) -> &[f64] {
+        match self {
+            Integrator::Dopri5(i) => &i.y,
+            Integrator::Dop853(i) => &i.y,
+        }
+    }
+
+    pub fn stats(&self) -> Stats {
+        match self {
+            Integrator::Dopri5(i) => i.stats,
+            Integrator::Dop853(i) => i.stats,
+        }
+    }
+
+    pub fn step_size(&self) -> f64 {
+        match self {
+            Integrator::Dopri5(i) => i.step_size(),
+            Integrator::Dop853(i) => i.step_size(),
+        }
+    }
+
+    pub fn reset_derivative(&mut self) {
+        match self {
+            Integrator::Dopri5(i) => i.reset_derivative(),
+            Integrator::Dop853(i) => i.reset_derivative(),
+        }
+    }
+
+    /// Take one accepted step towards `t_end`; returns the new time.
+    pub fn step<R: Rhs>(&mut self, f: &mut R, t_end: f64) -> Result<f64, IntegrationError> {
+        match self {
+            Integrator::Dopri5(i) => i.step(f, t_end),
+            Integrator::Dop853(i) => i.step(f, t_end),
+        }
+    }
+
+    /// Make the last accepted step's dense output available (DOP853 evaluates three more
+    /// stages for it, with the right-hand side in force during the step; Dopri5 has it).
+    pub fn prepare_dense<R: Rhs>(&mut self, f: &mut R) -> Result<(), IntegrationError> {
+        match self {
+            Integrator::Dopri5(_) => Ok(()),
+            Integrator::Dop853(i) => i.prepare_dense(f),
+        }
+    }
+
+    /// Dense output inside the last accepted step (after [`Integrator::prepare_dense`]).
+    pub fn dense(&self, t: f64, out: &mut [f64]) {
+        match self {
+            Integrator::Dopri5(i) => i.dense(t, out),
+            Integrator::Dop853(i) => i.dense(t, out),
+        }
     }
 }

@@ -83,6 +83,7 @@ pub fn summary(name: &str, res: &RunResult) -> Value {
             "peak_demand": opt(d.peak_demand),
         },
         "stats": {
+            "method": res.method.name(),
             "steps": res.stats.steps,
             "rejected_steps": res.stats.rejected_steps,
             "rhs_evaluations": res.stats.rhs_evaluations,

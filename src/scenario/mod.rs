@@ -32,6 +32,9 @@ pub struct Scenario {
     pub rtol: f64,
     #[serde(default = "default_atol")]
     pub atol: f64,
+    /// The integration method (default: whichever is faster at `rtol`,
+    /// [`crate::integrator::Method::default_for`]).
+    pub method: Option<crate::integrator::Method>,
     pub platform: PlatformSpec,
     pub robots: Vec<RobotSpec>,
     pub controller: Option<ControllerSpec>,
@@ -895,6 +898,9 @@ impl Scenario {
                     atol: self.atol,
                     ..Tolerances::default()
                 },
+                method: self
+                    .method
+                    .unwrap_or_else(|| crate::integrator::Method::default_for(self.rtol)),
                 transient,
                 budget: crate::sim::Budget {
                     max_steps: self
