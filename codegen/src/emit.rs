@@ -138,7 +138,73 @@ pub fn lower_kernel(k: &KernelIr) -> Result<Lowered, EmitError> {
             }
         })
     };
+    // One sin/cos pair per angle: every input whose sine or cosine the kernel takes, or that
+    // enters an angle sum `a + b` whose sine or cosine it takes, gets one `sin_cos` at the top
+    // (LLVM lowers the pair to a single `sincos`); the sum's sine and cosine then come from the
+    // addition formulas (4 multiplications, 2 additions) instead of another libm call.
+    let is_trig = |f: &str| f == "sin" || f == "cos";
+    let fun_name = |f: &symbolica::atom::Symbol| {
+        f.get_name()
+            .rsplit("::")
+            .next()
+            .unwrap_or("")
+            .to_string()
+    };
+    let key = |s: &Slot| format!("{s:?}");
+    let sum_of_two = |args: &[Slot]| match args {
+        [Slot::Param(i), Slot::Param(j)] if i != j => Some((*i, *j)),
+        _ => None,
+    };
+    let mut angles = std::collections::BTreeSet::new();
+    {
+        let mut def: std::collections::HashMap<String, (usize, usize)> = Default::default();
+        for inst in &ins.instructions {
+            let written = match inst {
+                Instruction::Add(o, args, _) => {
+                    match sum_of_two(args) {
+                        Some(p) => def.insert(key(o), p),
+                        None => def.remove(&key(o)),
+                    };
+                    continue;
+                }
+                Instruction::Fun(o, f, _) => {
+                    let (sym, _tags, args) = &**f;
+                    if is_trig(&fun_name(sym)) && args.len() == 1 {
+                        match &args[0] {
+                            Slot::Param(i) => {
+                                angles.insert(*i);
+                            }
+                            a => {
+                                if let Some(&(i, j)) = def.get(&key(a)) {
+                                    angles.insert(i);
+                                    angles.insert(j);
+                                }
+                            }
+                        }
+                    }
+                    o
+                }
+                Instruction::Mul(o, ..)
+                | Instruction::Pow(o, ..)
+                | Instruction::Powf(o, ..)
+                | Instruction::Assign(o, _) => o,
+                _ => continue,
+            };
+            def.remove(&key(written));
+        }
+    }
     let mut stmts = Vec::new();
+    let mut trig: std::collections::HashMap<usize, (proc_macro2::Ident, proc_macro2::Ident)> =
+        Default::default();
+    for &i in &angles {
+        let (sn, cs) = (format_ident!("t{}", fresh), format_ident!("t{}", fresh + 1));
+        fresh += 2;
+        ops.funcs += 1;
+        let a = format_ident!("{}", k.args[i].name);
+        stmts.push(quote!(let (#sn, #cs) = #a.sin_cos();));
+        trig.insert(i, (sn, cs));
+    }
+    let mut def: std::collections::HashMap<String, (usize, usize)> = Default::default();
     let mut target = |s: &Slot,
                       temp_name: &mut std::collections::HashMap<usize, proc_macro2::Ident>,
                       out_name: &mut Vec<Option<proc_macro2::Ident>>|
@@ -157,6 +223,10 @@ pub fn lower_kernel(k: &KernelIr) -> Result<Lowered, EmitError> {
     for inst in &ins.instructions {
         let st = match inst {
             Instruction::Add(o, args, _) => {
+                match sum_of_two(args) {
+                    Some(p) => def.insert(key(o), p),
+                    None => def.remove(&key(o)),
+                };
                 ops.adds += args.len().saturating_sub(1);
                 let a: Vec<TokenStream> = args
                     .iter()
@@ -167,6 +237,7 @@ pub fn lower_kernel(k: &KernelIr) -> Result<Lowered, EmitError> {
                 quote!(let #o = #e;)
             }
             Instruction::Mul(o, args, _) => {
+                def.remove(&key(o));
                 ops.muls += args.len().saturating_sub(1);
                 let a: Vec<TokenStream> = args
                     .iter()
@@ -177,6 +248,7 @@ pub fn lower_kernel(k: &KernelIr) -> Result<Lowered, EmitError> {
                 quote!(let #o = #e;)
             }
             Instruction::Pow(o, b, e, _) => {
+                def.remove(&key(o));
                 let b = slot(b, &temp_name, &out_name)?;
                 let o = target(o, &mut temp_name, &mut out_name)?;
                 match *e {
@@ -201,6 +273,7 @@ pub fn lower_kernel(k: &KernelIr) -> Result<Lowered, EmitError> {
                 }
             }
             Instruction::Powf(o, b, e, _) => {
+                def.remove(&key(o));
                 ops.pows += 1;
                 let (b, e) = (
                     slot(b, &temp_name, &out_name)?,
@@ -210,9 +283,37 @@ pub fn lower_kernel(k: &KernelIr) -> Result<Lowered, EmitError> {
                 quote!(let #o = #b.powf(#e);)
             }
             Instruction::Fun(o, f, _) => {
-                ops.funcs += 1;
                 let (s, _tags, args) = &**f;
-                let name = s.get_name().rsplit("::").next().unwrap_or("").to_string();
+                let name = fun_name(s);
+                let pair = |i: &usize| trig.get(i).expect("every trigonometric angle is paired");
+                let from_pairs = match (args.as_slice(), name.as_str()) {
+                    ([Slot::Param(i)], "sin") => {
+                        let s = &pair(i).0;
+                        Some(quote!(#s))
+                    }
+                    ([Slot::Param(i)], "cos") => {
+                        let c = &pair(i).1;
+                        Some(quote!(#c))
+                    }
+                    ([a], f) if is_trig(f) => def.get(&key(a)).map(|(i, j)| {
+                        let ((si, ci), (sj, cj)) = (pair(i), pair(j));
+                        ops.muls += 2;
+                        ops.adds += 1;
+                        if f == "sin" {
+                            quote!(#si * #cj + #ci * #sj)
+                        } else {
+                            quote!(#ci * #cj - #si * #sj)
+                        }
+                    }),
+                    _ => None,
+                };
+                def.remove(&key(o));
+                if let Some(e) = from_pairs {
+                    let o = target(o, &mut temp_name, &mut out_name)?;
+                    stmts.push(quote!(let #o = #e;));
+                    continue;
+                }
+                ops.funcs += 1;
                 if args.len() != 1 {
                     return Err(EmitError::Arity {
                         name,
@@ -229,6 +330,7 @@ pub fn lower_kernel(k: &KernelIr) -> Result<Lowered, EmitError> {
                 quote!(let #o = #a.#m();)
             }
             Instruction::Assign(o, v) => {
+                def.remove(&key(o));
                 let v = slot(v, &temp_name, &out_name)?;
                 let o = target(o, &mut temp_name, &mut out_name)?;
                 quote!(let #o = #v;)
