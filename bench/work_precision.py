@@ -51,18 +51,25 @@ S = None
 
 
 def shoal_run(rtol, method="dop853"):
+    """One shoal run; like the other tools it integrates from 0 to the end and returns the final
+    state: `output_interval` is set to the duration, so no samples, diagnostics or figures are
+    computed along the way (the scenario's rows every 0.05 s would add sampling and
+    diagnostics that the other tools do not do)."""
     text = [f'method = "{method}"']
+    duration = next(l.split("=")[1].strip() for l in BASE.splitlines() if l.startswith("duration"))
     for line in BASE.splitlines():
         if line.startswith("rtol"):
             line = f"rtol = {rtol:e}"
         elif line.startswith("atol"):
             line = f"atol = {rtol / 100:e}"
+        elif line.startswith("output_interval"):
+            line = f"output_interval = {duration}"
         text.append(line)
     best, summary = None, None
     with tempfile.TemporaryDirectory() as d:
         f = os.path.join(d, "s.toml")
         open(f, "w").write("\n".join(text) + "\n")
-        for _ in range(3):
+        for _ in range(5):
             subprocess.run([SHOAL, "run", f, "--out", os.path.join(d, "o"), "--no-figures"],
                            check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
             summary = json.load(open(os.path.join(d, "o", "summary.json")))

@@ -143,13 +143,8 @@ pub fn lower_kernel(k: &KernelIr) -> Result<Lowered, EmitError> {
     // (LLVM lowers the pair to a single `sincos`); the sum's sine and cosine then come from the
     // addition formulas (4 multiplications, 2 additions) instead of another libm call.
     let is_trig = |f: &str| f == "sin" || f == "cos";
-    let fun_name = |f: &symbolica::atom::Symbol| {
-        f.get_name()
-            .rsplit("::")
-            .next()
-            .unwrap_or("")
-            .to_string()
-    };
+    let fun_name =
+        |f: &symbolica::atom::Symbol| f.get_name().rsplit("::").next().unwrap_or("").to_string();
     let key = |s: &Slot| format!("{s:?}");
     let sum_of_two = |args: &[Slot]| match args {
         [Slot::Param(i), Slot::Param(j)] if i != j => Some((*i, *j)),

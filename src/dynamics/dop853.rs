@@ -243,6 +243,8 @@ pub struct Dop853 {
     y_prev: Vec<f64>,
     ytmp: Vec<f64>,
     ynew: Vec<f64>,
+    er3: Vec<f64>,
+    er5: Vec<f64>,
     /// Interpolation coefficients of the last accepted step, valid when `dense_ready`.
     cont: [Vec<f64>; 8],
     dense_ready: bool,
@@ -266,6 +268,8 @@ impl Dop853 {
             fsal_valid: false,
             ytmp: z(),
             ynew: z(),
+            er3: z(),
+            er5: z(),
             cont: [z(), z(), z(), z(), z(), z(), z(), z()],
             dense_ready: false,
             reject: false,
@@ -301,15 +305,16 @@ impl Dop853 {
         check_finite(t, &self.k[which], &self.ytmp)
     }
 
-    /// `ytmp = base + h * sum_j a_j k_j`.
+    /// `ytmp = base + h * sum_j a_j k_j` (stage by stage over whole vectors, which the compiler
+    /// vectorizes).
     fn stage(&mut self, base_is_prev: bool, h: f64, row: &[(usize, f64)]) {
         let base = if base_is_prev { &self.y_prev } else { &self.y };
-        for (i, out) in self.ytmp.iter_mut().enumerate() {
-            let mut acc = 0.0;
-            for &(j, a) in row {
-                acc += a * self.k[j][i];
+        self.ytmp.copy_from_slice(base);
+        for &(j, a) in row {
+            let ha = h * a;
+            for (o, k) in self.ytmp.iter_mut().zip(&self.k[j]) {
+                *o += ha * k;
             }
-            *out = base[i] + h * acc;
         }
     }
 
@@ -384,24 +389,32 @@ impl Dop853 {
             // the 8th-order solution
             self.stage(false, h, A[12]);
             std::mem::swap(&mut self.ynew, &mut self.ytmp);
+            // the 3rd- and 5th-order error estimates, over whole vectors
+            let (mut er3, mut er5) = (std::mem::take(&mut self.er3), std::mem::take(&mut self.er5));
+            er3.fill(0.0);
+            er5.fill(0.0);
+            for &(j, a) in A[12] {
+                for (e, k) in er3.iter_mut().zip(&self.k[j]) {
+                    *e += a * k;
+                }
+            }
+            for &(j, a) in &BHH {
+                for (e, k) in er3.iter_mut().zip(&self.k[j]) {
+                    *e -= a * k;
+                }
+            }
+            for &(j, a) in &E5 {
+                for (e, k) in er5.iter_mut().zip(&self.k[j]) {
+                    *e += a * k;
+                }
+            }
             let (mut e5, mut e3) = (0.0, 0.0);
             for i in 0..n {
                 let sc = self.tol.atol + self.tol.rtol * self.y[i].abs().max(self.ynew[i].abs());
-                let mut b = 0.0;
-                for &(j, a) in A[12] {
-                    b += a * self.k[j][i];
-                }
-                let mut er3 = b;
-                for &(j, a) in &BHH {
-                    er3 -= a * self.k[j][i];
-                }
-                let mut er5 = 0.0;
-                for &(j, a) in &E5 {
-                    er5 += a * self.k[j][i];
-                }
-                e3 += (er3 / sc).powi(2);
-                e5 += (er5 / sc).powi(2);
+                e3 += (er3[i] / sc).powi(2);
+                e5 += (er5[i] / sc).powi(2);
             }
+            (self.er3, self.er5) = (er3, er5);
             let mut deno = e5 + 0.01 * e3;
             if deno <= 0.0 {
                 deno = 1.0;
@@ -469,12 +482,12 @@ impl Dop853 {
         // this step's k1 is no longer needed except in D's index 0 terms: keep it in cont[4..]
         // partial sums, computed now from the stages that are already there (0..=12)
         for (r, row) in D.iter().enumerate() {
-            for i in 0..self.y.len() {
-                let mut acc = 0.0;
-                for &(j, d) in row.iter().filter(|(j, _)| *j <= 12) {
-                    acc += d * self.k[j][i];
+            let c = &mut self.cont[4 + r];
+            c.fill(0.0);
+            for &(j, d) in row.iter().filter(|(j, _)| *j <= 12) {
+                for (o, k) in c.iter_mut().zip(&self.k[j]) {
+                    *o += d * k;
                 }
-                self.cont[4 + r][i] = acc;
             }
         }
         // keep k1 of this step for the dense-output stages (index 0 of rows 13..=15) in k[15]'s
@@ -506,12 +519,14 @@ impl Dop853 {
         let result = self.dense_stages(f, t, h);
         if result.is_ok() {
             for (r, row) in D.iter().enumerate() {
-                for i in 0..self.y.len() {
-                    let mut acc = self.cont[4 + r][i];
-                    for &(j, d) in row.iter().filter(|(j, _)| *j > 12) {
-                        acc += d * self.k[j][i];
+                let c = &mut self.cont[4 + r];
+                for &(j, d) in row.iter().filter(|(j, _)| *j > 12) {
+                    for (o, k) in c.iter_mut().zip(&self.k[j]) {
+                        *o += d * k;
                     }
-                    self.cont[4 + r][i] = h * acc;
+                }
+                for o in c.iter_mut() {
+                    *o *= h;
                 }
             }
             self.dense_ready = true;
