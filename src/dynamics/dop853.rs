@@ -11,6 +11,9 @@
 //! Checked in `tests/integrator.rs` against closed-form solutions (order, dense output,
 //! errors).
 
+// The coefficients are written as Hairer publishes them (30 digits); f64 rounds them.
+#![allow(clippy::excessive_precision)]
+
 use crate::dynamics::integrator::{check_finite, IntegrationError, Rhs, Stats, Tolerances};
 
 const C: [f64; 16] = [
