@@ -14,7 +14,9 @@
 // The coefficients are written as Hairer publishes them (30 digits); f64 rounds them.
 #![allow(clippy::excessive_precision)]
 
-use crate::dynamics::integrator::{check_finite, IntegrationError, Rhs, Stats, Tolerances};
+use crate::dynamics::integrator::{
+    check_finite, trial_step, IntegrationError, Rhs, Stats, Tolerances,
+};
 
 const C: [f64; 16] = [
     0.0,
@@ -372,18 +374,7 @@ impl Dop853 {
             self.h = self.initial_step(f, t_end)?;
         }
         loop {
-            let mut h = self.h.min(self.tol.h_max);
-            let last = self.t + h >= t_end || (t_end - self.t - h) < 1e-12 * t_end.abs().max(1.0);
-            if last {
-                h = t_end - self.t;
-            }
-            if h < self.tol.h_min && !last {
-                return Err(IntegrationError::StepSizeUnderflow {
-                    t: self.t,
-                    h,
-                    state: self.y.clone(),
-                });
-            }
+            let (h, last) = trial_step(self.h, self.t, t_end, &self.tol, &self.y)?;
             let t = self.t;
             for s in 1..12 {
                 self.stage(false, h, A[s]);

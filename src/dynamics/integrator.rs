@@ -139,6 +139,31 @@ impl Dopri5 {
     }
 }
 
+/// The length of the next trial step from the wanted `h` (capped by `h_max`, stretched or cut
+/// to land on `t_end`) and whether it is the last; an underflow below `h_min` stops the run.
+/// Shared by both methods.
+pub(crate) fn trial_step(
+    h: f64,
+    t: f64,
+    t_end: f64,
+    tol: &Tolerances,
+    y: &[f64],
+) -> Result<(f64, bool), IntegrationError> {
+    let mut h = h.min(tol.h_max);
+    let last = t + h >= t_end || (t_end - t - h) < 1e-12 * t_end.abs().max(1.0);
+    if last {
+        h = t_end - t;
+    }
+    if h < tol.h_min && !last {
+        return Err(IntegrationError::StepSizeUnderflow {
+            t,
+            h,
+            state: y.to_vec(),
+        });
+    }
+    Ok((h, last))
+}
+
 pub(crate) fn check_finite(t: f64, v: &[f64], state: &[f64]) -> Result<(), IntegrationError> {
     if let Some((index, &value)) = v.iter().enumerate().find(|(_, x)| !x.is_finite()) {
         return Err(IntegrationError::NonFinite {
@@ -278,18 +303,7 @@ impl Dopri5 {
             self.h = self.initial_step(f, t_end)?;
         }
         loop {
-            let mut h = self.h.min(self.tol.h_max);
-            let last = self.t + h >= t_end || (t_end - self.t - h) < 1e-12 * t_end.abs().max(1.0);
-            if last {
-                h = t_end - self.t;
-            }
-            if h < self.tol.h_min && !last {
-                return Err(IntegrationError::StepSizeUnderflow {
-                    t: self.t,
-                    h,
-                    state: self.y.clone(),
-                });
-            }
+            let (h, last) = trial_step(self.h, self.t, t_end, &self.tol, &self.y)?;
             let t = self.t;
             let stage = |this: &mut Self, coeffs: &[(usize, f64)]| {
                 for i in 0..n {
