@@ -19,7 +19,7 @@ fn main() {
     )
     .expect("run");
     let sys = &setup.system;
-    let ctrl = setup.controller.as_ref().unwrap();
+    let ctrl = setup.controller.as_ref().unwrap().heading();
     let d = sys.descriptor(0);
     let c = d.control.expect("a model with [runtime.control]");
     let h = d.heading.expect("a heading");
@@ -42,7 +42,7 @@ fn main() {
         let aref = match ctrl.law {
             Law::TaskPriority {
                 v_ref, alpha_max, ..
-            } => alpha_reference(sys, &st, v_ref, thd, alpha_max),
+            } => alpha_reference(sys, 0, &st, v_ref, thd, alpha_max),
             Law::HeadingBySpeed { alpha_hold, .. } => alpha_hold,
             Law::Paper | Law::Pursuit { .. } => f64::NAN,
         };

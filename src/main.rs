@@ -225,7 +225,7 @@ fn run_prepared(
         ));
     }
     if figures {
-        let targets = match setup.controller.as_ref().map(|c| &c.target) {
+        let targets = match setup.controller.as_ref().map(|c| &c.heading().target) {
             Some(shoal::control::Target::Waypoints { points, .. }) => points.clone(),
             _ => Vec::new(),
         };

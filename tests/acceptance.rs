@@ -232,7 +232,7 @@ fn paper_law_circle_loses_authority() {
 #[test]
 fn waypoints_reach_every_target_in_order() {
     let (setup, res) = run_file("waypoints_reach");
-    let ctrl = setup.controller.as_ref().expect("controlled");
+    let ctrl = setup.controller.as_ref().expect("controlled").heading();
     let shoal::control::Target::Waypoints { points, radius, .. } = &ctrl.target else {
         panic!("waypoints target expected");
     };

@@ -923,6 +923,16 @@ fn derive_coupling(
             ex.push(dp.derivative(sym(a)));
             outputs.push((format!("dp_{mname}_{a}"), format!("d rate / d `{a}`")));
         }
+        // the rate is affine in the prescribed accelerations too: their coefficients are
+        // what a controller that actuates these joints needs (mixed schools)
+        for &k in prescribed {
+            let a = &cs.udot[k];
+            ex.push(dp.derivative(sym(a)));
+            outputs.push((
+                format!("dp_{mname}_{a}"),
+                format!("d rate / d `{a}` (prescribed)"),
+            ));
+        }
     }
     for (i, q) in model.coordinates.iter().enumerate() {
         outputs.push((velocity_name(q), format!("reconstructed velocity of `{q}`")));

@@ -784,7 +784,10 @@ pub fn emit_runtime(
             let mut sets = Vec::new();
             for (kk, u) in chart.velocities.iter().enumerate() {
                 if m.prescribed.iter().any(|p| p.1 == kk) {
-                    sets.push(quote!(c.udot0[#kk] = ud[#kk];));
+                    let d = derivative_name(u);
+                    let fx = out_field(ck, &format!("dp_{}_{d}", vn[0]))?;
+                    let fy = out_field(ck, &format!("dp_{}_{d}", vn[1]))?;
+                    sets.push(quote!(c.udot0[#kk] = ud[#kk]; c.dp_dud[#kk] = [o.#fx, o.#fy];));
                     continue;
                 }
                 let d = derivative_name(u);

@@ -21,8 +21,10 @@
 //! the model file's `[runtime]` section.
 
 pub mod limits;
+pub mod school;
 
 pub use limits::Limits;
+pub use school::{JointBand, SchoolController};
 
 use crate::model::{ControlInfo, Turn};
 use crate::system::{RobotState, System};
@@ -35,8 +37,8 @@ pub struct Pose {
     pub theta: f64,
 }
 
-fn pose(sys: &System, s: &RobotState) -> Pose {
-    let d = sys.descriptor(0);
+fn pose(sys: &System, i: usize, s: &RobotState) -> Pose {
+    let d = sys.descriptor(i);
     let q = s.q();
     Pose {
         x: q[d.position[0]],
@@ -45,21 +47,21 @@ fn pose(sys: &System, s: &RobotState) -> Pose {
     }
 }
 
-fn roles(sys: &System) -> ControlInfo {
-    sys.descriptor(0)
+fn roles(sys: &System, i: usize) -> ControlInfo {
+    sys.descriptor(i)
         .control
         .expect("scenario setup checked that the model has [runtime.control]")
 }
 
 /// The heading rate of robot 0 with the joint at `alpha`, joint rate 0 and forward speed `v`
 /// (from the generated `turn` kernel): `thetadot = v kappa(alpha)` in steady rolling.
-fn turn_at(sys: &System, s: &RobotState, alpha: f64, v: f64) -> Turn {
-    let c = roles(sys);
+fn turn_at(sys: &System, i: usize, s: &RobotState, alpha: f64, v: f64) -> Turn {
+    let c = roles(sys, i);
     let st = s
         .with_q(c.joint, alpha)
         .with_u(c.joint_velocity, 0.0)
         .with_u(c.speed, v);
-    let r = &sys.robots[0];
+    let r = &sys.robots[i];
     r.model
         .turn(&r.params, st.q(), st.u())
         .expect("scenario setup checked that the model has a turn kernel")
@@ -187,6 +189,8 @@ pub struct HeadingController {
     /// direction of `c` (the heading is untouched); the two-task laws add it whole, and the
     /// limits keep their primary task exact while it displaces the secondary one.
     pub regulation: Option<[f64; 2]>,
+    /// The robot whose heading is controlled (default 0).
+    pub robot: usize,
 }
 
 /// The controller's command at one instant.
@@ -200,6 +204,11 @@ pub struct Command {
     pub demand: [f64; 2],
     /// The limits kept the primary task from being met.
     pub saturated: bool,
+    /// Mixed schools: the joint accelerations, in [`crate::system::System::inputs`] order
+    /// [rad/s^2] (the rest are 0).
+    pub joint: [f64; crate::system::MAX_INPUTS],
+    /// Mixed schools: the joints' authority over the heading, `|h|` (see [`school`]).
+    pub authority: f64,
 }
 
 impl Command {
@@ -235,6 +244,7 @@ impl HeadingController {
             reached: vec![None; n],
             limits: Limits::default(),
             regulation: None,
+            robot: 0,
         }
     }
 
@@ -288,7 +298,8 @@ impl HeadingController {
         }
     }
 
-    /// The platform acceleration for robot 0 of `sys` at state `y`, within the limits.
+    /// The platform acceleration for robot [`HeadingController::robot`] of `sys` at state `y`,
+    /// within the limits.
     pub fn command(&self, t: f64, sys: &System, y: &[f64]) -> Command {
         let (mut cmd, primary, null) = self.wish(t, sys, y);
         let x = [y[0], y[1]];
@@ -342,20 +353,21 @@ impl HeadingController {
         sys: &System,
         y: &[f64],
     ) -> (Command, Option<([f64; 2], f64)>, Option<[f64; 2]>) {
-        let s = sys.robot_state(t, y, 0);
-        let ps = pose(sys, &s);
+        let i = self.robot;
+        let s = sys.robot_state(t, y, i);
+        let ps = pose(sys, i, &s);
         let vel = sys.platform_velocity(y);
-        let rob = &sys.robots[0];
-        let c = roles(sys);
+        let rob = &sys.robots[i];
+        let c = roles(sys, i);
         let h = sys
-            .descriptor(0)
+            .descriptor(i)
             .heading
             .expect("setup checked runtime.heading");
         let [phi, c_x, c_y] = rob
             .model
             .heading_affine(&rob.params, s.q(), s.u())
             .expect("setup checked the heading kernel");
-        let thetadot = sys.robot_qdot(t, y, 0)[h];
+        let thetadot = sys.robot_qdot(t, y, i)[h];
         let (alpha, alphadot, speed) = (s.q()[c.joint], s.u()[c.joint_velocity], s.u()[c.speed]);
         let (th_d, thd_d, thdd_d) = self.desired(t, &ps);
         if let Law::HeadingBySpeed {
@@ -364,7 +376,7 @@ impl HeadingController {
             d_alpha,
         } = self.law
         {
-            let cp = sys.coupling(&s, 0, vel);
+            let cp = sys.coupling(&s, i, vel);
             // thetadot(alpha, alphadot, v) and its partial derivatives (generated turn kernel)
             let tr = rob
                 .model
@@ -400,7 +412,7 @@ impl HeadingController {
         } = self.law
         {
             let alpha_des = self.pursuit_alpha(sys, &s, alpha_min, alpha_max, thd_d);
-            let cp = sys.coupling(&s, 0, vel);
+            let cp = sys.coupling(&s, i, vel);
             let (j, v) = (c.joint_velocity, c.speed);
             // [alphaddot; vdot] = r0 + J a, solved for the two task accelerations.
             let joint = -d_alpha * alphadot - k_alpha * (alpha - alpha_des) - cp.udot0[j];
@@ -442,9 +454,9 @@ impl HeadingController {
             let gait_rate = -gait_amplitude * gait_frequency * (gait_frequency * t).sin();
             let gait_acc =
                 -gait_amplitude * gait_frequency * gait_frequency * (gait_frequency * t).cos();
-            let alpha_ref = alpha_reference(sys, &s, v_ref, thd_d, alpha_max) + gait;
+            let alpha_ref = alpha_reference(sys, i, &s, v_ref, thd_d, alpha_max) + gait;
             // alphaddot = g0 + g . a (generated coupling kernel, same dynamics as `heading`)
-            let cp = sys.coupling(&s, 0, vel);
+            let cp = sys.coupling(&s, i, vel);
             let g = cp.udot_da[c.joint_velocity];
             let g0 = cp.udot0[c.joint_velocity];
             let cn = c2.sqrt().max(1e-12);
@@ -477,10 +489,10 @@ impl HeadingController {
         let side = if alpha_min < 0.0 { -1.0 } else { 1.0 };
         let (amin, amax) = (alpha_min.abs(), alpha_max.abs().max(alpha_min.abs()));
         // curvature of steady rolling, thetadot / v at joint rate 0 (generated turn kernel)
-        let kappa = |a: f64| turn_at(sys, s, a, 1.0).rate;
+        let kappa = |a: f64| turn_at(sys, self.robot, s, a, 1.0).rate;
         let (kmin, kmax) = (kappa(amin), kappa(amax));
-        let ps = pose(sys, s);
-        let speed = s.u()[roles(sys).speed];
+        let ps = pose(sys, self.robot, s);
+        let speed = s.u()[roles(sys, self.robot).speed];
         let want = match &self.target {
             Target::Waypoints { points, .. } => {
                 let q = points[self.waypoint.min(points.len() - 1)];
@@ -526,7 +538,7 @@ impl HeadingController {
         if self.waypoint >= points.len() {
             return false;
         }
-        let s = pose(sys, &sys.robot_state(t, y, 0));
+        let s = pose(sys, self.robot, &sys.robot_state(t, y, self.robot));
         let p = points[self.waypoint];
         let done = match advance {
             Advance::Heading => {
@@ -544,6 +556,57 @@ impl HeadingController {
             self.waypoint = points.len();
         }
         false
+    }
+}
+
+/// A controller the driver runs: the platform's acceleration (driven platform), or the active
+/// joints' accelerations (mixed school on a free platform).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Controller {
+    Heading(HeadingController),
+    School(SchoolController),
+}
+
+impl From<HeadingController> for Controller {
+    fn from(c: HeadingController) -> Self {
+        Controller::Heading(c)
+    }
+}
+
+impl From<SchoolController> for Controller {
+    fn from(c: SchoolController) -> Self {
+        Controller::School(c)
+    }
+}
+
+impl Controller {
+    /// The command at `t`, state `y`.
+    pub fn command(&self, t: f64, sys: &System, y: &[f64]) -> Command {
+        match self {
+            Controller::Heading(c) => c.command(t, sys, y),
+            Controller::School(c) => c.command(t, sys, y),
+        }
+    }
+    /// The heading law and its supervisor (the passive robot's, for a school).
+    pub fn heading(&self) -> &HeadingController {
+        match self {
+            Controller::Heading(c) => c,
+            Controller::School(c) => &c.outer,
+        }
+    }
+    /// Supervisor update after an accepted step; true when the target changed.
+    pub fn after_step(&mut self, t: f64, sys: &System, y: &[f64]) -> bool {
+        match self {
+            Controller::Heading(c) => c.after_step(t, sys, y),
+            Controller::School(c) => c.outer.after_step(t, sys, y),
+        }
+    }
+    /// The platform's limits (driven platform only).
+    pub fn limits(&self) -> Option<&Limits> {
+        match self {
+            Controller::Heading(c) => Some(&c.limits),
+            Controller::School(_) => None,
+        }
     }
 }
 
@@ -571,15 +634,22 @@ fn solve_tasks(j: [[f64; 2]; 2], r: [f64; 2], eps: f64) -> [f64; 2] {
     ]
 }
 
-/// The joint angle that turns robot 0 at `omega` [rad/s] in steady rolling at forward speed
+/// The joint angle that turns robot `robot` at `omega` [rad/s] in steady rolling at forward speed
 /// `v` [m/s]: the root of `|v| kappa(alpha) = |omega|` on `[0, alpha_max]`, with
 /// `kappa(alpha) = thetadot / v` at joint rate 0 from the generated `turn` kernel. Its sign is that of
 /// `omega v`; where no angle up to `alpha_max` turns that fast, it is `alpha_max`. Assumes
 /// `kappa` increases on `[0, alpha_max]`, as it does for a joint on one side of 0.
-pub fn alpha_reference(sys: &System, s: &RobotState, v: f64, omega: f64, alpha_max: f64) -> f64 {
+pub fn alpha_reference(
+    sys: &System,
+    robot: usize,
+    s: &RobotState,
+    v: f64,
+    omega: f64,
+    alpha_max: f64,
+) -> f64 {
     let sign = if omega * v >= 0.0 { 1.0 } else { -1.0 };
     let (v, om) = (v.abs(), omega.abs());
-    let f = |a: f64| v * turn_at(sys, s, a, 1.0).rate;
+    let f = |a: f64| v * turn_at(sys, robot, s, a, 1.0).rate;
     let mag = if f(alpha_max) <= om {
         alpha_max
     } else {

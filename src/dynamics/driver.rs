@@ -1,7 +1,7 @@
 //! The driver: integrates a [`System`] (with an optional [`HeadingController`]), samples it on
 //! a fixed output grid by dense output, and collects diagnostics.
 
-use crate::control::{Command, HeadingController};
+use crate::control::{Command, Controller};
 use crate::dynamics::integrator::{IntegrationError, Integrator, Method, Stats, Tolerances};
 use crate::dynamics::system::{Platform, System};
 
@@ -105,6 +105,9 @@ pub struct RunResult {
     pub names: Vec<String>,
     /// State-vector indices of each robot's reference point (its model's `position`).
     pub positions: Vec<[usize; 2]>,
+    /// Names of the joint inputs of a mixed school (`r{i}_<coordinate>ddot`), in
+    /// [`System::inputs`] order; empty otherwise.
+    pub inputs: Vec<String>,
     pub samples: Vec<Sample>,
     pub stats: Stats,
     /// The integration method that ran.
@@ -201,7 +204,7 @@ pub fn state_names(sys: &System) -> Vec<String> {
 /// Run a simulation. `progress` is called with the simulated time after each accepted step.
 pub fn run(
     sys: &System,
-    controller: Option<HeadingController>,
+    controller: Option<Controller>,
     opts: &RunOptions,
     mut progress: impl FnMut(f64),
 ) -> Result<RunResult, SimError> {
@@ -215,7 +218,7 @@ pub fn run(
 /// `ControlFlow::Break` ends it with [`SimError::Interrupted`].
 pub fn run_with(
     sys: &System,
-    mut controller: Option<HeadingController>,
+    mut controller: Option<Controller>,
     opts: &RunOptions,
     mut progress: impl FnMut(f64) -> std::ops::ControlFlow<()>,
 ) -> Result<RunResult, SimError> {
@@ -227,11 +230,24 @@ pub fn run_with(
             "duration and output_interval must be positive".into(),
         ));
     }
-    if (sys.platform == Platform::Driven) != controller.is_some() {
+    let heading = matches!(controller, Some(Controller::Heading(_)));
+    let school = matches!(controller, Some(Controller::School(_)));
+    if (sys.platform == Platform::Driven) != heading {
         return Err(SimError::Setup(
-            "a driven platform needs a controller, and a controller needs a driven platform".into(),
+            "a driven platform needs a heading controller, and a heading controller needs a driven platform".into(),
         ));
     }
+    if school && (!matches!(sys.platform, Platform::Free { .. }) || sys.inputs().is_empty()) {
+        return Err(SimError::Setup(
+            "a school controller needs a free platform and at least one actuated joint".into(),
+        ));
+    }
+    if !sys.inputs().is_empty() && !school {
+        return Err(SimError::Setup(
+            "actuated joints need a school controller to set their accelerations".into(),
+        ));
+    }
+    let n_inputs = sys.inputs().len();
     let start = std::time::Instant::now();
     let names = sys.state_names();
     let mut y0 = sys.initial_state();
@@ -297,8 +313,13 @@ pub fn run_with(
         ..Diagnostics::default()
     };
     let mut herr: Vec<f64> = Vec::new();
+    // how long the controller's primary task has been saturated without a break [s]
+    let mut saturated_for = 0.0;
     let mut stopped: Option<Stopped> = None;
-    let platform_size = controller.as_ref().and_then(|c| c.limits.size);
+    let platform_size = controller
+        .as_ref()
+        .and_then(|c| c.limits())
+        .and_then(|l| l.size);
     if let Some(size) = platform_size {
         if let Some(m) = off_platform(sys, 0.0, &y0, size) {
             return Err(SimError::Setup(format!("at t = 0: {m}")));
@@ -375,13 +396,25 @@ pub fn run_with(
                     diag.saturated_seconds.get_or_insert(0.0);
                 }
             }
-            if let Some(c) = &command {
+            if let (Some(c), Some(ctrl)) = (&command, &controller) {
+                let ir = ctrl.heading().robot;
                 if t_out >= opts.transient {
-                    if let Some(h) = sys.descriptor(0).heading {
-                        herr.push(y[sys.offset(0) + h] - c.theta_des);
+                    if let Some(h) = sys.descriptor(ir).heading {
+                        herr.push(y[sys.offset(ir) + h] - c.theta_des);
                     }
                 }
             }
+            if let Some(c) = &command {
+                saturated_for = if c.saturated && next_out > 0 {
+                    saturated_for + opts.output_interval
+                } else {
+                    0.0
+                };
+            }
+            let unreachable = match (&controller, &command) {
+                (Some(Controller::School(sc)), Some(c)) => sc.unreachable(t_out, c, saturated_for),
+                _ => None,
+            };
             for (i, v) in y.iter().enumerate() {
                 if !v.is_finite() {
                     return Err(SimError::Integration {
@@ -397,6 +430,19 @@ pub fn run_with(
                 command,
             });
             next_out += 1;
+            if let Some((limit, message)) = unreachable {
+                let last = samples.last().expect("just pushed");
+                stopped = Some(Stopped {
+                    limit,
+                    message,
+                    t: t_out,
+                    state: names.iter().cloned().zip(last.y.iter().copied()).collect(),
+                });
+                break;
+            }
+        }
+        if stopped.is_some() {
+            break;
         }
         if integ.t() >= opts.duration || next_out > n_out {
             break;
@@ -404,8 +450,10 @@ pub fn run_with(
         let t_end = opts.duration;
         let ctrl = controller.as_ref();
         let mut rhs = |t: f64, y: &[f64], dy: &mut [f64]| -> Result<(), String> {
-            let a = ctrl.map(|c| c.command(t, sys, y).accel).unwrap_or([0.0; 2]);
-            sys.rhs(t, y, dy, a);
+            match ctrl.map(|c| c.command(t, sys, y)) {
+                Some(c) => sys.rhs_with(t, y, dy, c.accel, &c.joint[..n_inputs]),
+                None => sys.rhs(t, y, dy, [0.0; 2]),
+            };
             Ok(())
         };
         let budget_hit = if integ.stats().steps >= opts.budget.max_steps {
@@ -482,8 +530,8 @@ pub fn run_with(
         diag.heading_max_error = Some(herr.iter().fold(0.0, |m: f64, e| m.max(e.abs())));
     }
     if let Some(c) = &controller {
-        if !c.reached.is_empty() {
-            diag.waypoints_reached = Some(c.reached.clone());
+        if !c.heading().reached.is_empty() {
+            diag.waypoints_reached = Some(c.heading().reached.clone());
         }
     }
     let positions = (0..sys.robots.len())
@@ -492,9 +540,23 @@ pub fn run_with(
             [sys.offset(i) + d.position[0], sys.offset(i) + d.position[1]]
         })
         .collect();
+    let inputs = sys
+        .inputs()
+        .iter()
+        .map(|&(ri, k)| {
+            let q = sys.robots[ri]
+                .actuated
+                .iter()
+                .find(|a| a.1 == k)
+                .map(|a| a.0)
+                .expect("inputs come from the actuated coordinates");
+            format!("r{ri}_{}ddot", sys.descriptor(ri).coordinates[q].name)
+        })
+        .collect();
     Ok(RunResult {
         names,
         positions,
+        inputs,
         samples,
         stats: integ.stats(),
         method: integ.method(),

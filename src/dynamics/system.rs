@@ -66,6 +66,8 @@ pub enum SystemError {
         model: &'static str,
         prescribed: String,
     },
+    #[error("{got} actuated joints; at most {max} are supported")]
+    TooManyInputs { got: usize, max: usize },
     #[error("robot {robot} has {got} parameters, model `{model}` needs {want}")]
     ParamCount {
         robot: usize,
@@ -84,6 +86,9 @@ pub struct Robot {
     /// Initial coordinates, then initial chart velocities.
     pub initial: Vec<f64>,
     pub prescribed: Vec<Prescribed>,
+    /// Actuated coordinates: their acceleration is an input of the system, set by a controller
+    /// (mixed schools); `(coordinate, chart velocity)`. Their angle and rate are integrated.
+    pub actuated: Vec<(usize, usize)>,
     /// Index into [`Descriptor::modes`].
     pub mode: usize,
 }
@@ -101,6 +106,7 @@ impl Robot {
             params: d.typical(),
             initial: vec![0.0; d.dof()],
             prescribed: Vec::new(),
+            actuated: Vec::new(),
             mode: 0,
         };
         r.mode = r.find_mode()?;
@@ -113,7 +119,12 @@ impl Robot {
 
     fn find_mode(&self) -> Result<usize, SystemError> {
         let d = self.descriptor();
-        let coords: Vec<usize> = self.prescribed.iter().map(|p| p.coordinate).collect();
+        let coords: Vec<usize> = self
+            .prescribed
+            .iter()
+            .map(|p| p.coordinate)
+            .chain(self.actuated.iter().map(|a| a.0))
+            .collect();
         d.mode_for(&coords).ok_or_else(|| SystemError::NoMode {
             model: d.name,
             prescribed: names(coords.iter().map(|&i| d.coordinates[i].name)),
@@ -204,12 +215,54 @@ impl Robot {
         Ok(())
     }
 
+    /// Actuate a coordinate: its acceleration becomes an input of the system (set by a
+    /// controller), its angle and rate start at `initial` and `rate` and are integrated. Its
+    /// velocity must be a chart velocity, and the model needs a mode with it prescribed.
+    pub fn actuate(
+        &mut self,
+        coordinate: &str,
+        initial: f64,
+        rate: f64,
+    ) -> Result<(), SystemError> {
+        let d = self.descriptor();
+        let i = d
+            .coordinate(coordinate)
+            .ok_or_else(|| SystemError::UnknownName {
+                model: d.name,
+                what: "coordinate",
+                name: coordinate.to_string(),
+                have: names(d.coordinates.iter().map(|q| q.name)),
+            })?;
+        let vname = format!("{coordinate}dot");
+        let k = d.velocity(&vname).ok_or_else(|| SystemError::UnknownName {
+            model: d.name,
+            what: "chart velocity (an actuated coordinate's rate must be one)",
+            name: vname,
+            have: names(d.velocities.iter().map(|q| q.name)),
+        })?;
+        let before = (self.prescribed.clone(), self.actuated.clone());
+        self.prescribed.retain(|p| p.coordinate != i);
+        self.actuated.retain(|a| a.0 != i);
+        self.actuated.push((i, k));
+        match self.find_mode() {
+            Ok(m) => self.mode = m,
+            Err(e) => {
+                (self.prescribed, self.actuated) = before;
+                return Err(e);
+            }
+        }
+        self.initial[i] = initial;
+        self.initial[d.coordinates.len() + k] = rate;
+        Ok(())
+    }
+
     /// Whether energy is conserved by this robot alone: nothing prescribed and every
     /// dissipative parameter zero.
     pub fn conservative(&self) -> bool {
         let d = self.descriptor();
         d.energy
             && self.prescribed.is_empty()
+            && self.actuated.is_empty()
             && d.dissipation.iter().all(|&i| self.params[i] == 0.0)
     }
 }
@@ -277,7 +330,12 @@ pub struct System {
     pub robots: Vec<Robot>,
     offsets: Vec<usize>,
     dim: usize,
+    /// The joint inputs: `(robot, chart velocity)` of every actuated coordinate, robot by robot.
+    inputs: Vec<(usize, usize)>,
 }
+
+/// Most joint inputs (actuated coordinates) a system may have.
+pub const MAX_INPUTS: usize = 32;
 
 impl System {
     /// Build a system; panics where [`System::try_new`] fails.
@@ -317,16 +375,34 @@ impl System {
             offsets.push(o);
             o += d.dof();
         }
+        let inputs: Vec<(usize, usize)> = robots
+            .iter()
+            .enumerate()
+            .flat_map(|(i, r)| r.actuated.iter().map(move |a| (i, a.1)))
+            .collect();
+        if inputs.len() > MAX_INPUTS {
+            return Err(SystemError::TooManyInputs {
+                got: inputs.len(),
+                max: MAX_INPUTS,
+            });
+        }
         Ok(System {
             platform,
             robots,
             offsets,
             dim: o,
+            inputs,
         })
     }
 
     pub fn dim(&self) -> usize {
         self.dim
+    }
+
+    /// The joint inputs, `(robot, chart velocity)`, in the order of the `joint` argument of
+    /// [`System::rhs_with`].
+    pub fn inputs(&self) -> &[(usize, usize)] {
+        &self.inputs
     }
 
     /// Index of robot `i`'s first state entry.
@@ -465,8 +541,15 @@ impl System {
         changed
     }
 
-    /// Robot `i`'s state; prescribed coordinates take their exact value at `t`.
+    /// Robot `i`'s state; prescribed coordinates take their exact value at `t`, actuated ones
+    /// an acceleration of 0 (see [`System::robot_state_with`]).
     pub fn robot_state(&self, t: f64, y: &[f64], i: usize) -> RobotState {
+        self.robot_state_with(t, y, i, &[])
+    }
+
+    /// Robot `i`'s state with the joint inputs `joint` (one per [`System::inputs`] entry;
+    /// missing ones are 0) as the accelerations of its actuated coordinates.
+    pub fn robot_state_with(&self, t: f64, y: &[f64], i: usize, joint: &[f64]) -> RobotState {
         let r = &self.robots[i];
         let d = r.descriptor();
         let (nq, nu) = (d.coordinates.len(), d.velocities.len());
@@ -488,6 +571,13 @@ impl System {
             if let Some(k) = p.velocity {
                 s.u[k] = ad;
                 s.ud[k] = add;
+            }
+        }
+        if !r.actuated.is_empty() && !joint.is_empty() {
+            for (j, &(ri, k)) in self.inputs.iter().enumerate() {
+                if ri == i {
+                    s.ud[k] = joint.get(j).copied().unwrap_or(0.0);
+                }
             }
         }
         s
@@ -536,6 +626,19 @@ impl System {
     /// Right-hand side. `control` is the platform acceleration for a driven platform
     /// (ignored otherwise). Returns the platform acceleration used.
     pub fn rhs(&self, t: f64, y: &[f64], dy: &mut [f64], control: [f64; 2]) -> PlatformMotion {
+        self.rhs_with(t, y, dy, control, &[])
+    }
+
+    /// Right-hand side with joint inputs: `joint[j]` is the acceleration of actuated
+    /// coordinate [`System::inputs`]`[j]` (missing ones are 0).
+    pub fn rhs_with(
+        &self,
+        t: f64,
+        y: &[f64],
+        dy: &mut [f64],
+        control: [f64; 2],
+        joint: &[f64],
+    ) -> PlatformMotion {
         let vel = [y[2], y[3]];
         dy[0] = vel[0];
         dy[1] = vel[1];
@@ -549,7 +652,7 @@ impl System {
                     (vel, control)
                 };
                 for i in 0..self.robots.len() {
-                    let s = self.robot_state(t, y, i);
+                    let s = self.robot_state_with(t, y, i, joint);
                     let (qd, ud) = self.robot_rates_given(&s, i, vel, acc);
                     self.write_rates(dy, i, &s, &qd, &ud);
                 }
@@ -561,7 +664,7 @@ impl System {
                 let mut f = [0.0; 2];
                 let mut cs = Vec::with_capacity(self.robots.len());
                 for i in 0..self.robots.len() {
-                    let s = self.robot_state(t, y, i);
+                    let s = self.robot_state_with(t, y, i, joint);
                     let c = self.coupling(&s, i, vel);
                     for (a, (fa, ga)) in f.iter_mut().zip(g.iter_mut()).enumerate() {
                         *fa -= c.dp0[a];

@@ -173,6 +173,10 @@ pub struct Coupling {
     pub dp0: [f64; 2],
     /// `dp_dot[i] / d a[j]` [kg].
     pub dp_da: [[f64; 2]; 2],
+    /// `dp_dot[i] / d udot[k]` for each prescribed chart velocity `k` (zero for the free
+    /// ones): the momentum rate is affine in the prescribed accelerations too, which is how
+    /// actuated joints move a free platform (mixed schools).
+    pub dp_dud: [[f64; 2]; MAX_U],
     /// Chart accelerations at `a = 0` (prescribed ones hold their prescribed value).
     pub udot0: [f64; MAX_U],
     /// Chart accelerations per unit platform acceleration.
@@ -187,6 +191,7 @@ impl Default for Coupling {
             momentum: [0.0; 2],
             dp0: [0.0; 2],
             dp_da: [[0.0; 2]; 2],
+            dp_dud: [[0.0; 2]; MAX_U],
             udot0: [0.0; MAX_U],
             udot_da: [[0.0; 2]; MAX_U],
             qdot: [0.0; MAX_Q],

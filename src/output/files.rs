@@ -13,6 +13,11 @@ pub fn columns(res: &RunResult, controlled: bool) -> Vec<String> {
     c.extend(res.names.iter().cloned());
     if controlled {
         c.extend(["u_x", "u_y", "theta_des"].iter().map(|s| s.to_string()));
+        // mixed schools: the joint accelerations the controller set, then its authority
+        if !res.inputs.is_empty() {
+            c.extend(res.inputs.iter().cloned());
+            c.push("authority".to_string());
+        }
     }
     c
 }
@@ -26,6 +31,10 @@ pub fn rows(res: &RunResult) -> Vec<Vec<f64>> {
             r.extend_from_slice(&s.y);
             if let Some(c) = &s.command {
                 r.extend_from_slice(&[c.accel[0], c.accel[1], c.theta_des]);
+                if !res.inputs.is_empty() {
+                    r.extend_from_slice(&c.joint[..res.inputs.len()]);
+                    r.push(c.authority);
+                }
             }
             r
         })

@@ -251,6 +251,52 @@ pub fn figures(dir: &Path, name: &str, sys: &System, res: &RunResult, targets: &
             &[("X [m]", col(0)), ("Y [m]", col(1)), ("speed [m/s]", speed)],
         )?;
     }
+    if !sys.inputs().is_empty() && res.samples.first().is_some_and(|s| s.command.is_some()) {
+        // mixed school: the active joints (angle and rate) and the controller's authority
+        let mut curves: Vec<(String, Vec<f64>)> = Vec::new();
+        for &(ri, k) in sys.inputs() {
+            let dr = sys.descriptor(ri);
+            let q = sys.robots[ri]
+                .actuated
+                .iter()
+                .find(|a| a.1 == k)
+                .map(|a| a.0)
+                .expect("inputs come from the actuated coordinates");
+            let or = sys.offset(ri);
+            curves.push((
+                format!(
+                    "r{ri} {} [{}]",
+                    dr.coordinates[q].name, dr.coordinates[q].unit
+                ),
+                col(or + q),
+            ));
+            curves.push((
+                format!(
+                    "r{ri} {} [{}]",
+                    dr.velocities[k].name, dr.velocities[k].unit
+                ),
+                col(or + dr.coordinates.len() + k),
+            ));
+        }
+        curves.push((
+            "authority |h|".to_string(),
+            res.samples
+                .iter()
+                .map(|s| s.command.map(|c| c.authority).unwrap_or(f64::NAN))
+                .collect(),
+        ));
+        let refs: Vec<(&str, Vec<f64>)> = curves
+            .iter()
+            .map(|(n, v)| (n.as_str(), v.clone()))
+            .collect();
+        series(
+            &dir.join("joints.svg"),
+            &format!("{name}: active joints and authority"),
+            "[rad], [rad/s], [-]",
+            &t,
+            &refs,
+        )?;
+    }
     let o = sys.offset(0);
     let d = sys.descriptor(0);
     let nq = d.coordinates.len();

@@ -5,7 +5,9 @@ use std::collections::BTreeMap;
 use std::path::Path;
 use toml::Spanned;
 
-use crate::control::{Advance, HeadingController, Law, Target};
+use crate::control::{
+    Advance, Controller, HeadingController, JointBand, Law, SchoolController, Target,
+};
 use crate::integrator::Tolerances;
 use crate::sim::RunOptions;
 use crate::system::{Gait, Platform, Robot, System};
@@ -188,6 +190,9 @@ pub struct RobotSpec {
     /// Coordinates that follow `amplitude cos(frequency t + phase)`.
     #[serde(default)]
     pub prescribed: BTreeMap<Spanned<String>, GaitSpec>,
+    /// Coordinates whose acceleration a school controller sets (mixed schools).
+    #[serde(default)]
+    pub actuated: BTreeMap<Spanned<String>, ActuatedSpec>,
     /// two_link shorthand: tail wheel `(x, y)` on the platform [m].
     #[serde(default, deserialize_with = "validate::pair")]
     pub position: Option<[f64; 2]>,
@@ -227,6 +232,30 @@ pub enum JointSpec {
         #[serde(default)]
         alphadot0: f64,
     },
+    /// Mixed schools: the joint's acceleration is the school controller's input; it stays in
+    /// `band` (on one side of 0) with `|alphadot| <= rate_max`.
+    Actuated {
+        alpha0: f64,
+        #[serde(default)]
+        alphadot0: f64,
+        #[serde(deserialize_with = "validate::pair_required")]
+        band: [f64; 2],
+        rate_max: f64,
+    },
+}
+
+/// One actuated coordinate of a `[[robots]]` entry (model-generic form of
+/// `joint = { kind = "actuated" }`).
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ActuatedSpec {
+    #[serde(default)]
+    pub initial: f64,
+    #[serde(default)]
+    pub rate: f64,
+    #[serde(deserialize_with = "validate::pair_required")]
+    pub band: [f64; 2],
+    pub rate_max: f64,
 }
 
 #[derive(Debug, Clone, Deserialize, PartialEq)]
@@ -269,6 +298,59 @@ pub struct ControllerSpec {
     /// platform has limits, else off.
     pub platform_stiffness: Option<f64>,
     pub platform_damping: Option<f64>,
+    /// School controller (`kind = "school"`): index of the passive robot it steers (default:
+    /// the only robot with neither a prescribed nor an actuated joint).
+    pub passive: Option<usize>,
+    /// School controller: barrier gain `p` of the joint bands [1/s] and `k_r` of the rate
+    /// bound [1/s] (see `control::school`).
+    #[serde(default = "default_barrier")]
+    pub barrier: f64,
+    #[serde(default = "default_rate_gain")]
+    pub rate_gain: f64,
+    /// School controller: centring of each active joint in its band [1/s^2, 1/s].
+    #[serde(default = "default_centre_stiffness")]
+    pub centre_stiffness: f64,
+    #[serde(default = "default_centre_damping")]
+    pub centre_damping: f64,
+    /// School controller: damping of the inner least squares.
+    #[serde(default = "default_mu")]
+    pub mu: f64,
+    /// School controller: below this authority (rad/s^2 of heading per rad/s^2 of joint) the
+    /// target is not reachable and the run stops with a report.
+    #[serde(default = "default_authority_min")]
+    pub authority_min: f64,
+    /// School controller: the heading task saturated by the joint limits this long [s] on end
+    /// means the target is not reachable; the run stops with a report.
+    #[serde(default = "default_max_saturated")]
+    pub max_saturated: f64,
+    /// School controller: hold the passive joint at the task-priority law's `alpha_ref` as a
+    /// second task (default false: the directions that leave the heading alone centre the
+    /// active joints; with two active joints there is no room for both).
+    #[serde(default)]
+    pub hold_passive_joint: bool,
+}
+
+fn default_max_saturated() -> f64 {
+    1.0
+}
+
+fn default_barrier() -> f64 {
+    4.0
+}
+fn default_rate_gain() -> f64 {
+    8.0
+}
+fn default_centre_stiffness() -> f64 {
+    1.0
+}
+fn default_centre_damping() -> f64 {
+    2.0
+}
+fn default_mu() -> f64 {
+    1e-6
+}
+fn default_authority_min() -> f64 {
+    1e-3
 }
 
 fn default_alpha_min() -> f64 {
@@ -379,7 +461,7 @@ pub enum ScenarioError {
 #[derive(Debug, Clone)]
 pub struct Setup {
     pub system: System,
-    pub controller: Option<HeadingController>,
+    pub controller: Option<Controller>,
     pub options: RunOptions,
     /// What the setup assumed (parameters left at their typical values); `summary.json`
     /// lists them under `notes`.
@@ -456,7 +538,14 @@ impl Scenario {
     }
 
     /// The `[[robots]]` entry `i` as a runtime robot.
-    fn robot(&self, path: &str, i: usize, notes: &mut Vec<String>) -> Result<Robot, ScenarioError> {
+    /// Robot `i`; each actuated coordinate's band goes to `bands` as `(robot, coordinate, band)`.
+    fn robot(
+        &self,
+        path: &str,
+        i: usize,
+        notes: &mut Vec<String>,
+        bands: &mut Vec<(usize, usize, JointBand)>,
+    ) -> Result<Robot, ScenarioError> {
         let r = &self.robots[i];
         let bad = |m: String| ScenarioError::Invalid {
             path: path.to_string(),
@@ -525,6 +614,65 @@ impl Scenario {
                     },
                 )
                 .map_err(|e| self.at(path, n.span(), &k, e.to_string()))?;
+        }
+        let mut band_of = |robot: &Robot,
+                           k: String,
+                           span: Option<std::ops::Range<usize>>,
+                           name: &str,
+                           band: [f64; 2],
+                           rate_max: f64|
+         -> Result<(), ScenarioError> {
+            let err = |m: String| match &span {
+                Some(sp) => self.at(path, sp.clone(), &k, m),
+                None => bad(format!("{k}: {m}")),
+            };
+            let c = d.coordinate(name).expect("actuate checked the name");
+            let (a0, v0) = (robot.initial[c], {
+                let (_, kv) = *robot.actuated.iter().find(|a| a.0 == c).expect("actuated");
+                robot.initial[d.coordinates.len() + kv]
+            });
+            let [lo, hi] = band;
+            if !(lo.is_finite()
+                && hi.is_finite()
+                && lo < hi
+                && lo.abs() < std::f64::consts::PI
+                && hi.abs() < std::f64::consts::PI)
+            {
+                return Err(err(format!(
+                    "band must be [lo, hi] with lo < hi inside (-pi, pi) rad, got [{lo}, {hi}]"
+                )));
+            }
+            if !(rate_max > 0.0 && rate_max.is_finite()) {
+                return Err(err(format!(
+                    "rate_max must be a positive rate [rad/s], got {rate_max}"
+                )));
+            }
+            if !(lo <= a0 && a0 <= hi && v0.abs() <= rate_max) {
+                return Err(err(format!("the joint must start inside its limits: `{name}` = {a0} in [{lo}, {hi}] and |rate| = {} <= rate_max = {rate_max}", v0.abs())));
+            }
+            bands.push((i, c, JointBand { band, rate_max }));
+            Ok(())
+        };
+        if let Some(JointSpec::Actuated { band, rate_max, .. }) = &r.joint {
+            let sh = d.shorthand.expect("the shorthand was applied");
+            band_of(
+                &robot,
+                key("joint"),
+                None,
+                d.coordinates[sh.joint].name,
+                *band,
+                *rate_max,
+            )?;
+        }
+        for (n, a) in &r.actuated {
+            let k = key(&format!("actuated.{}", n.get_ref()));
+            if !(a.initial.is_finite() && a.rate.is_finite()) {
+                return Err(self.at(path, n.span(), &k, "initial and rate must be finite".into()));
+            }
+            robot
+                .actuate(n.get_ref(), a.initial, a.rate)
+                .map_err(|e| self.at(path, n.span(), &k, e.to_string()))?;
+            band_of(&robot, k, Some(n.span()), n.get_ref(), a.band, a.rate_max)?;
         }
         for (n, v) in &r.initial {
             let k = key(&format!("initial.{}", n.get_ref()));
@@ -727,29 +875,77 @@ impl Scenario {
         let limits = self.platform_limits(path)?;
         let mut robots = Vec::new();
         let mut notes = Vec::new();
+        let mut bands = Vec::new();
         for i in 0..self.robots.len() {
-            robots.push(self.robot(path, i, &mut notes)?);
+            robots.push(self.robot(path, i, &mut notes, &mut bands)?);
         }
         let mut transient = 0.0;
         let controller = match &self.controller {
             None => None,
             Some(c) => {
-                if c.kind != "heading" {
-                    return Err(bad(format!(
-                        "controller.kind `{}` is unknown (use \"heading\")",
-                        c.kind
-                    )));
-                }
-                if platform != Platform::Driven {
-                    return Err(bad("a [controller] needs platform.kind = \"driven\"".into()));
-                }
-                if robots.len() != 1 || !robots[0].prescribed.is_empty() {
-                    return Err(bad(
-                        "the heading controller drives exactly one robot whose joints are all free (a spring joint, nothing prescribed)"
-                            .into(),
-                    ));
-                }
-                let d = robots[0].descriptor();
+                let school = match c.kind.as_str() {
+                    "heading" => false,
+                    "school" => true,
+                    other => {
+                        return Err(at_key(
+                            "controller.kind",
+                            format!("`{other}` is unknown (use \"heading\" for a driven platform, \"school\" for a mixed school on a free platform)"),
+                        ))
+                    }
+                };
+                let steered = if school {
+                    if !matches!(platform, Platform::Free { .. }) {
+                        return Err(bad("controller.kind = \"school\" needs platform.kind = \"free\" (the active robots' joints move the platform)".into()));
+                    }
+                    let free: Vec<usize> = (0..robots.len())
+                        .filter(|&i| {
+                            robots[i].prescribed.is_empty() && robots[i].actuated.is_empty()
+                        })
+                        .collect();
+                    let p = match c.passive {
+                        Some(p) if p < robots.len() => p,
+                        Some(p) => {
+                            return Err(at_key(
+                                "controller.passive",
+                                format!("robot {p} does not exist ({} robots)", robots.len()),
+                            ))
+                        }
+                        None if free.len() == 1 => free[0],
+                        None => {
+                            return Err(bad(format!(
+                                "controller.passive is needed: {} robots have no prescribed or actuated joint (give the index of the one to steer)",
+                                free.len()
+                            )))
+                        }
+                    };
+                    if !free.contains(&p) {
+                        return Err(at_key(
+                            "controller.passive",
+                            format!("robot {p} has a prescribed or actuated joint; the steered robot must be passive"),
+                        ));
+                    }
+                    if bands.is_empty() {
+                        return Err(bad("controller.kind = \"school\" needs at least one active robot (joint = { kind = \"actuated\", ... } or an `actuated` table)".into()));
+                    }
+                    p
+                } else {
+                    if platform != Platform::Driven {
+                        return Err(bad(
+                            "a heading [controller] needs platform.kind = \"driven\"".into(),
+                        ));
+                    }
+                    if robots.len() != 1
+                        || !robots[0].prescribed.is_empty()
+                        || !robots[0].actuated.is_empty()
+                    {
+                        return Err(bad(
+                            "the heading controller drives exactly one robot whose joints are all free (a spring joint, nothing prescribed)"
+                                .into(),
+                        ));
+                    }
+                    0
+                };
+                let d = robots[steered].descriptor();
                 let Some(ci) = d.control else {
                     return Err(bad(format!(
                         "model `{}` has no [runtime.control] section (heading, turn, joint and speed): it cannot be steered by the heading controller",
@@ -787,7 +983,7 @@ impl Scenario {
                         k_v: c.k_v,
                     },
                     "heading_by_speed" => {
-                        let a0 = robots[0].initial[ci.joint];
+                        let a0 = robots[steered].initial[ci.joint];
                         let hold = c.alpha_hold.unwrap_or(a0);
                         if !(hold.abs() >= 1e-2 && hold.abs() < 3.0) {
                             return Err(bad(format!(
@@ -873,16 +1069,74 @@ impl Scenario {
                     }
                 }
                 let regulation = (k > 0.0 || d > 0.0).then_some([k, d]);
-                Some(
-                    HeadingController::new(law, c.d1, c.d2, c.epsilon, target)
-                        .with_limits(limits, regulation),
-                )
+                let mut outer = HeadingController::new(law, c.d1, c.d2, c.epsilon, target);
+                outer.robot = steered;
+                if school {
+                    for (key, v) in [
+                        ("controller.barrier", c.barrier),
+                        ("controller.rate_gain", c.rate_gain),
+                        ("controller.mu", c.mu),
+                        ("controller.authority_min", c.authority_min),
+                        ("controller.max_saturated", c.max_saturated),
+                    ] {
+                        if !(v > 0.0 && v.is_finite()) {
+                            return Err(at_key(key, format!("must be positive, got {v}")));
+                        }
+                    }
+                    for (key, v) in [
+                        ("controller.centre_stiffness", c.centre_stiffness),
+                        ("controller.centre_damping", c.centre_damping),
+                    ] {
+                        if !(v >= 0.0 && v.is_finite()) {
+                            return Err(at_key(key, format!("must be >= 0, got {v}")));
+                        }
+                    }
+                    Some(Controller::School(SchoolController {
+                        outer,
+                        bands: Vec::new(), // in the system's input order, below
+                        barrier: c.barrier,
+                        rate_gain: c.rate_gain,
+                        centre_stiffness: c.centre_stiffness,
+                        centre_damping: c.centre_damping,
+                        mu: c.mu,
+                        v_ref: c.v_ref,
+                        alpha_max: c.alpha_max,
+                        k_alpha: c.k_alpha,
+                        d_alpha: c.d_alpha,
+                        authority_min: c.authority_min,
+                        max_saturated: c.max_saturated,
+                        hold_passive_joint: c.hold_passive_joint,
+                    }))
+                } else {
+                    Some(Controller::Heading(outer.with_limits(limits, regulation)))
+                }
             }
         };
+        if !bands.is_empty() && !matches!(controller, Some(Controller::School(_))) {
+            return Err(bad("actuated joints need a [controller] with kind = \"school\" to set their accelerations".into()));
+        }
         if platform == Platform::Driven && controller.is_none() {
             return Err(bad("platform.kind = \"driven\" needs a [controller]".into()));
         }
         let system = System::try_new(platform, robots).map_err(|e| bad(e.to_string()))?;
+        let mut controller = controller;
+        if let Some(Controller::School(sc)) = controller.as_mut() {
+            for &(ri, k) in system.inputs() {
+                let coord = system.robots[ri]
+                    .actuated
+                    .iter()
+                    .find(|a| a.1 == k)
+                    .map(|a| a.0)
+                    .expect("inputs come from the actuated coordinates");
+                let band = bands
+                    .iter()
+                    .rev()
+                    .find(|b| b.0 == ri && b.1 == coord)
+                    .map(|b| b.2)
+                    .expect("every actuated coordinate was given a band");
+                sc.bands.push(band);
+            }
+        }
         let warnings = self.warnings(&system);
         Ok(Setup {
             notes,

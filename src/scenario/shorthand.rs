@@ -27,6 +27,9 @@ pub enum Joint {
         frequency: f64,
         phase: f64,
     },
+    /// Actuated: the joint's acceleration is set by a school controller; it starts at
+    /// `alpha0`, `alphadot0` (spring and damping 0).
+    Actuated { alpha0: f64, alphadot0: f64 },
     /// Passive torsional spring `k` [N m/rad] with damping `c` [N m s/rad].
     Spring {
         stiffness: f64,
@@ -92,6 +95,11 @@ pub fn set(
                     phase,
                 },
             )?;
+        }
+        Some(Joint::Actuated { alpha0, alphadot0 }) => {
+            put(robot, sh.spring[0], 0.0);
+            put(robot, sh.spring[1], 0.0);
+            robot.actuate(jname, alpha0, alphadot0)?;
         }
         Some(Joint::Spring {
             stiffness,
@@ -187,6 +195,9 @@ pub(super) fn apply(
             frequency,
             phase,
         },
+        JointSpec::Actuated {
+            alpha0, alphadot0, ..
+        } => Joint::Actuated { alpha0, alphadot0 },
         JointSpec::Spring {
             stiffness,
             damping,

@@ -75,6 +75,19 @@ pub fn pair<'de, D: Deserializer<'de>>(d: D) -> Result<Option<[f64; 2]>, D::Erro
     }
 }
 
+/// Exactly two numbers `[lo, hi]` (a required key).
+pub fn pair_required<'de, D: Deserializer<'de>>(d: D) -> Result<[f64; 2], D::Error> {
+    let v: Vec<f64> = Vec::deserialize(d)?;
+    if v.len() == 2 {
+        Ok([v[0], v[1]])
+    } else {
+        Err(serde::de::Error::custom(format!(
+            "expected exactly 2 numbers [lo, hi], got {} items",
+            v.len()
+        )))
+    }
+}
+
 /// A list of `[x, y]` points, each with exactly two numbers.
 pub fn pairs<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<[f64; 2]>, D::Error> {
     let v: Vec<Vec<f64>> = Vec::deserialize(d)?;

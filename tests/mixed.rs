@@ -1,0 +1,200 @@
+//! Mixed schools: active robots steer a passive robot through a free platform
+//! (`scenarios/mixed/`, `control::school`).
+//!
+//! Claims, each checked from the trajectory (not from the controller's own report):
+//!
+//! * **Heading.** Where the joint box never keeps the heading task from being met
+//!   (`saturated_seconds == 0`) and the authority stays above its floor, the passive robot's
+//!   heading error obeys `e'' + d1 e' + d2 e = 0` for the exact trajectory. With `d1 = d2 = 4`
+//!   (a double pole at -2) the error of the start, `e'(0) = -A w` for the target
+//!   `A sin(w t)`, has decayed below `A w t e^{-2t} = 1e-3 * 15 * e^{-30} ~ 1e-15` by the end of
+//!   the 15 s transient. What remains is the integrator's error: each step may leave a local
+//!   error of `atol + rtol |theta|` (atol = 1e-12, rtol = 1e-10, |theta| <= 2e-3 rad: 1.2e-12),
+//!   and the loop forgets an injected error with the envelope `(1 + 2t) e^{-2t}`, whose
+//!   integral is 1 s. With at most 100 steps per second (measured: about 9) the error stays
+//!   below 1.2e-12 * 100 * 1 = 1.2e-10 rad. We assert RMS and maximum below 1e-9 rad.
+//! * **Momentum.** The joints exert internal forces only: the total linear momentum of
+//!   platform and robots is conserved. Bound 1e-9 kg m/s (the issue's).
+//! * **Joint limits.** The barrier functions keep each active joint in its band and below its
+//!   rate bound for the exact trajectory (proof in `control::school`). The case that tests them
+//!   is the one that presses against them: theta_des = t, held for 20 s of saturation. The
+//!   integrated state differs from the exact one by the integrator's error (above, with
+//!   |alpha| <= 1: below 1e-8), so we allow 1e-8 rad and rad/s.
+//! * **Not reachable.** Where the joint has no authority over the passive heading (one active
+//!   robot, `h = c . b = 0`), and where a sustained demand pins the joints at their bands
+//!   (theta_des = t), the run stops with a report (`stopped.limit`), every sample finite,
+//!   instead of diverging.
+
+use shoal::control::Controller;
+use shoal::scenario::Scenario;
+use shoal::sim::{run, RunResult};
+
+fn run_file(name: &str) -> (shoal::scenario::Setup, RunResult) {
+    run_edited(name, |s| s)
+}
+
+/// Run `scenarios/mixed/{name}.toml` with its text changed by `edit`.
+fn run_edited(name: &str, edit: impl Fn(String) -> String) -> (shoal::scenario::Setup, RunResult) {
+    let path = format!("{}/scenarios/mixed/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+    let src = edit(std::fs::read_to_string(&path).expect("scenario file"));
+    let sc = Scenario::parse(&path, &src).expect("scenario parses");
+    let setup = sc.setup(&path).expect("scenario sets up");
+    let res = run(
+        &setup.system,
+        setup.controller.clone(),
+        &setup.options,
+        |_| {},
+    )
+    .expect("run");
+    (setup, res)
+}
+
+/// Largest excursion of the active joints outside their band and rate bound, from the samples.
+fn joint_violation(setup: &shoal::scenario::Setup, res: &RunResult) -> f64 {
+    let Some(Controller::School(sc)) = &setup.controller else {
+        panic!("a school controller")
+    };
+    let sys = &setup.system;
+    let mut worst: f64 = 0.0;
+    for s in &res.samples {
+        for (j, &(ri, k)) in sys.inputs().iter().enumerate() {
+            let r = &sys.robots[ri];
+            let c = r.actuated.iter().find(|a| a.1 == k).unwrap().0;
+            let o = sys.offset(ri);
+            let nq = r.descriptor().coordinates.len();
+            let (a, ad) = (s.y[o + c], s.y[o + nq + k]);
+            let b = sc.bands[j];
+            worst = worst
+                .max(b.band[0] - a)
+                .max(a - b.band[1])
+                .max(ad.abs() - b.rate_max);
+        }
+    }
+    worst
+}
+
+fn check_tracking(name: &str) -> (shoal::scenario::Setup, RunResult) {
+    let (setup, res) = run_file(name);
+    assert!(res.stopped.is_none(), "{name}: stopped: {:?}", res.stopped);
+    let d = &res.diagnostics;
+    assert_eq!(
+        d.saturated_seconds,
+        Some(0.0),
+        "{name}: the joint box never blocks the heading task"
+    );
+    let rms = d.heading_rms_error.expect("controlled run");
+    let max = d.heading_max_error.expect("controlled run");
+    assert!(
+        rms < 1e-9 && max < 1e-9,
+        "{name}: heading rms {rms:e}, max {max:e}"
+    );
+    let p = d.max_momentum_error.expect("free platform");
+    assert!(p < 1e-9, "{name}: momentum error {p:e}");
+    let v = joint_violation(&setup, &res);
+    assert!(v <= 0.0, "{name}: a joint left its limits by {v:e}");
+    (setup, res)
+}
+
+#[test]
+fn two_symmetric_active_robots_steer_the_passive_heading() {
+    check_tracking("symmetric");
+}
+
+#[test]
+fn two_asymmetric_active_robots_steer_it_too() {
+    check_tracking("asymmetric");
+}
+
+#[test]
+fn the_joints_stay_in_their_bands_when_the_demand_presses_them_there() {
+    let (setup, res) = run_edited("circle", |s| {
+        s.replace(
+            "kind = \"school\"",
+            "kind = \"school\"\nmax_saturated = 20.0",
+        )
+    });
+    let st = res
+        .stopped
+        .as_ref()
+        .expect("theta_des = t is not reachable");
+    assert_eq!(st.limit, "joint_limits", "{}", st.message);
+    assert!(
+        st.t >= 19.9,
+        "held for 20 s of saturation first: stopped at {}",
+        st.t
+    );
+    // the joints did reach their bands' edges, and stayed inside
+    let v = joint_violation(&setup, &res);
+    assert!(v > -1e-3, "a joint came within 1e-3 of its limit: {v:e}");
+    assert!(v < 1e-8, "a joint left its limits by {v:e}");
+    let p = res.diagnostics.max_momentum_error.expect("free platform");
+    assert!(p < 1e-9, "momentum error {p:e}");
+}
+
+#[test]
+fn theta_des_t_is_reported_not_reachable_within_the_bands() {
+    let (_, res) = run_file("circle");
+    let st = res.stopped.as_ref().expect("the run stops");
+    assert_eq!(st.limit, "joint_limits", "{}", st.message);
+    assert!(st.message.contains("not reachable"), "{}", st.message);
+    assert!(res
+        .samples
+        .iter()
+        .all(|s| s.y.iter().all(|v| v.is_finite())));
+}
+
+#[test]
+fn a_joint_without_authority_is_reported_not_reachable_at_once() {
+    let (_, res) = run_file("unreachable");
+    let st = res.stopped.as_ref().expect("the run stops");
+    assert_eq!(st.limit, "authority", "{}", st.message);
+    assert!(st.message.contains("not reachable"), "{}", st.message);
+    assert_eq!(st.t, 0.0);
+    assert!(res
+        .samples
+        .iter()
+        .all(|s| s.y.iter().all(|v| v.is_finite())));
+}
+
+/// The coupling kernel's `dp_dud` (derived symbolically) is the slope of its momentum rate in
+/// the prescribed joint acceleration. The rate is affine in that acceleration, so the
+/// difference of two evaluations one unit apart equals the slope up to rounding: the rates
+/// are O(10) N here, so the difference carries an error of a few ulps of 10, below 1e-12.
+#[test]
+fn the_joint_slope_of_the_momentum_rate_is_the_affine_difference() {
+    let mut checked = 0;
+    for name in ["two_link", "two_link_offset"] {
+        let Some(m) = shoal::model::find(name) else {
+            continue;
+        };
+        let d = m.descriptor();
+        let p = d.typical();
+        for (mode, info) in d.modes.iter().enumerate() {
+            if !info.coupling || info.velocities.is_empty() {
+                continue;
+            }
+            let nq = d.coordinates.len();
+            let nu = d.velocities.len();
+            let q: Vec<f64> = (0..nq).map(|i| 0.3 + 0.2 * i as f64).collect();
+            let u: Vec<f64> = (0..nu).map(|k| 0.7 - 0.4 * k as f64).collect();
+            let qdd = vec![0.0; nq];
+            let vel = [0.4, -0.9];
+            for &k in info.velocities {
+                let mut ud = vec![0.25; nu];
+                let c0 = m.coupling(mode, &p, &q, &u, &ud, &qdd, vel).unwrap();
+                ud[k] += 1.0;
+                let c1 = m.coupling(mode, &p, &q, &u, &ud, &qdd, vel).unwrap();
+                for a in 0..2 {
+                    let diff = c1.dp0[a] - c0.dp0[a];
+                    assert!(
+                        (diff - c0.dp_dud[k][a]).abs() < 1e-12,
+                        "{name} mode {mode} velocity {k} axis {a}: difference {diff}, slope {}",
+                        c0.dp_dud[k][a]
+                    );
+                    checked += 1;
+                }
+            }
+        }
+    }
+    assert!(checked >= 2, "a prescribed mode with a coupling kernel was checked");
+}
