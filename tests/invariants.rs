@@ -7,11 +7,13 @@
 //! - SE(2) symmetry: the reduced equations do not depend on `x`, `y`, `theta` once the
 //!   platform acceleration is written in the body frame;
 //! - the heading kernel's `Phi_theta + c . a` equals `d/dt thetadot` along the dynamics.
+//! - the free platform's parallel right-hand side equals the serial one (to the order of sums).
 
 mod common;
 use common::*;
 use rand::Rng;
 use shoal::generated::two_link as tl;
+use shoal::system::{Platform, System};
 
 fn random_state(r: &mut rand::rngs::SmallRng) -> tl::RegularSpringIn {
     tl::RegularSpringIn {
@@ -196,4 +198,54 @@ fn heading_kernel_is_the_derivative_of_thetadot() {
             "heading {thdd} vs finite difference {fd}"
         );
     }
+}
+
+/// The free platform's right-hand side on rayon's threads (chunks of robots, sums reduced in
+/// another order) equals the serial one up to the order of the sums: the platform acceleration
+/// is `G^-1 f` with `f`, `G` sums of N = 300 terms of O(10), so reordering moves them by a few
+/// ulps of 300 * 10, and every derivative by less than 1e-11 relative.
+#[test]
+fn the_parallel_right_hand_side_equals_the_serial_one() {
+    use shoal::system::{Gait, Robot};
+    let model = shoal::model::find("two_link").expect("two_link");
+    let robots: Vec<Robot> = (0..300)
+        .map(|i| {
+            let f = i as f64;
+            let mut r = Robot::new(model).unwrap();
+            r.set_initial("x", (f * 0.37).sin() * 10.0).unwrap();
+            r.set_initial("theta", f * 0.13).unwrap();
+            r.set_initial("v", 0.1 * (f * 0.5).cos()).unwrap();
+            if i % 3 == 0 {
+                r.set_initial("alpha", 0.3).unwrap();
+            } else {
+                r.prescribe(
+                    "alpha",
+                    Gait {
+                        amplitude: 0.5,
+                        frequency: 1.0,
+                        phase: f * 0.7,
+                    },
+                )
+                .unwrap();
+            }
+            r
+        })
+        .collect();
+    let serial = System::new(Platform::Free { mass: 2.0 }, robots).with_parallel_min(usize::MAX);
+    let parallel = serial.clone().with_parallel_min(1);
+    let mut y = serial.initial_state();
+    serial.apply_prescribed(0.3, &mut y);
+    y[2] = 0.2;
+    y[3] = -0.1;
+    let (mut a, mut b) = (vec![0.0; y.len()], vec![0.0; y.len()]);
+    serial.rhs(0.3, &y, &mut a, [0.0; 2]);
+    parallel.rhs(0.3, &y, &mut b, [0.0; 2]);
+    let scale = a.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    for (k, (x, z)) in a.iter().zip(&b).enumerate() {
+        assert!(
+            (x - z).abs() <= 1e-11 * scale,
+            "entry {k}: serial {x}, parallel {z}"
+        );
+    }
+    assert!(a[2] != 0.0, "the platform accelerates");
 }

@@ -196,5 +196,8 @@ fn the_joint_slope_of_the_momentum_rate_is_the_affine_difference() {
             }
         }
     }
-    assert!(checked >= 2, "a prescribed mode with a coupling kernel was checked");
+    assert!(
+        checked >= 2,
+        "a prescribed mode with a coupling kernel was checked"
+    );
 }

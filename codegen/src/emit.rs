@@ -783,18 +783,19 @@ pub fn emit_runtime(
             let vn: Vec<&str> = vel.iter().map(|&a| model.inputs[a].name.as_str()).collect();
             let mut sets = Vec::new();
             for (kk, u) in chart.velocities.iter().enumerate() {
+                // every entry below the chart's size is written (the caller may reuse `c`)
                 if m.prescribed.iter().any(|p| p.1 == kk) {
                     let d = derivative_name(u);
                     let fx = out_field(ck, &format!("dp_{}_{d}", vn[0]))?;
                     let fy = out_field(ck, &format!("dp_{}_{d}", vn[1]))?;
-                    sets.push(quote!(c.udot0[#kk] = ud[#kk]; c.dp_dud[#kk] = [o.#fx, o.#fy];));
+                    sets.push(quote!(c.udot0[#kk] = ud[#kk]; c.udot_da[#kk] = [0.0, 0.0]; c.dp_dud[#kk] = [o.#fx, o.#fy];));
                     continue;
                 }
                 let d = derivative_name(u);
                 let f0 = out_field(ck, &format!("{d}_0"))?;
                 let fx = out_field(ck, &format!("{d}_{}", an[0]))?;
                 let fy = out_field(ck, &format!("{d}_{}", an[1]))?;
-                sets.push(quote!(c.udot0[#kk] = o.#f0; c.udot_da[#kk] = [o.#fx, o.#fy];));
+                sets.push(quote!(c.udot0[#kk] = o.#f0; c.udot_da[#kk] = [o.#fx, o.#fy]; c.dp_dud[#kk] = [0.0, 0.0];));
             }
             for (a, vname) in vn.iter().enumerate() {
                 let pm = out_field(ck, &format!("p_{vname}"))?;
@@ -809,9 +810,8 @@ pub fn emit_runtime(
             }
             coupling_arms.push(quote!(#mi => {
                 let o = #call;
-                let mut c = crate::model::Coupling::default();
                 #(#sets)*
-                Some(c)
+                true
             }));
         }
     }
@@ -937,10 +937,10 @@ pub fn emit_runtime(
                 }
             }
             #[inline]
-            fn coupling(&self, mode: usize, p: &[f64], q: &[f64], u: &[f64], ud: &[f64], qdd: &[f64], vel: [f64; 2]) -> Option<crate::model::Coupling> {
+            fn coupling_into(&self, mode: usize, p: &[f64], q: &[f64], u: &[f64], ud: &[f64], qdd: &[f64], vel: [f64; 2], c: &mut crate::model::Coupling) -> bool {
                 match mode {
                     #(#coupling_arms)*
-                    _ => None,
+                    _ => false,
                 }
             }
             fn energy(&self, p: &[f64], q: &[f64], qd: &[f64], vel: [f64; 2]) -> Option<(f64, f64)> { #energy_body }

@@ -11,6 +11,12 @@ use crate::model::{Coupling, Descriptor, Model, MAX_Q, MAX_U};
 /// Platform state entries.
 pub const PLATFORM_DOF: usize = 4;
 
+thread_local! {
+    /// Per-thread scratch of [`System::rhs_with`] on a free platform: each robot's chart
+    /// accelerations per unit platform acceleration, robot after robot.
+    static SLOPES: std::cell::RefCell<Vec<[f64; 2]>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
 /// A prescribed gait `amplitude cos(frequency t + phase)` [rad or m, rad/s, rad].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Gait {
@@ -292,6 +298,16 @@ pub struct RobotState {
 }
 
 impl RobotState {
+    fn empty() -> RobotState {
+        RobotState {
+            q: [0.0; MAX_Q],
+            u: [0.0; MAX_U],
+            ud: [0.0; MAX_U],
+            qdd: [0.0; MAX_Q],
+            nq: 0,
+            nu: 0,
+        }
+    }
     pub fn q(&self) -> &[f64] {
         &self.q[..self.nq]
     }
@@ -332,7 +348,13 @@ pub struct System {
     dim: usize,
     /// The joint inputs: `(robot, chart velocity)` of every actuated coordinate, robot by robot.
     inputs: Vec<(usize, usize)>,
+    /// From this many robots on, a free platform's right-hand side runs in parallel.
+    parallel_min: usize,
 }
+
+/// From this many robots on, a free platform's right-hand side runs on rayon's threads
+/// (chunks of robots; measured with `cargo bench --bench school_scaling`, see the README).
+pub const PARALLEL_MIN_ROBOTS: usize = 2_000;
 
 /// Most joint inputs (actuated coordinates) a system may have.
 pub const MAX_INPUTS: usize = 32;
@@ -392,11 +414,19 @@ impl System {
             offsets,
             dim: o,
             inputs,
+            parallel_min: PARALLEL_MIN_ROBOTS,
         })
     }
 
     pub fn dim(&self) -> usize {
         self.dim
+    }
+
+    /// The same system, with a free platform's right-hand side in parallel from `n` robots on
+    /// (default [`PARALLEL_MIN_ROBOTS`]; the results are the same up to the order of the sums).
+    pub fn with_parallel_min(mut self, n: usize) -> System {
+        self.parallel_min = n;
+        self
     }
 
     /// The joint inputs, `(robot, chart velocity)`, in the order of the `joint` argument of
@@ -550,18 +580,22 @@ impl System {
     /// Robot `i`'s state with the joint inputs `joint` (one per [`System::inputs`] entry;
     /// missing ones are 0) as the accelerations of its actuated coordinates.
     pub fn robot_state_with(&self, t: f64, y: &[f64], i: usize, joint: &[f64]) -> RobotState {
+        let mut s = RobotState::empty();
+        self.robot_state_into(t, y, i, joint, &mut s);
+        s
+    }
+
+    /// [`System::robot_state_with`] into a caller's buffer (reused across robots: only the
+    /// robot's own entries are written, and they are all written).
+    pub fn robot_state_into(&self, t: f64, y: &[f64], i: usize, joint: &[f64], s: &mut RobotState) {
         let r = &self.robots[i];
         let d = r.descriptor();
         let (nq, nu) = (d.coordinates.len(), d.velocities.len());
         let o = self.offsets[i];
-        let mut s = RobotState {
-            q: [0.0; MAX_Q],
-            u: [0.0; MAX_U],
-            ud: [0.0; MAX_U],
-            qdd: [0.0; MAX_Q],
-            nq,
-            nu,
-        };
+        s.nq = nq;
+        s.nu = nu;
+        s.ud[..nu].fill(0.0);
+        s.qdd[..nq].fill(0.0);
         s.q[..nq].copy_from_slice(&y[o..o + nq]);
         s.u[..nu].copy_from_slice(&y[o + nq..o + nq + nu]);
         for p in &r.prescribed {
@@ -580,7 +614,6 @@ impl System {
                 }
             }
         }
-        s
     }
 
     /// Rates of robot `i` on a platform with given velocity and acceleration: `(qdot, udot)`.
@@ -617,12 +650,6 @@ impl System {
             .expect("System::try_new checked that a coupling kernel exists")
     }
 
-    fn write_rates(&self, dy: &mut [f64], i: usize, s: &RobotState, qd: &[f64], ud: &[f64]) {
-        let o = self.offsets[i];
-        dy[o..o + s.nq].copy_from_slice(&qd[..s.nq]);
-        dy[o + s.nq..o + s.nq + s.nu].copy_from_slice(&ud[..s.nu]);
-    }
-
     /// Right-hand side. `control` is the platform acceleration for a driven platform
     /// (ignored otherwise). Returns the platform acceleration used.
     pub fn rhs(&self, t: f64, y: &[f64], dy: &mut [f64], control: [f64; 2]) -> PlatformMotion {
@@ -642,6 +669,7 @@ impl System {
         let vel = [y[2], y[3]];
         dy[0] = vel[0];
         dy[1] = vel[1];
+        let mut s = RobotState::empty();
         let accel = match self.platform {
             Platform::Fixed | Platform::Driven => {
                 let (vel, acc) = if self.platform == Platform::Fixed {
@@ -652,45 +680,163 @@ impl System {
                     (vel, control)
                 };
                 for i in 0..self.robots.len() {
-                    let s = self.robot_state_with(t, y, i, joint);
-                    let (qd, ud) = self.robot_rates_given(&s, i, vel, acc);
-                    self.write_rates(dy, i, &s, &qd, &ud);
+                    self.robot_state_into(t, y, i, joint, &mut s);
+                    let r = &self.robots[i];
+                    let o = self.offsets[i];
+                    let (nq, nu) = (s.nq, s.nu);
+                    let (qd, ud) = dy[o..o + nq + nu].split_at_mut(nq);
+                    // prescribed accelerations in place; the model writes the free ones
+                    ud.copy_from_slice(&s.ud[..nu]);
+                    r.model.rates(
+                        r.mode,
+                        &r.params,
+                        s.q(),
+                        s.u(),
+                        s.ud(),
+                        s.qdd(),
+                        vel,
+                        acc,
+                        qd,
+                        ud,
+                    );
                 }
                 acc
             }
             Platform::Free { mass } => {
-                // d/dt (M V + sum_i p_i) = 0 with dp_i/dt = dp0_i + G_i A: (M I + sum G_i) A = -sum dp0_i
-                let mut g = [[mass, 0.0], [0.0, mass]];
-                let mut f = [0.0; 2];
-                let mut cs = Vec::with_capacity(self.robots.len());
-                for i in 0..self.robots.len() {
-                    let s = self.robot_state_with(t, y, i, joint);
-                    let c = self.coupling(&s, i, vel);
-                    for (a, (fa, ga)) in f.iter_mut().zip(g.iter_mut()).enumerate() {
-                        *fa -= c.dp0[a];
-                        ga[0] += c.dp_da[a][0];
-                        ga[1] += c.dp_da[a][1];
+                // d/dt (M V + sum_i p_i) = 0 with dp_i/dt = dp0_i + G_i A:
+                // (M I + sum G_i) A = -sum dp0_i. First pass: each robot's rates at A = 0 go
+                // straight into dy, its slopes in A into a scratch buffer; then A; then the
+                // second pass adds slopes times A. Robots' states are contiguous in dy.
+                let n = self.robots.len();
+                let solve = |g: [[f64; 2]; 2], f: [f64; 2]| {
+                    let det = g[0][0] * g[1][1] - g[0][1] * g[1][0];
+                    [
+                        (f[0] * g[1][1] - g[0][1] * f[1]) / det,
+                        (g[0][0] * f[1] - g[1][0] * f[0]) / det,
+                    ]
+                };
+                let body = &mut dy[PLATFORM_DOF..];
+                if n < self.parallel_min {
+                    // one chunk, the scratch kept per thread between calls: no allocation
+                    SLOPES.with_borrow_mut(|slopes| {
+                        slopes.clear();
+                        let (g, f) = self.free_first_pass(t, y, joint, vel, 0..n, body, slopes);
+                        let acc = solve([[mass + g[0][0], g[0][1]], [g[1][0], mass + g[1][1]]], f);
+                        self.free_second_pass(0..n, body, slopes, acc);
+                        acc
+                    })
+                } else {
+                    use rayon::prelude::*;
+                    // chunks of robots with their disjoint pieces of dy
+                    let per = n.div_ceil(4 * rayon::current_num_threads()).max(1);
+                    let mut chunks = Vec::with_capacity(n.div_ceil(per));
+                    let mut rest = body;
+                    let mut a = 0;
+                    while a < n {
+                        let b = (a + per).min(n);
+                        let end = if b < n { self.offsets[b] } else { self.dim };
+                        let (piece, tail) = rest.split_at_mut(end - self.offsets[a]);
+                        chunks.push((a..b, piece, Vec::new()));
+                        rest = tail;
+                        a = b;
                     }
-                    cs.push((s, c));
+                    let (g, f) = chunks
+                        .par_iter_mut()
+                        .map(|(range, piece, slopes)| {
+                            self.free_first_pass(t, y, joint, vel, range.clone(), piece, slopes)
+                        })
+                        .reduce(
+                            || ([[0.0; 2]; 2], [0.0; 2]),
+                            |x, z| {
+                                (
+                                    [
+                                        [x.0[0][0] + z.0[0][0], x.0[0][1] + z.0[0][1]],
+                                        [x.0[1][0] + z.0[1][0], x.0[1][1] + z.0[1][1]],
+                                    ],
+                                    [x.1[0] + z.1[0], x.1[1] + z.1[1]],
+                                )
+                            },
+                        );
+                    let acc = solve([[mass + g[0][0], g[0][1]], [g[1][0], mass + g[1][1]]], f);
+                    chunks.par_iter_mut().for_each(|(range, piece, slopes)| {
+                        self.free_second_pass(range.clone(), piece, slopes, acc);
+                    });
+                    acc
                 }
-                let det = g[0][0] * g[1][1] - g[0][1] * g[1][0];
-                let acc = [
-                    (f[0] * g[1][1] - g[0][1] * f[1]) / det,
-                    (g[0][0] * f[1] - g[1][0] * f[0]) / det,
-                ];
-                for (i, (s, c)) in cs.iter().enumerate() {
-                    let mut ud = [0.0; MAX_U];
-                    for (k, v) in ud.iter_mut().enumerate().take(s.nu) {
-                        *v = c.udot(k, acc);
-                    }
-                    self.write_rates(dy, i, s, &c.qdot, &ud);
-                }
-                acc
             }
         };
         dy[2] = accel[0];
         dy[3] = accel[1];
         PlatformMotion { accel }
+    }
+
+    /// First pass of the free-platform right-hand side over robots `range`, whose state
+    /// derivatives start at `piece[0]`: rates at zero platform acceleration into `piece`, their
+    /// slopes in it appended to `slopes`. Returns this chunk's `sum G_i` and `-sum dp0_i`.
+    #[allow(clippy::too_many_arguments)]
+    fn free_first_pass(
+        &self,
+        t: f64,
+        y: &[f64],
+        joint: &[f64],
+        vel: [f64; 2],
+        range: std::ops::Range<usize>,
+        piece: &mut [f64],
+        slopes: &mut Vec<[f64; 2]>,
+    ) -> ([[f64; 2]; 2], [f64; 2]) {
+        let mut g = [[0.0; 2]; 2];
+        let mut f = [0.0; 2];
+        let mut s = RobotState::empty();
+        let mut c = Coupling::default();
+        let base = self.offsets.get(range.start).copied().unwrap_or(self.dim);
+        for i in range {
+            self.robot_state_into(t, y, i, joint, &mut s);
+            let r = &self.robots[i];
+            let ok = r.model.coupling_into(
+                r.mode,
+                &r.params,
+                s.q(),
+                s.u(),
+                s.ud(),
+                s.qdd(),
+                vel,
+                &mut c,
+            );
+            debug_assert!(ok, "System::try_new checked that a coupling kernel exists");
+            for (a, (fa, ga)) in f.iter_mut().zip(g.iter_mut()).enumerate() {
+                *fa -= c.dp0[a];
+                ga[0] += c.dp_da[a][0];
+                ga[1] += c.dp_da[a][1];
+            }
+            let o = self.offsets[i] - base;
+            let (nq, nu) = (s.nq, s.nu);
+            piece[o..o + nq].copy_from_slice(&c.qdot[..nq]);
+            piece[o + nq..o + nq + nu].copy_from_slice(&c.udot0[..nu]);
+            slopes.extend_from_slice(&c.udot_da[..nu]);
+        }
+        (g, f)
+    }
+
+    /// Second pass over robots `range` (as [`System::free_first_pass`] left them): add each
+    /// chart acceleration's slope times the platform acceleration `acc`.
+    fn free_second_pass(
+        &self,
+        range: std::ops::Range<usize>,
+        piece: &mut [f64],
+        slopes: &[[f64; 2]],
+        acc: [f64; 2],
+    ) {
+        let base = self.offsets.get(range.start).copied().unwrap_or(self.dim);
+        let mut k = 0;
+        for i in range {
+            let d = self.robots[i].descriptor();
+            let (nq, nu) = (d.coordinates.len(), d.velocities.len());
+            let o = self.offsets[i] - base + nq;
+            for (v, sl) in piece[o..o + nu].iter_mut().zip(&slopes[k..k + nu]) {
+                *v += sl[0] * acc[0] + sl[1] * acc[1];
+            }
+            k += nu;
+        }
     }
 
     /// Total linear momentum of platform and robots [kg m/s] (inertial frame).

@@ -250,7 +250,26 @@ pub trait Model: Send + Sync + std::fmt::Debug {
         ud: &[f64],
         qdd: &[f64],
         vel: [f64; 2],
-    ) -> Option<Coupling>;
+    ) -> Option<Coupling> {
+        let mut c = Coupling::default();
+        self.coupling_into(mode, p, q, u, ud, qdd, vel, &mut c)
+            .then_some(c)
+    }
+    /// [`Model::coupling`] into a caller's `c` (reused across calls: every entry below the
+    /// model's sizes is written, so nothing needs clearing); false if the mode has no
+    /// coupling kernel.
+    #[allow(clippy::too_many_arguments)]
+    fn coupling_into(
+        &self,
+        mode: usize,
+        p: &[f64],
+        q: &[f64],
+        u: &[f64],
+        ud: &[f64],
+        qdd: &[f64],
+        vel: [f64; 2],
+        c: &mut Coupling,
+    ) -> bool;
     /// `(kinetic, potential)` energy, inertial frame.
     fn energy(&self, p: &[f64], q: &[f64], qdot: &[f64], vel: [f64; 2]) -> Option<(f64, f64)>;
     /// Constraint residuals (one per constraint) into `out`; false if the model has none.

@@ -1,0 +1,102 @@
+//! Cost of one right-hand side per robot, for schools of N robots on a free platform
+//! (issue 11, part 4): `cargo bench --bench school_scaling`. Prints a table of ns per robot per
+//! right-hand-side evaluation at N = 1, 10, 100, 1000, 10^4, 10^5 and the process's peak
+//! resident memory after each N (VmHWM, so each row includes the ones before it), on one
+//! thread and on rayon's threads (the parallel path of `System::rhs_with`).
+//!
+//! The robots are the paper's (two_link, typical parameters), with prescribed gaits of
+//! different phases and positions, so that no two evaluate the same numbers.
+
+use std::hint::black_box;
+use std::time::Instant;
+
+use shoal::system::{Gait, Platform, Robot, System};
+
+fn school(n: usize) -> System {
+    let model = shoal::model::find("two_link").expect("two_link has a [runtime]");
+    let robots = (0..n)
+        .map(|i| {
+            let mut r = Robot::new(model).expect("a free mode");
+            let f = i as f64;
+            r.set_initial("x", (f * 0.37).sin() * 10.0).unwrap();
+            r.set_initial("y", (f * 0.91).cos() * 10.0).unwrap();
+            r.set_initial("theta", f * 0.13).unwrap();
+            r.set_param("k", 0.0).unwrap();
+            r.prescribe(
+                "alpha",
+                Gait {
+                    amplitude: 0.5,
+                    frequency: 1.0,
+                    phase: f * 0.7,
+                },
+            )
+            .unwrap();
+            r
+        })
+        .collect();
+    System::new(Platform::Free { mass: 1.0 }, robots)
+}
+
+fn peak_rss_kib() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    s.lines()
+        .find(|l| l.starts_with("VmHWM:"))?
+        .split_whitespace()
+        .nth(1)?
+        .parse()
+        .ok()
+}
+
+fn main() {
+    // `cargo bench` passes `--bench`; a filter argument is ignored
+    println!(
+        "{:>8} {:>10} {:>14} {:>12} {:>14}",
+        "N", "threads", "ns/robot/rhs", "evaluations", "peak RSS [MiB]"
+    );
+    for n in [1usize, 10, 100, 1_000, 2_000, 5_000, 10_000, 100_000] {
+        for parallel in [false, true] {
+            if parallel && n < 100 {
+                continue;
+            }
+            let sys = school(n).with_parallel_min(if parallel { 1 } else { usize::MAX });
+            let threads = if parallel {
+                format!("{}", rayon::current_num_threads())
+            } else {
+                "1".to_string()
+            };
+            measure(&sys, n, &threads);
+        }
+    }
+}
+
+fn measure(sys: &System, n: usize, threads: &str) {
+    {
+        let mut y = sys.initial_state();
+        sys.apply_prescribed(0.0, &mut y);
+        let mut dy = vec![0.0; sys.dim()];
+        // warm up, then repeat until 0.3 s have passed
+        for _ in 0..3 {
+            sys.rhs(0.1, &y, &mut dy, [0.0; 2]);
+        }
+        let mut evals = 0u64;
+        let start = Instant::now();
+        while start.elapsed().as_secs_f64() < 0.3 {
+            for k in 0..8 {
+                sys.rhs(
+                    black_box(0.1 + k as f64 * 1e-3),
+                    black_box(&y),
+                    &mut dy,
+                    [0.0; 2],
+                );
+            }
+            evals += 8;
+        }
+        let secs = start.elapsed().as_secs_f64();
+        black_box(&dy);
+        let ns = secs * 1e9 / (evals as f64 * n as f64);
+        let rss = peak_rss_kib()
+            .map(|k| k as f64 / 1024.0)
+            .unwrap_or(f64::NAN);
+        println!("{n:>8} {threads:>10} {ns:>14.1} {evals:>12} {rss:>14.1}");
+    }
+}
