@@ -2,7 +2,8 @@
 //! (issue 11, part 4): `cargo bench --bench school_scaling`. Prints a table of ns per robot per
 //! right-hand-side evaluation at N = 1, 10, 100, 1000, 10^4, 10^5 and the process's peak
 //! resident memory after each N (VmHWM, so each row includes the ones before it), on one
-//! thread and on rayon's threads (the parallel path of `System::rhs_with`).
+//! thread and on rayon's threads (the parallel path of `System::rhs_with`), with and without
+//! the batched coupling kernels (`System::with_lanes`).
 //!
 //! The robots are the paper's (two_link, typical parameters), with prescribed gaits of
 //! different phases and positions, so that no two evaluate the same numbers.
@@ -50,26 +51,28 @@ fn peak_rss_kib() -> Option<u64> {
 fn main() {
     // `cargo bench` passes `--bench`; a filter argument is ignored
     println!(
-        "{:>8} {:>10} {:>14} {:>12} {:>14}",
-        "N", "threads", "ns/robot/rhs", "evaluations", "peak RSS [MiB]"
+        "{:>8} {:>10} {:>8} {:>14} {:>12} {:>14}",
+        "N", "threads", "batched", "ns/robot/rhs", "evaluations", "peak RSS [MiB]"
     );
     for n in [1usize, 10, 100, 1_000, 2_000, 5_000, 10_000, 100_000] {
-        for parallel in [false, true] {
+        for (parallel, lanes) in [(false, false), (false, true), (true, true)] {
             if parallel && n < 100 {
                 continue;
             }
-            let sys = school(n).with_parallel_min(if parallel { 1 } else { usize::MAX });
+            let sys = school(n)
+                .with_parallel_min(if parallel { 1 } else { usize::MAX })
+                .with_lanes(lanes);
             let threads = if parallel {
                 format!("{}", rayon::current_num_threads())
             } else {
                 "1".to_string()
             };
-            measure(&sys, n, &threads);
+            measure(&sys, n, &threads, if lanes { "yes" } else { "no" });
         }
     }
 }
 
-fn measure(sys: &System, n: usize, threads: &str) {
+fn measure(sys: &System, n: usize, threads: &str, lanes: &str) {
     {
         let mut y = sys.initial_state();
         sys.apply_prescribed(0.0, &mut y);
@@ -97,6 +100,6 @@ fn measure(sys: &System, n: usize, threads: &str) {
         let rss = peak_rss_kib()
             .map(|k| k as f64 / 1024.0)
             .unwrap_or(f64::NAN);
-        println!("{n:>8} {threads:>10} {ns:>14.1} {evals:>12} {rss:>14.1}");
+        println!("{n:>8} {threads:>10} {lanes:>8} {ns:>14.1} {evals:>12} {rss:>14.1}");
     }
 }

@@ -249,3 +249,72 @@ fn the_parallel_right_hand_side_equals_the_serial_one() {
     }
     assert!(a[2] != 0.0, "the platform accelerates");
 }
+
+/// The batched coupling kernels (`<kernel>_lanes`, four robots per call) give bit for bit the
+/// scalar kernels' results: every lane does the scalar operations in the scalar order (no fused
+/// or reassociated arithmetic), and the transcendental functions are the scalar ones per lane.
+/// The school mixes both paths: runs of four like robots are batched, the rest are not.
+#[test]
+fn the_batched_coupling_kernels_equal_the_scalar_ones_bit_for_bit() {
+    use shoal::system::{Gait, Robot};
+    let two = shoal::model::find("two_link").expect("two_link");
+    let three = shoal::model::find("three_link");
+    let mut robots: Vec<Robot> = Vec::new();
+    for i in 0..23 {
+        let f = i as f64;
+        let model = match (i == 10 || i == 19, three) {
+            (true, Some(m)) => m,
+            _ => two,
+        };
+        let mut r = Robot::new(model).unwrap();
+        let d = r.descriptor();
+        for (k, q) in d.coordinates.iter().enumerate() {
+            r.set_initial(q.name, 0.2 + 0.1 * f + 0.05 * k as f64)
+                .unwrap();
+        }
+        let nu = d.velocities.len();
+        for k in 0..nu {
+            r.set_initial(d.velocities[k].name, 0.3 - 0.02 * f).unwrap();
+        }
+        if model.descriptor().name == "two_link" {
+            r.set_param("m_h", 2.0 + 0.1 * f).unwrap();
+            if (i / 4) % 2 == 0 {
+                r.prescribe(
+                    "alpha",
+                    Gait {
+                        amplitude: 0.5,
+                        frequency: 1.0,
+                        phase: f,
+                    },
+                )
+                .unwrap();
+            }
+        }
+        robots.push(r);
+    }
+    // runs of four robots of one model in one mode exist (they take the batched path)
+    let runs = robots
+        .windows(4)
+        .filter(|w| {
+            w.iter()
+                .all(|r| std::ptr::eq(r.descriptor(), w[0].descriptor()) && r.mode == w[0].mode)
+        })
+        .count();
+    assert!(runs >= 3, "{runs} runs of four like robots");
+    let batched = System::new(Platform::Free { mass: 1.5 }, robots).with_parallel_min(usize::MAX);
+    let scalar = batched.clone().with_lanes(false);
+    let mut y = batched.initial_state();
+    batched.apply_prescribed(0.7, &mut y);
+    y[2] = -0.3;
+    y[3] = 0.25;
+    let (mut a, mut b) = (vec![0.0; y.len()], vec![0.0; y.len()]);
+    batched.rhs(0.7, &y, &mut a, [0.0; 2]);
+    scalar.rhs(0.7, &y, &mut b, [0.0; 2]);
+    for (k, (x, z)) in a.iter().zip(&b).enumerate() {
+        assert_eq!(
+            x.to_bits(),
+            z.to_bits(),
+            "entry {k}: batched {x}, scalar {z}"
+        );
+    }
+}

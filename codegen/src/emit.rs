@@ -87,6 +87,10 @@ fn camel(s: &str) -> String {
         .collect()
 }
 
+/// Coupling kernels up to this many operations (after CSE) also get a batched form over
+/// `crate::model::LANES` robots (`<kernel>_lanes`); bigger ones would only add compile time.
+pub const LANES_MAX_OPS: usize = 2_000;
+
 fn lit(v: f64) -> Result<TokenStream, EmitError> {
     if !v.is_finite() {
         return Err(EmitError::NonFinite(v));
@@ -424,8 +428,15 @@ pub fn emit_model(
         .iter()
         .map(|p| format_ident!("{}", p.name))
         .collect();
+    // the runtime's coupling kernels (the free platform's hot path) get a batched form too
+    let coupling_kernels: Vec<usize> = model
+        .runtime
+        .iter()
+        .flat_map(|rt| rt.modes.iter().filter_map(|m| m.coupling))
+        .collect();
+    let mut any_lanes = false;
 
-    for k in kernels {
+    for (ki, k) in kernels.iter().enumerate() {
         let low = lower_kernel(k).map_err(|e| EmitError::Kernel {
             kernel: k.name.clone(),
             error: Box::new(e),
@@ -455,10 +466,15 @@ pub fn emit_model(
             let d = format!(" {d}.");
             quote!(#[doc = #d] pub #id: f64,)
         });
-        let out_assign = k.outputs.iter().zip(&low.outs).map(|((n, _), o)| {
-            let id = format_ident!("{}", n);
-            quote!(#id: #o,)
-        });
+        let out_assign: Vec<TokenStream> = k
+            .outputs
+            .iter()
+            .zip(&low.outs)
+            .map(|((n, _), o)| {
+                let id = format_ident!("{}", n);
+                quote!(#id: #o,)
+            })
+            .collect();
         let ops = low.ops;
         let mut doc = Vec::new();
         if !k.doc.is_empty() {
@@ -503,7 +519,7 @@ pub fn emit_model(
         let in_doc = format!(" Inputs of [`{}`].", k.name);
         let out_doc = format!(" Outputs of [`{}`].", k.name);
         let ops_doc = format!(" Operation count of [`{}`].", k.name);
-        let body = low.body;
+        let body = low.body.clone();
         let (a, m, d, f, p) = (ops.adds, ops.muls, ops.divs, ops.funcs, ops.pows);
         items.push(quote! {
             #[doc = #in_doc]
@@ -525,7 +541,70 @@ pub fn emit_model(
                 #out_ty { #(#out_assign)* }
             }
         });
+        if coupling_kernels.contains(&ki) && ops.total() <= LANES_MAX_OPS {
+            any_lanes = true;
+            let lin_ty = format_ident!("{}InLanes", base);
+            let lout_ty = format_ident!("{}OutLanes", base);
+            let lfname = format_ident!("{}_lanes", k.name);
+            let out_names: Vec<_> = k
+                .outputs
+                .iter()
+                .map(|(n, _)| format_ident!("{}", n))
+                .collect();
+            let louts = &low.outs;
+            let ldoc = format!(
+                " [`{}`] for `crate::model::LANES` robots at once, one per lane: the same statements on `crate::model::Lanes` values (bit for bit the scalar kernel's results per lane).",
+                k.name
+            );
+            let lin_doc = format!(" Inputs of [`{}_lanes`], one robot per lane.", k.name);
+            let lout_doc = format!(" Outputs of [`{}_lanes`], one robot per lane.", k.name);
+            items.push(quote! {
+                #[doc = #lin_doc]
+                #[derive(Debug, Clone, Copy, PartialEq, Default)]
+                pub struct #lin_ty { #(pub #in_names: crate::model::Lanes,)* }
+                impl #lin_ty {
+                    /// One robot's inputs per lane.
+                    #[inline(always)]
+                    pub fn from_lanes(i: [&#in_ty; crate::model::LANES]) -> Self {
+                        #lin_ty { #(#in_names: crate::model::Lanes::new([i[0].#in_names, i[1].#in_names, i[2].#in_names, i[3].#in_names]),)* }
+                    }
+                }
+                #[doc = #lout_doc]
+                #[derive(Debug, Clone, Copy, PartialEq, Default)]
+                pub struct #lout_ty { #(pub #out_names: crate::model::Lanes,)* }
+                impl #lout_ty {
+                    /// Lane `l`'s outputs.
+                    #[inline(always)]
+                    pub fn lane(&self, l: usize) -> #out_ty {
+                        #out_ty { #(#out_names: self.#out_names.get(l),)* }
+                    }
+                }
+                #[doc = #ldoc]
+                #[inline]
+                #[allow(unused_variables, non_snake_case)]
+                pub fn #lfname(params: &ParamsLanes, input: &#lin_ty) -> #lout_ty {
+                    let ParamsLanes { #(#pnames),* } = *params;
+                    let #lin_ty { #(#in_names),* } = *input;
+                    #body
+                    #lout_ty { #(#out_names: crate::model::IntoLanes::into_lanes(#louts),)* }
+                }
+            });
+        }
         counts.push((k.name.clone(), ops));
+    }
+    if any_lanes {
+        items.push(quote! {
+            /// [`Params`] of `crate::model::LANES` robots, one per lane.
+            #[derive(Debug, Clone, Copy, PartialEq, Default)]
+            pub struct ParamsLanes { #(pub #pnames: crate::model::Lanes,)* }
+            impl ParamsLanes {
+                /// One robot's parameters per lane.
+                #[inline(always)]
+                pub fn from_lanes(p: [&Params; crate::model::LANES]) -> Self {
+                    ParamsLanes { #(#pnames: crate::model::Lanes::new([p[0].#pnames, p[1].#pnames, p[2].#pnames, p[3].#pnames]),)* }
+                }
+            }
+        });
     }
     let kinds: Vec<&str> = model.kernels.iter().map(|k| k.kind.name()).collect();
     items.push(emit_runtime(model, kernels, &counts, &kinds)?);
@@ -760,6 +839,7 @@ pub fn emit_runtime(
     // rates and coupling, per mode
     let mut rate_arms = Vec::new();
     let mut coupling_arms = Vec::new();
+    let mut lanes_arms = Vec::new();
     for (mi, m) in rt.modes.iter().enumerate() {
         let ak = &kernels[m.accelerations];
         let call = kernel_call(model, rt, ak, true)?;
@@ -813,6 +893,34 @@ pub fn emit_runtime(
                 #(#sets)*
                 true
             }));
+            if counts
+                .iter()
+                .any(|(n, o)| n == &ck.name && o.total() <= LANES_MAX_OPS)
+            {
+                let fields = glue_input(model, rt, ck, true)?;
+                let base = camel(&ck.name);
+                let in_ty = format_ident!("{}In", base);
+                let lin_ty = format_ident!("{}InLanes", base);
+                let lf = format_ident!("{}_lanes", ck.name);
+                lanes_arms.push(quote!(#mi => {
+                    let ps = [Params::from_slice(p[0]), Params::from_slice(p[1]), Params::from_slice(p[2]), Params::from_slice(p[3])];
+                    let input = |l: usize| {
+                        let (q, u, ud, qdd) = (q[l], u[l], ud[l], qdd[l]);
+                        #in_ty { #(#fields)* }
+                    };
+                    let ins = [input(0), input(1), input(2), input(3)];
+                    let ol = #lf(
+                        &ParamsLanes::from_lanes([&ps[0], &ps[1], &ps[2], &ps[3]]),
+                        &#lin_ty::from_lanes([&ins[0], &ins[1], &ins[2], &ins[3]]),
+                    );
+                    for (l, c) in cs.iter_mut().enumerate() {
+                        let o = ol.lane(l);
+                        let ud = ud[l];
+                        #(#sets)*
+                    }
+                    true
+                }));
+            }
         }
     }
     let energy_body = match rt.energy {
@@ -941,6 +1049,19 @@ pub fn emit_runtime(
                 match mode {
                     #(#coupling_arms)*
                     _ => false,
+                }
+            }
+            #[allow(unused_variables)]
+            fn coupling_lanes(&self, mode: usize, p: [&[f64]; crate::model::LANES], q: [&[f64]; crate::model::LANES], u: [&[f64]; crate::model::LANES], ud: [&[f64]; crate::model::LANES], qdd: [&[f64]; crate::model::LANES], vel: [f64; 2], cs: &mut [crate::model::Coupling; crate::model::LANES]) -> bool {
+                match mode {
+                    #(#lanes_arms)*
+                    _ => {
+                        let mut ok = true;
+                        for (l, c) in cs.iter_mut().enumerate() {
+                            ok &= self.coupling_into(mode, p[l], q[l], u[l], ud[l], qdd[l], vel, c);
+                        }
+                        ok
+                    }
                 }
             }
             fn energy(&self, p: &[f64], q: &[f64], qd: &[f64], vel: [f64; 2]) -> Option<(f64, f64)> { #energy_body }

@@ -65,9 +65,13 @@ fn generated_header_and_docs() {
     assert!(src.contains("Do not edit"));
     // every kernel states its op count: the 12 kernels of the model file, plus `draw` (from
     // [drawing]) and `regularity` (from [runtime])
+    // (and the two coupling kernels' batched forms, `<kernel>_lanes`, which share their docs)
+    let lanes = src.matches("_lanes(\n    params: &ParamsLanes").count();
+    assert_eq!(lanes, 2);
     let kernels = src
         .matches("#[allow(unused_variables, non_snake_case)]\npub fn ")
-        .count();
+        .count()
+        - lanes;
     assert_eq!(kernels, 14);
     assert_eq!(src.matches("Operation count after CSE").count(), kernels);
     // every kernel names the form it was emitted in

@@ -6,7 +6,7 @@
 //! side calls only generated kernels (through [`Model`]) and a 2x2 solve; a free platform costs
 //! O(N) per evaluation. Prescribed coordinates hold their exact gait values.
 
-use crate::model::{Coupling, Descriptor, Model, MAX_Q, MAX_U};
+use crate::model::{Coupling, Descriptor, Model, LANES, MAX_Q, MAX_U};
 
 /// Platform state entries.
 pub const PLATFORM_DOF: usize = 4;
@@ -350,6 +350,9 @@ pub struct System {
     inputs: Vec<(usize, usize)>,
     /// From this many robots on, a free platform's right-hand side runs in parallel.
     parallel_min: usize,
+    /// Whether a free platform's robots go through the batched coupling kernels, `LANES` at a
+    /// time (bit for bit the same results; off only to measure or test the difference).
+    lanes: bool,
 }
 
 /// From this many robots on, a free platform's right-hand side runs on rayon's threads
@@ -415,6 +418,7 @@ impl System {
             dim: o,
             inputs,
             parallel_min: PARALLEL_MIN_ROBOTS,
+            lanes: true,
         })
     }
 
@@ -426,6 +430,13 @@ impl System {
     /// (default [`PARALLEL_MIN_ROBOTS`]; the results are the same up to the order of the sums).
     pub fn with_parallel_min(mut self, n: usize) -> System {
         self.parallel_min = n;
+        self
+    }
+
+    /// The same system, with the batched coupling kernels on or off (default on; the results
+    /// are bit for bit the same).
+    pub fn with_lanes(mut self, on: bool) -> System {
+        self.lanes = on;
         self
     }
 
@@ -786,33 +797,69 @@ impl System {
     ) -> ([[f64; 2]; 2], [f64; 2]) {
         let mut g = [[0.0; 2]; 2];
         let mut f = [0.0; 2];
-        let mut s = RobotState::empty();
-        let mut c = Coupling::default();
         let base = self.offsets.get(range.start).copied().unwrap_or(self.dim);
-        for i in range {
-            self.robot_state_into(t, y, i, joint, &mut s);
-            let r = &self.robots[i];
-            let ok = r.model.coupling_into(
-                r.mode,
-                &r.params,
-                s.q(),
-                s.u(),
-                s.ud(),
-                s.qdd(),
-                vel,
-                &mut c,
-            );
-            debug_assert!(ok, "System::try_new checked that a coupling kernel exists");
+        let mut add = |i: usize, c: &Coupling, slopes: &mut Vec<[f64; 2]>| {
             for (a, (fa, ga)) in f.iter_mut().zip(g.iter_mut()).enumerate() {
                 *fa -= c.dp0[a];
                 ga[0] += c.dp_da[a][0];
                 ga[1] += c.dp_da[a][1];
             }
+            let d = self.robots[i].descriptor();
+            let (nq, nu) = (d.coordinates.len(), d.velocities.len());
             let o = self.offsets[i] - base;
-            let (nq, nu) = (s.nq, s.nu);
             piece[o..o + nq].copy_from_slice(&c.qdot[..nq]);
             piece[o + nq..o + nq + nu].copy_from_slice(&c.udot0[..nu]);
             slopes.extend_from_slice(&c.udot_da[..nu]);
+        };
+        let mut ss = [RobotState::empty(); LANES];
+        let mut cs = [Coupling::default(); LANES];
+        let mut i = range.start;
+        while i < range.end {
+            // LANES robots of one model in one mode: one batched kernel call
+            let batch = self.lanes
+                && i + LANES <= range.end
+                && (1..LANES).all(|l| {
+                    let (a, b) = (&self.robots[i], &self.robots[i + l]);
+                    std::ptr::eq(a.descriptor(), b.descriptor()) && a.mode == b.mode
+                });
+            if batch {
+                for (l, s) in ss.iter_mut().enumerate() {
+                    self.robot_state_into(t, y, i + l, joint, s);
+                }
+                let r = &self.robots[i];
+                let ok = r.model.coupling_lanes(
+                    r.mode,
+                    std::array::from_fn(|l| self.robots[i + l].params.as_slice()),
+                    std::array::from_fn(|l| ss[l].q()),
+                    std::array::from_fn(|l| ss[l].u()),
+                    std::array::from_fn(|l| ss[l].ud()),
+                    std::array::from_fn(|l| ss[l].qdd()),
+                    vel,
+                    &mut cs,
+                );
+                debug_assert!(ok, "System::try_new checked that a coupling kernel exists");
+                for (l, c) in cs.iter().enumerate() {
+                    add(i + l, c, slopes);
+                }
+                i += LANES;
+            } else {
+                let s = &mut ss[0];
+                self.robot_state_into(t, y, i, joint, s);
+                let r = &self.robots[i];
+                let ok = r.model.coupling_into(
+                    r.mode,
+                    &r.params,
+                    s.q(),
+                    s.u(),
+                    s.ud(),
+                    s.qdd(),
+                    vel,
+                    &mut cs[0],
+                );
+                debug_assert!(ok, "System::try_new checked that a coupling kernel exists");
+                add(i, &cs[0], slopes);
+                i += 1;
+            }
         }
         (g, f)
     }

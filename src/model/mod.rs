@@ -10,6 +10,9 @@
 //! prescribed accelerations of coordinates whose velocity is not a chart velocity (indexed by
 //! coordinate; other entries are ignored).
 
+pub mod lanes;
+pub use lanes::{IntoLanes, Lanes, LANES};
+
 /// Most coordinates a model may have (the size of the stack buffers the runtime uses).
 pub const MAX_Q: usize = 24;
 /// Most chart velocities a model may have.
@@ -270,6 +273,28 @@ pub trait Model: Send + Sync + std::fmt::Debug {
         vel: [f64; 2],
         c: &mut Coupling,
     ) -> bool;
+    /// [`Model::coupling_into`] for [`LANES`] robots of this model in the same mode at once,
+    /// robot `l` from `p[l]`, `q[l]`, ... into `c[l]`. Models whose coupling kernel has a
+    /// batched form (`<kernel>_lanes`, generated for kernels up to a size) evaluate it once for
+    /// all lanes, bit for bit as the scalar kernel; the default calls the scalar one per robot.
+    #[allow(clippy::too_many_arguments)]
+    fn coupling_lanes(
+        &self,
+        mode: usize,
+        p: [&[f64]; LANES],
+        q: [&[f64]; LANES],
+        u: [&[f64]; LANES],
+        ud: [&[f64]; LANES],
+        qdd: [&[f64]; LANES],
+        vel: [f64; 2],
+        c: &mut [Coupling; LANES],
+    ) -> bool {
+        let mut ok = true;
+        for (l, cl) in c.iter_mut().enumerate() {
+            ok &= self.coupling_into(mode, p[l], q[l], u[l], ud[l], qdd[l], vel, cl);
+        }
+        ok
+    }
     /// `(kinetic, potential)` energy, inertial frame.
     fn energy(&self, p: &[f64], q: &[f64], qdot: &[f64], vel: [f64; 2]) -> Option<(f64, f64)>;
     /// Constraint residuals (one per constraint) into `out`; false if the model has none.
