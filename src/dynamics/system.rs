@@ -357,7 +357,7 @@ pub struct System {
 
 /// From this many robots on, a free platform's right-hand side runs on rayon's threads
 /// (chunks of robots; measured with `cargo bench --bench school_scaling`, see the README).
-pub const PARALLEL_MIN_ROBOTS: usize = 2_000;
+pub const PARALLEL_MIN_ROBOTS: usize = 4_000;
 
 /// Most joint inputs (actuated coordinates) a system may have.
 pub const MAX_INPUTS: usize = 32;

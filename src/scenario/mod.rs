@@ -266,7 +266,9 @@ pub struct ControllerSpec {
     pub law: String,
     pub d1: f64,
     pub d2: f64,
-    pub epsilon: f64,
+    /// Regularization of `|c|^2` (heading controller; required there, unused by the school
+    /// controller).
+    pub epsilon: Option<f64>,
     pub target: TargetSpec,
     /// Heading errors are measured after this time [s].
     #[serde(default = "default_transient")]
@@ -1069,7 +1071,17 @@ impl Scenario {
                     }
                 }
                 let regulation = (k > 0.0 || d > 0.0).then_some([k, d]);
-                let mut outer = HeadingController::new(law, c.d1, c.d2, c.epsilon, target);
+                let epsilon = match (c.epsilon, school) {
+                    (Some(e), _) => e,
+                    (None, true) => 0.0,
+                    (None, false) => {
+                        return Err(bad(
+                            "controller.epsilon is required for kind = \"heading\" (the regularization of |c|^2, e.g. 1e-3)"
+                                .into(),
+                        ))
+                    }
+                };
+                let mut outer = HeadingController::new(law, c.d1, c.d2, epsilon, target);
                 outer.robot = steered;
                 if school {
                     for (key, v) in [
