@@ -74,7 +74,14 @@ fn joint_violation(setup: &shoal::scenario::Setup, res: &RunResult) -> f64 {
 }
 
 fn check_tracking(name: &str) -> (shoal::scenario::Setup, RunResult) {
-    let (setup, res) = run_file(name);
+    check_tracking_edited(name, |s| s)
+}
+
+fn check_tracking_edited(
+    name: &str,
+    edit: impl Fn(String) -> String,
+) -> (shoal::scenario::Setup, RunResult) {
+    let (setup, res) = run_edited(name, edit);
     assert!(res.stopped.is_none(), "{name}: stopped: {:?}", res.stopped);
     let d = &res.diagnostics;
     assert_eq!(
@@ -98,6 +105,19 @@ fn check_tracking(name: &str) -> (shoal::scenario::Setup, RunResult) {
 #[test]
 fn two_symmetric_active_robots_steer_the_passive_heading() {
     check_tracking("symmetric");
+}
+
+/// The same with the second task on: the passive joint held at `alpha_ref` in the directions
+/// that leave the heading alone (the heading claim and its bound are unchanged: the second task
+/// never touches the heading row).
+#[test]
+fn the_second_task_leaves_the_heading_exact() {
+    check_tracking_edited("symmetric", |s| {
+        s.replace(
+            "kind = \"school\"",
+            "kind = \"school\"\nhold_passive_joint = true",
+        )
+    });
 }
 
 #[test]
