@@ -29,6 +29,7 @@ fn school(n: usize) -> System {
                     amplitude: 0.5,
                     frequency: 1.0,
                     phase: f * 0.7,
+                    offset: 0.0,
                 },
             )
             .unwrap();

@@ -224,6 +224,7 @@ fn the_parallel_right_hand_side_equals_the_serial_one() {
                         amplitude: 0.5,
                         frequency: 1.0,
                         phase: f * 0.7,
+                        offset: 0.0,
                     },
                 )
                 .unwrap();
@@ -285,6 +286,7 @@ fn the_batched_coupling_kernels_equal_the_scalar_ones_bit_for_bit() {
                         amplitude: 0.5,
                         frequency: 1.0,
                         phase: f,
+                        offset: 0.0,
                     },
                 )
                 .unwrap();

@@ -20,6 +20,10 @@
 //!   is the one that presses against them: theta_des = t, held for 20 s of saturation. The
 //!   integrated state differs from the exact one by the integrator's error (above, with
 //!   |alpha| <= 1: below 1e-8), so we allow 1e-8 rad and rad/s.
+//! * **Gaits rectify.** Without a controller, periodic joint gaits about a bent angle turn the
+//!   passive robot steadily (`gait_turn.toml`: measured -2.30 rad in 20 s), the same gaits about
+//!   0 hardly at all (1.4 mrad). A regression test of that measured effect, with margins of 2x
+//!   and 7x on either side, not a derived bound: more than 1 rad against less than 0.01 rad.
 //! * **Not reachable.** Where the joint has no authority over the passive heading (one active
 //!   robot, `h = c . b = 0`), and where a sustained demand pins the joints at their bands
 //!   (theta_des = t), the run stops with a report (`stopped.limit`), every sample finite,
@@ -220,4 +224,20 @@ fn the_joint_slope_of_the_momentum_rate_is_the_affine_difference() {
         checked >= 2,
         "a prescribed mode with a coupling kernel was checked"
     );
+}
+
+#[test]
+fn gaits_about_a_bent_joint_turn_the_passive_robot_and_gaits_about_zero_do_not() {
+    let heading = |res: &RunResult| {
+        let h = res.names.iter().position(|n| n == "r0_theta").unwrap();
+        res.samples.last().unwrap().y[h]
+    };
+    let (_, bent) = run_file("gait_turn");
+    assert!(bent.stopped.is_none());
+    let p = bent.diagnostics.max_momentum_error.expect("free platform");
+    assert!(p < 1e-9, "momentum error {p:e}");
+    let (_, zero) = run_edited("gait_turn", |s| s.replace(", offset = 0.6 }", " }"));
+    let (b, z) = (heading(&bent), heading(&zero));
+    assert!(b.abs() > 1.0, "bent gaits turn the passive robot: {b}");
+    assert!(z.abs() < 0.01, "gaits about 0 hardly turn it: {z}");
 }

@@ -120,6 +120,7 @@ const CASES: &[Case] = &[
     case("alpha_min > alpha_max warns", REACH, &[("duration", "duration = 2.0"), ("alpha_min", "alpha_min = 1.5")], 0, "exceeds alpha_max"),
     case("transient > duration warns", CIRCLE, &[("duration", "duration = 2.0")], 0, "no heading error is measured"),
     case("negative d1 warns", CIRCLE, &[("duration", "duration = 2.0"), ("d1", "d1 = -4.0")], 0, "d1 = -4 is negative"),
+    case("gait offset nan", SOL, &[("joint", "joint = { kind = \"prescribed\", amplitude = 0.5, frequency = 1.0, phase = 0.0, offset = nan }")], 1, "must be a finite number"),
     case("heading controller without epsilon", CIRCLE, &[("epsilon", "")], 1, "controller.epsilon is required for kind = \"heading\""),
     case("actuated joint without a school controller", SCHOOL, &[("joint", "joint = { kind = \"actuated\", alpha0 = 0.5, band = [0.2, 1.0], rate_max = 2.0 }")], 1, "actuated joints need a [controller] with kind = \"school\""),
     case("actuated joint starting outside its band", SCHOOL, &[("joint", "joint = { kind = \"actuated\", alpha0 = 1.5, band = [0.2, 1.0], rate_max = 2.0 }")], 1, "the joint must start inside its limits"),

@@ -161,6 +161,7 @@ fn gait_on_one_joint_matches_oracle() {
             amplitude: 0.5,
             frequency: 1.0,
             phase: 0.0,
+            offset: 0.0,
         },
     )
     .unwrap();
@@ -183,6 +184,7 @@ fn gait_on_the_other_joint_matches_oracle() {
             amplitude: 0.5,
             frequency: 1.0,
             phase: 0.0,
+            offset: 0.0,
         },
     )
     .unwrap();
@@ -213,6 +215,7 @@ fn both_joints_prescribed_match_oracle_before_the_singular_shape() {
                 amplitude: 0.5,
                 frequency: 1.0,
                 phase,
+                offset: 0.0,
             },
         )
         .unwrap();
@@ -232,6 +235,7 @@ fn school_of_two_on_free_platform_matches_oracle_and_conserves_momentum() {
             amplitude: 0.5,
             frequency: 1.0,
             phase: 0.0,
+            offset: 0.0,
         },
     )
     .unwrap();
@@ -291,6 +295,7 @@ fn chart_velocities_start_consistent_with_a_prescribed_joint_outside_the_chart()
             amplitude: 0.5,
             frequency: 1.0,
             phase: PI / 2.0,
+            offset: 0.0,
         },
     )
     .unwrap();

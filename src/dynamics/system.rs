@@ -17,20 +17,28 @@ thread_local! {
     static SLOPES: std::cell::RefCell<Vec<[f64; 2]>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
-/// A prescribed gait `amplitude cos(frequency t + phase)` [rad or m, rad/s, rad].
+/// A prescribed gait `offset + amplitude cos(frequency t + phase)` [rad or m, rad/s, rad].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Gait {
     pub amplitude: f64,
     pub frequency: f64,
     pub phase: f64,
+    /// The value the gait swings about (0 for the paper's gaits).
+    pub offset: f64,
 }
 
 impl Gait {
     /// `(value, rate, acceleration)` at time `t`.
     pub fn at(&self, t: f64) -> (f64, f64, f64) {
         let s = self.frequency * t + self.phase;
+        let swing = self.amplitude * s.cos();
         (
-            self.amplitude * s.cos(),
+            // an offset of 0 leaves the value untouched (even the sign of a zero)
+            if self.offset == 0.0 {
+                swing
+            } else {
+                self.offset + swing
+            },
             -self.amplitude * self.frequency * s.sin(),
             -self.amplitude * self.frequency * self.frequency * s.cos(),
         )

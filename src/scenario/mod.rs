@@ -213,6 +213,9 @@ pub struct GaitSpec {
     pub frequency: f64,
     #[serde(default)]
     pub phase: f64,
+    /// The value the gait swings about (default 0).
+    #[serde(default)]
+    pub offset: f64,
 }
 
 #[derive(Debug, Clone, Deserialize, PartialEq)]
@@ -223,6 +226,9 @@ pub enum JointSpec {
         frequency: f64,
         #[serde(default)]
         phase: f64,
+        /// The angle the gait swings about [rad] (default 0).
+        #[serde(default)]
+        offset: f64,
     },
     Spring {
         stiffness: f64,
@@ -595,7 +601,7 @@ impl Scenario {
         }
         for (n, g) in &r.prescribed {
             let k = key(&format!("prescribed.{}", n.get_ref()));
-            if ![g.amplitude, g.frequency, g.phase]
+            if ![g.amplitude, g.frequency, g.phase, g.offset]
                 .iter()
                 .all(|v| v.is_finite())
             {
@@ -603,7 +609,7 @@ impl Scenario {
                     path,
                     n.span(),
                     &k,
-                    "amplitude, frequency and phase must be finite".into(),
+                    "amplitude, frequency, phase and offset must be finite".into(),
                 ));
             }
             robot
@@ -613,6 +619,7 @@ impl Scenario {
                         amplitude: g.amplitude,
                         frequency: g.frequency,
                         phase: g.phase,
+                        offset: g.offset,
                     },
                 )
                 .map_err(|e| self.at(path, n.span(), &k, e.to_string()))?;

@@ -93,6 +93,7 @@ pub fn set(
                     amplitude,
                     frequency,
                     phase,
+                    offset: 0.0,
                 },
             )?;
         }
@@ -190,6 +191,7 @@ pub(super) fn apply(
             amplitude,
             frequency,
             phase,
+            ..
         } => Joint::Prescribed {
             amplitude,
             frequency,
@@ -210,7 +212,7 @@ pub(super) fn apply(
             alphadot0,
         },
     });
-    set(
+    let set_result = set(
         robot,
         r.position,
         r.heading,
@@ -224,5 +226,31 @@ pub(super) fn apply(
             "the shorthand position/heading/head/tail/joint is for two_link-style models; model `{}` does not have its names ({e}); use params, initial and prescribed",
             d.name
         )
-    })
+    });
+    set_result?;
+    // a gait about a bent joint: `joint.offset` (the shorthand's `Joint` has none)
+    if let Some(JointSpec::Prescribed {
+        amplitude,
+        frequency,
+        phase,
+        offset,
+    }) = r.joint.as_ref()
+    {
+        let (amplitude, frequency, phase, offset) = (*amplitude, *frequency, *phase, *offset);
+        if offset != 0.0 {
+            let sh = d.shorthand.expect("set() checked the shorthand");
+            robot
+                .prescribe(
+                    d.coordinates[sh.joint].name,
+                    Gait {
+                        amplitude,
+                        frequency,
+                        phase,
+                        offset,
+                    },
+                )
+                .map_err(|e| e.to_string())?;
+        }
+    }
+    Ok(())
 }
