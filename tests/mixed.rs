@@ -63,7 +63,7 @@ fn joint_violation(setup: &shoal::scenario::Setup, res: &RunResult) -> f64 {
     for s in &res.samples {
         for (j, &(ri, k)) in sys.inputs().iter().enumerate() {
             let r = &sys.robots[ri];
-            let c = r.actuated.iter().find(|a| a.1 == k).unwrap().0;
+            let c = sys.input_coordinate(j);
             let o = sys.offset(ri);
             let nq = r.descriptor().coordinates.len();
             let (a, ad) = (s.y[o + c], s.y[o + nq + k]);

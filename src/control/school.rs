@@ -237,7 +237,10 @@ impl SchoolController {
             g2[j] = g[0] * pa.b[j][0] + g[1] * pa.b[j][1];
             let dj = sys.descriptor(ri);
             let o = sys.offset(ri);
-            let (al, ad) = (y[o + coord_of(sys, ri, k)], y[o + dj.coordinates.len() + k]);
+            let (al, ad) = (
+                y[o + sys.input_coordinate(j)],
+                y[o + dj.coordinates.len() + k],
+            );
             let JointBand { band, rate_max } = self.bands[j];
             let up = (p * p * (band[1] - al) - 2.0 * p * ad).min(self.rate_gain * (rate_max - ad));
             let dn = (p * p * (band[0] - al) - 2.0 * p * ad).max(-self.rate_gain * (rate_max + ad));
@@ -322,16 +325,6 @@ impl SchoolController {
             ))
         })
     }
-}
-
-/// The coordinate whose velocity is chart velocity `k` of robot `i` (an actuated joint).
-fn coord_of(sys: &System, i: usize, k: usize) -> usize {
-    sys.robots[i]
-        .actuated
-        .iter()
-        .find(|a| a.1 == k)
-        .map(|a| a.0)
-        .expect("inputs come from the robots' actuated coordinates")
 }
 
 #[cfg(test)]

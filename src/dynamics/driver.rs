@@ -543,13 +543,9 @@ pub fn run_with(
     let inputs = sys
         .inputs()
         .iter()
-        .map(|&(ri, k)| {
-            let q = sys.robots[ri]
-                .actuated
-                .iter()
-                .find(|a| a.1 == k)
-                .map(|a| a.0)
-                .expect("inputs come from the actuated coordinates");
+        .enumerate()
+        .map(|(j, &(ri, _))| {
+            let q = sys.input_coordinate(j);
             format!("r{ri}_{}ddot", sys.descriptor(ri).coordinates[q].name)
         })
         .collect();

@@ -356,6 +356,8 @@ pub struct System {
     dim: usize,
     /// The joint inputs: `(robot, chart velocity)` of every actuated coordinate, robot by robot.
     inputs: Vec<(usize, usize)>,
+    /// The actuated coordinate of each joint input.
+    input_coordinates: Vec<usize>,
     /// From this many robots on, a free platform's right-hand side runs in parallel.
     parallel_min: usize,
     /// Whether a free platform's robots go through the batched coupling kernels, `LANES` at a
@@ -413,6 +415,10 @@ impl System {
             .enumerate()
             .flat_map(|(i, r)| r.actuated.iter().map(move |a| (i, a.1)))
             .collect();
+        let input_coordinates = robots
+            .iter()
+            .flat_map(|r| r.actuated.iter().map(|a| a.0))
+            .collect();
         if inputs.len() > MAX_INPUTS {
             return Err(SystemError::TooManyInputs {
                 got: inputs.len(),
@@ -425,6 +431,7 @@ impl System {
             offsets,
             dim: o,
             inputs,
+            input_coordinates,
             parallel_min: PARALLEL_MIN_ROBOTS,
             lanes: true,
         })
@@ -452,6 +459,11 @@ impl System {
     /// [`System::rhs_with`].
     pub fn inputs(&self) -> &[(usize, usize)] {
         &self.inputs
+    }
+
+    /// The actuated coordinate (index into its robot's model coordinates) of joint input `j`.
+    pub fn input_coordinate(&self, j: usize) -> usize {
+        self.input_coordinates[j]
     }
 
     /// Index of robot `i`'s first state entry.

@@ -254,14 +254,9 @@ pub fn figures(dir: &Path, name: &str, sys: &System, res: &RunResult, targets: &
     if !sys.inputs().is_empty() && res.samples.first().is_some_and(|s| s.command.is_some()) {
         // mixed school: the active joints (angle and rate) and the controller's authority
         let mut curves: Vec<(String, Vec<f64>)> = Vec::new();
-        for &(ri, k) in sys.inputs() {
+        for (j, &(ri, k)) in sys.inputs().iter().enumerate() {
             let dr = sys.descriptor(ri);
-            let q = sys.robots[ri]
-                .actuated
-                .iter()
-                .find(|a| a.1 == k)
-                .map(|a| a.0)
-                .expect("inputs come from the actuated coordinates");
+            let q = sys.input_coordinate(j);
             let or = sys.offset(ri);
             curves.push((
                 format!(

@@ -1140,13 +1140,8 @@ impl Scenario {
         let system = System::try_new(platform, robots).map_err(|e| bad(e.to_string()))?;
         let mut controller = controller;
         if let Some(Controller::School(sc)) = controller.as_mut() {
-            for &(ri, k) in system.inputs() {
-                let coord = system.robots[ri]
-                    .actuated
-                    .iter()
-                    .find(|a| a.1 == k)
-                    .map(|a| a.0)
-                    .expect("inputs come from the actuated coordinates");
+            for (j, &(ri, _)) in system.inputs().iter().enumerate() {
+                let coord = system.input_coordinate(j);
                 let band = bands
                     .iter()
                     .rev()
