@@ -158,6 +158,25 @@ fn set_path_sets_exactly_one_key() {
 }
 
 #[test]
+fn set_path_keeps_integer_keys_integral() {
+    // an integer key (or a new key) given a whole number stays an integer, so `max_steps`
+    // can be swept; a float key stays a float
+    let mut doc: toml::Value = toml::from_str(
+        "n = 3
+x = 1.0
+",
+    )
+    .unwrap();
+    set_path(&mut doc, "n", 7.0).unwrap();
+    set_path(&mut doc, "x", 2.0).unwrap();
+    set_path(&mut doc, "max_steps", 1e9).unwrap();
+    set_path(&mut doc, "y", 0.5).unwrap();
+    let want: toml::Value =
+        toml::from_str("n = 7\nx = 2.0\nmax_steps = 1000000000\ny = 0.5\n").unwrap();
+    assert_eq!(doc, want);
+}
+
+#[test]
 fn cli_writes_csv_and_heatmap() {
     let dir = std::env::temp_dir().join(format!("shoal-sweep-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);

@@ -104,13 +104,17 @@ fn scenario_with_values(
         toml::from_str(text).map_err(|e| ScenarioError::new_err(format!("{label}: {e}")))?;
     let mut keys: Vec<_> = values.into_iter().collect();
     keys.sort_by(|a, b| a.0.cmp(&b.0));
+    let keys_set = keys.clone();
     for (k, v) in keys {
         shoal::sweep::set_path(&mut doc, &k, v)
             .map_err(|e| ScenarioError::new_err(format!("{label}: {e}")))?;
     }
     let out = toml::to_string(&doc).map_err(|e| ScenarioError::new_err(e.to_string()))?;
-    let sc = parse(py, label, &out)?;
-    sc.setup(label).map_err(|e| scenario_err(py, &e))?;
+    // errors name the values set: their line numbers are those of the rewritten text
+    let set: Vec<String> = keys_set.iter().map(|(k, v)| format!("{k} = {v}")).collect();
+    let at = format!("{label} (with {})", set.join(", "));
+    let sc = parse(py, &at, &out)?;
+    sc.setup(&at).map_err(|e| scenario_err(py, &e))?;
     Ok(out)
 }
 

@@ -207,6 +207,10 @@ def test_errors_carry_the_cli_message_file_line_and_key(tmp_path):
         shoal.Scenario.from_toml(tmp_path / "missing.toml")
     with pytest.raises(shoal.ScenarioError, match="no key `nope`"):
         shoal.Scenario.from_toml(PAPER / "circle.toml").with_values({"robots.0.nope.x": 1.0})
+    # an error in the rewritten text names the values that were set, and the key
+    with pytest.raises(shoal.ScenarioError) as e:
+        shoal.Scenario.from_toml(PAPER / "circle.toml").with_values({"rtol": 5.0})
+    assert "(with rtol = 5)" in e.value.file and e.value.key == "rtol", (e.value.file, e.value.key)
     with pytest.raises(shoal.SweepError, match="unknown metric"):
         shoal.sweep(SWEEP, metric="speed")
     with pytest.raises(AttributeError, match="has no kernel `nope`"):
@@ -246,10 +250,12 @@ def test_sweep_equals_the_cli(tmp_path):
         assert row["status"] == got["status"][j] == "ok"
 
 
-def _long_scenario() -> shoal.Scenario:
-    # the school of two for 20x its paper duration at a tight tolerance: seconds of work
+def _long_scenario(duration: float = 3000.0) -> shoal.Scenario:
+    # the school of two for many times its paper duration at a tight tolerance: seconds of work
+    # (about 0.7 ms of wall time per simulated second on the 2-core CI machine)
     return shoal.Scenario.from_toml(PAPER / "school_of_two.toml").with_values(
-        {"duration": 1000.0, "rtol": 1e-12, "atol": 1e-14}
+        {"duration": duration, "rtol": 1e-12, "atol": 1e-14, "output_interval": 1.0,
+         "max_steps": 10**9}
     )
 
 
@@ -279,7 +285,15 @@ def test_the_gil_is_released_during_a_run():
 
 
 def test_ctrl_c_interrupts_a_run():
-    sc = _long_scenario()
+    # Calibrate on this machine: a run of D simulated seconds, then one of 100 D. The long run
+    # would take ~100x the short one; interrupted after 0.2 s it must return within a tenth of
+    # that. The long run is never run to its end, so the test stays short on a fast machine and
+    # is not fooled by a slow one.
+    short = _long_scenario(1000.0)
+    t = time.perf_counter()
+    assert shoal.run(short).complete
+    t_short = time.perf_counter() - t
+    sc = _long_scenario(100_000.0)
     timer = threading.Timer(0.2, lambda: os.kill(os.getpid(), signal.SIGINT))
     t0 = time.perf_counter()
     timer.start()
@@ -287,10 +301,7 @@ def test_ctrl_c_interrupts_a_run():
         shoal.run(sc)
     elapsed = time.perf_counter() - t0
     timer.cancel()
-    full = time.perf_counter()
-    shoal.run(sc)
-    full = time.perf_counter() - full
-    assert elapsed < 0.5 * full, (elapsed, full)
+    assert elapsed < 10.0 * t_short, (elapsed, t_short)
 
 
 def test_the_quickstart_runs(tmp_path):

@@ -241,6 +241,17 @@ pub enum SweepError {
     NoParams { file: String },
 }
 
+/// The TOML value written for `value` at a key that now holds `old`: an integer where the key
+/// holds an integer or is new and `value` is a whole number (so integer keys such as
+/// `max_steps` can be set; float keys accept integers too), a float otherwise.
+fn toml_number(old: Option<&toml::Value>, value: f64) -> toml::Value {
+    let whole = value.fract() == 0.0 && value.abs() < 9.0e15;
+    match old {
+        Some(toml::Value::Integer(_)) | None if whole => toml::Value::Integer(value as i64),
+        _ => toml::Value::Float(value),
+    }
+}
+
 /// Set `path` (dotted, array indices as numbers) in a TOML document to `value`.
 pub fn set_path(doc: &mut toml::Value, path: &str, value: f64) -> Result<(), String> {
     let keys: Vec<&str> = path.split('.').collect();
@@ -251,7 +262,8 @@ pub fn set_path(doc: &mut toml::Value, path: &str, value: f64) -> Result<(), Str
         cur = match cur {
             toml::Value::Table(t) => {
                 if last {
-                    t.insert(key.to_string(), toml::Value::Float(value));
+                    let v = toml_number(t.get(*key), value);
+                    t.insert(key.to_string(), v);
                     return Ok(());
                 }
                 t.get_mut(*key).ok_or_else(|| {
@@ -272,7 +284,7 @@ pub fn set_path(doc: &mut toml::Value, path: &str, value: f64) -> Result<(), Str
                     format!("{path}: `{here}` has {len} entries, index {i} is out of range")
                 })?;
                 if last {
-                    *slot = toml::Value::Float(value);
+                    *slot = toml_number(Some(slot), value);
                     return Ok(());
                 }
                 slot
