@@ -164,6 +164,10 @@ pub enum Law {
         d_alpha: f64,
         /// Speed task gain [1/s].
         k_v: f64,
+        /// Heading feedback for rate and sinusoid targets [1/s]: the joint turns the robot at
+        /// `thetadot_des + heading_gain (theta_des - theta)` (waypoints use the pursuit
+        /// geometry instead).
+        heading_gain: f64,
     },
 }
 
@@ -409,9 +413,11 @@ impl HeadingController {
             k_alpha,
             d_alpha,
             k_v,
+            heading_gain,
         } = self.law
         {
-            let alpha_des = self.pursuit_alpha(sys, &s, alpha_min, alpha_max, thd_d);
+            let rate = thd_d + heading_gain * wrap(th_d - ps.theta);
+            let alpha_des = self.pursuit_alpha(sys, &s, alpha_min, alpha_max, rate, v_ref);
             let cp = sys.coupling(&s, i, vel);
             let (j, v) = (c.joint_velocity, c.speed);
             // [alphaddot; vdot] = r0 + J a, solved for the two task accelerations.
@@ -477,14 +483,17 @@ impl HeadingController {
     }
 
     /// The joint angle the pursuit law steers with (see [`Law::Pursuit`]). For targets other
-    /// than waypoints it turns at the desired rate `thetadot_des` at the design speed.
+    /// than waypoints it turns at `rate` when rolling at the robot's speed, or at the design
+    /// speed `v_ref` while the robot is slower (a robot at rest is not asked for the sharpest
+    /// bend, which would turn it at the rate only at a speed it does not have).
     fn pursuit_alpha(
         &self,
         sys: &System,
         s: &RobotState,
         alpha_min: f64,
         alpha_max: f64,
-        thetadot_des: f64,
+        rate: f64,
+        v_ref: f64,
     ) -> f64 {
         let side = if alpha_min < 0.0 { -1.0 } else { 1.0 };
         let (amin, amax) = (alpha_min.abs(), alpha_max.abs().max(alpha_min.abs()));
@@ -506,7 +515,7 @@ impl HeadingController {
                 }
             }
             // max/min, not clamp: a kappa that is not increasing (kmin > kmax) must not panic
-            _ => (side * thetadot_des / speed.abs().max(1e-3))
+            _ => (side * rate / speed.abs().max(v_ref.abs()).max(1e-3))
                 .max(kmin)
                 .min(kmax),
         };

@@ -363,6 +363,8 @@ pub struct System {
     /// Whether a free platform's robots go through the batched coupling kernels, `LANES` at a
     /// time (bit for bit the same results; off only to measure or test the difference).
     lanes: bool,
+    /// The platform's velocity at t = 0 (a driven platform that is already moving) [m/s].
+    platform_velocity0: [f64; 2],
 }
 
 /// From this many robots on, a free platform's right-hand side runs on rayon's threads
@@ -434,6 +436,7 @@ impl System {
             input_coordinates,
             parallel_min: PARALLEL_MIN_ROBOTS,
             lanes: true,
+            platform_velocity0: [0.0, 0.0],
         })
     }
 
@@ -452,6 +455,13 @@ impl System {
     /// are bit for bit the same).
     pub fn with_lanes(mut self, on: bool) -> System {
         self.lanes = on;
+        self
+    }
+
+    /// The same system with the platform moving at `v` [m/s] at t = 0 (a fixed platform has
+    /// no velocity; the setting is ignored there).
+    pub fn with_platform_velocity(mut self, v: [f64; 2]) -> System {
+        self.platform_velocity0 = v;
         self
     }
 
@@ -498,6 +508,10 @@ impl System {
     /// Initial state: platform at rest at the origin, robots at their initial state.
     pub fn initial_state(&self) -> Vec<f64> {
         let mut y = vec![0.0; self.dim];
+        if !matches!(self.platform, Platform::Fixed) {
+            y[2] = self.platform_velocity0[0];
+            y[3] = self.platform_velocity0[1];
+        }
         for (i, r) in self.robots.iter().enumerate() {
             let o = self.offsets[i];
             y[o..o + r.initial.len()].copy_from_slice(&r.initial);

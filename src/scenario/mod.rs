@@ -163,6 +163,10 @@ pub enum PlatformSpec {
         /// drawn points leave it stops the run.
         #[serde(default, deserialize_with = "validate::pair")]
         size: Option<[f64; 2]>,
+        /// The platform's velocity at t = 0 [m/s] (default at rest): a run that starts in
+        /// motion, e.g. on a steady circle.
+        #[serde(default, deserialize_with = "validate::pair")]
+        velocity: Option<[f64; 2]>,
     },
 }
 
@@ -301,6 +305,10 @@ pub struct ControllerSpec {
     pub alpha_min: f64,
     #[serde(default = "default_k_v")]
     pub k_v: f64,
+    /// Pursuit law, rate and sinusoid targets: heading feedback [1/s] (the joint turns the
+    /// robot at `thetadot_des + heading_gain (theta_des - theta)`).
+    #[serde(default = "default_heading_gain")]
+    pub heading_gain: f64,
     /// Regulation of the platform towards its start through the free direction of the
     /// command, `a_reg = -k (X - X0) - d V` [1/s^2, 1/s]; default 0.25 and 1.0 when the
     /// platform has limits, else off.
@@ -366,6 +374,9 @@ fn default_alpha_min() -> f64 {
 }
 fn default_k_v() -> f64 {
     1.0
+}
+fn default_heading_gain() -> f64 {
+    0.5
 }
 
 fn default_gait_frequency() -> f64 {
@@ -744,10 +755,30 @@ impl Scenario {
             max_speed,
             workspace,
             size,
+            velocity,
         } = self.platform
         else {
             return Ok(crate::control::Limits::default());
         };
+        if let Some([vx, vy]) = velocity {
+            if !(vx.is_finite() && vy.is_finite()) {
+                return Err(at_key(
+                    "platform.velocity",
+                    format!("must be finite [m/s], got [{vx}, {vy}]"),
+                ));
+            }
+            if let Some(vmax) = max_speed {
+                if vx.hypot(vy) > vmax {
+                    return Err(at_key(
+                        "platform.velocity",
+                        format!(
+                            "[{vx}, {vy}] has speed {} m/s, above platform.max_speed = {vmax}",
+                            vx.hypot(vy)
+                        ),
+                    ));
+                }
+            }
+        }
         for (key, v) in [
             ("platform.max_acceleration", max_acceleration),
             ("platform.max_speed", max_speed),
@@ -990,6 +1021,7 @@ impl Scenario {
                         k_alpha: c.k_alpha,
                         d_alpha: c.d_alpha,
                         k_v: c.k_v,
+                        heading_gain: c.heading_gain,
                     },
                     "heading_by_speed" => {
                         let a0 = robots[steered].initial[ci.joint];
@@ -1137,7 +1169,13 @@ impl Scenario {
         if platform == Platform::Driven && controller.is_none() {
             return Err(bad("platform.kind = \"driven\" needs a [controller]".into()));
         }
-        let system = System::try_new(platform, robots).map_err(|e| bad(e.to_string()))?;
+        let mut system = System::try_new(platform, robots).map_err(|e| bad(e.to_string()))?;
+        if let PlatformSpec::Driven {
+            velocity: Some(v), ..
+        } = self.platform
+        {
+            system = system.with_platform_velocity(v);
+        }
         let mut controller = controller;
         if let Some(Controller::School(sc)) = controller.as_mut() {
             for (j, &(ri, _)) in system.inputs().iter().enumerate() {
