@@ -14,6 +14,27 @@
 //! - a robot that leaves a platform of a given `size` stops the run, naming the robot and the
 //!   point, with the rows up to there kept (exit 3, `complete: false`);
 //! - bad limits are errors naming the key; a workspace needs `max_acceleration`;
+//! - started on its steady turn (`controller.start = "steady_turn"`,
+//!   `scenarios/limits/circle_rolling_start.toml`), the circle meets issue 13's acceptance
+//!   under 20 m/s^2, 5 m/s and 20 m x 20 m: every limit holds from the samples, nothing
+//!   saturates, and the heading RMS after the transient is at most 1e-8 rad (far inside the
+//!   issue's 1e-3). The bound: the robot starts on the target (`theta = theta_des = 0`,
+//!   `thetadot = v* kappa(alpha0) = 1 = thetadot_des`), and while nothing saturates the
+//!   task-priority law meets `thetaddot = thetaddot_des - d1 e' - d2 e` exactly, so the error
+//!   obeys a stable linear ODE from zero data and what remains is the integrator's error,
+//!   `rtol |theta|` <= 1e-10 x 40 rad = 4e-9 at most;
+//! - the steady turn is an equilibrium of the generated dynamics: at its acceleration the
+//!   coupling kernel gives `alphaddot = vdot = 0` (to 1e-12 of the terms' size). Along the run
+//!   the joint leaves `alpha0` only by the offset the regularized joint task leaves: at steady
+//!   state `r + g_n^2 / (g_n^2 + eps) (-k_alpha Delta - r) = 0`, so `Delta = eps r /
+//!   (k_alpha g_n^2)`, proportional to `epsilon` (checked: 1e-6 and 1e-9 give offsets in a
+//!   ratio 1000 to 1 %). The platform's circle moves only as far as that offset moves the
+//!   steady turn: by `|d radius / d alpha| Delta` plus a drift `|d |a| / d alpha| Delta / w`
+//!   times the run's 40 s (asserted with a factor 2 over both, the derivatives by central
+//!   differences of `steady_turn`);
+//! - a steady start that cannot be had is an error naming `controller.start` and saying why:
+//!   an unknown start, a target that is not a ramp, a straight joint, a turn faster than
+//!   `max_speed`, initial velocities it would overwrite;
 //! - without limits nothing changes (the paper regression and heading-law tests cover the
 //!   unlimited laws).
 
@@ -21,28 +42,12 @@ use shoal::scenario::Scenario;
 use shoal::sim::run;
 
 const LIMITED: &str = "scenarios/limits/circle_limited.toml";
+const ROLLING: &str = "scenarios/limits/circle_rolling_start.toml";
 
-fn limited(duration: f64) -> String {
-    std::fs::read_to_string(LIMITED)
-        .unwrap()
-        .replace("duration = 40.0", &format!("duration = {duration}"))
-        .replace("output_interval = 0.05", "output_interval = 0.01")
-        .replace("transient = 15.0", "transient = 0.0")
-}
-
-#[test]
-fn the_limits_hold_along_the_trajectory() {
-    let sc = Scenario::parse("limited.toml", &limited(2.0)).unwrap();
-    let setup = sc.setup("limited.toml").unwrap();
-    let res = run(
-        &setup.system,
-        setup.controller.clone(),
-        &setup.options,
-        |_| {},
-    )
-    .unwrap();
-    assert!(res.stopped.is_none());
-    let (amax, vmax, half) = (20.0, 5.0, 10.0);
+/// Every limit from the samples: applied `|u| <= amax`, sampled `|V| <= vmax`, the centre
+/// within `+-half` of the origin, mean acceleration between samples `<= amax` (relative
+/// slack 1e-9, see the header).
+fn assert_within_limits(res: &shoal::sim::RunResult, amax: f64, vmax: f64, half: f64) {
     let slack = 1.0 + 1e-9;
     let mut prev: Option<&shoal::sim::Sample> = None;
     for s in &res.samples {
@@ -72,10 +77,163 @@ fn the_limits_hold_along_the_trajectory() {
         prev = Some(s);
     }
     let d = &res.diagnostics;
-    assert!(d.saturated_seconds.unwrap() > 0.0);
-    assert!(d.peak_demand.unwrap() > amax);
     assert!(d.max_platform_speed <= vmax * slack);
     assert!(d.max_platform_offset[0] <= half * slack && d.max_platform_offset[1] <= half * slack);
+}
+
+fn limited(duration: f64) -> String {
+    std::fs::read_to_string(LIMITED)
+        .unwrap()
+        .replace("duration = 40.0", &format!("duration = {duration}"))
+        .replace("output_interval = 0.05", "output_interval = 0.01")
+        .replace("transient = 15.0", "transient = 0.0")
+}
+
+#[test]
+fn the_limits_hold_along_the_trajectory() {
+    let sc = Scenario::parse("limited.toml", &limited(2.0)).unwrap();
+    let setup = sc.setup("limited.toml").unwrap();
+    let res = run(
+        &setup.system,
+        setup.controller.clone(),
+        &setup.options,
+        |_| {},
+    )
+    .unwrap();
+    assert!(res.stopped.is_none());
+    assert_within_limits(&res, 20.0, 5.0, 10.0);
+    let d = &res.diagnostics;
+    assert!(d.saturated_seconds.unwrap() > 0.0);
+    assert!(d.peak_demand.unwrap() > 20.0);
+}
+
+#[test]
+fn the_circle_started_on_its_steady_turn_meets_the_acceptance() {
+    let src = std::fs::read_to_string(ROLLING).unwrap();
+    let sc = Scenario::parse(ROLLING, &src).unwrap();
+    let setup = sc.setup(ROLLING).unwrap();
+    let sys = &setup.system;
+    // the steady turn: an equilibrium of the generated coupling kernel
+    let y0 = sys.initial_state();
+    let s0 = sys.robot_state(0.0, &y0, 0);
+    let turn = shoal::control::steady_turn(sys, 0, &s0, 1.0).unwrap();
+    let c = sys.descriptor(0).control.unwrap();
+    let (alpha0, v_star) = (s0.q()[c.joint], s0.u()[c.speed]);
+    assert_eq!(alpha0, 1.2);
+    assert_eq!(v_star, turn.speed, "the run starts at the turn's speed");
+    let cp = sys.coupling(&s0, 0, [0.0, 0.0]);
+    for k in [c.joint_velocity, c.speed] {
+        let terms = [
+            cp.udot0[k],
+            cp.udot_da[k][0] * turn.accel[0],
+            cp.udot_da[k][1] * turn.accel[1],
+        ];
+        let size = terms.iter().map(|t| t.abs()).fold(0.0, f64::max);
+        let resid = terms.iter().sum::<f64>();
+        assert!(
+            resid.abs() <= 1e-12 * size,
+            "chart velocity {k}: {resid} of {size}"
+        );
+    }
+    // the platform starts on the circle about the workspace's centre, at the turn's velocity
+    let a = turn.accel[0].hypot(turn.accel[1]);
+    assert!((y0[0].hypot(y0[1]) - turn.radius).abs() <= 1e-12 * turn.radius);
+    assert!(
+        (y0[2].hypot(y0[3]) - a).abs() <= 1e-12 * a,
+        "|V| = |a| / w at w = 1"
+    );
+    assert!(a < 20.0 && turn.radius < 10.0);
+    let res = run(sys, setup.controller.clone(), &setup.options, |_| {}).unwrap();
+    assert!(res.stopped.is_none(), "{:?}", res.stopped);
+    assert_eq!(res.samples.last().unwrap().t, 40.0);
+    assert_within_limits(&res, 20.0, 5.0, 10.0);
+    let d = &res.diagnostics;
+    assert_eq!(d.saturated_seconds, Some(0.0));
+    let rms = d.heading_rms_error.unwrap();
+    assert!(rms <= 1e-8, "heading RMS {rms}");
+    let offset = |res: &shoal::sim::RunResult| {
+        res.samples
+            .iter()
+            .map(|s| (sys.robot_state(s.t, &s.y, 0).q()[c.joint] - alpha0).abs())
+            .fold(0.0, f64::max)
+    };
+    let delta = offset(&res);
+    // the offset is the regularization's: it scales with epsilon
+    let src9 = src.replace("epsilon = 1e-6", "epsilon = 1e-9");
+    assert_ne!(src9, src);
+    let setup9 = Scenario::parse(ROLLING, &src9)
+        .unwrap()
+        .setup(ROLLING)
+        .unwrap();
+    let res9 = run(
+        &setup9.system,
+        setup9.controller.clone(),
+        &setup9.options,
+        |_| {},
+    )
+    .unwrap();
+    let ratio = delta / offset(&res9);
+    assert!((ratio / 1000.0 - 1.0).abs() <= 0.01, "offset ratio {ratio}");
+    // and the circle moves no further than that offset moves the steady turn
+    let h = 1e-4;
+    let at = |al: f64| {
+        let s = s0.with_q(c.joint, al);
+        shoal::control::steady_turn(sys, 0, &s, 1.0).unwrap()
+    };
+    let (tp, tm) = (at(alpha0 + h), at(alpha0 - h));
+    let mag = |t: &shoal::control::SteadyTurn| t.accel[0].hypot(t.accel[1]);
+    let dr = ((tp.radius - tm.radius) / (2.0 * h)).abs();
+    let da = ((mag(&tp) - mag(&tm)) / (2.0 * h)).abs();
+    let bound = turn.radius + 2.0 * (dr * delta + da * delta * 40.0);
+    for k in 0..2 {
+        let off = res.diagnostics.max_platform_offset[k];
+        assert!(off <= bound, "offset {off} > {bound} (delta {delta})");
+    }
+}
+
+#[test]
+fn a_steady_start_that_cannot_be_had_names_why() {
+    let base = std::fs::read_to_string(ROLLING).unwrap();
+    for (from, to, why) in [
+        (
+            "start = \"steady_turn\"",
+            "start = \"rolling\"",
+            "`rolling` is unknown",
+        ),
+        (
+            "target = { kind = \"ramp\", rate = 1.0, offset = 0.0 }",
+            "target = { kind = \"sinusoid\", amplitude = 0.5, frequency = 1.0 }",
+            "needs a ramp target",
+        ),
+        ("alpha0 = 1.2", "alpha0 = 0.0", "does not turn the robot"),
+        // at alpha0 = 0.3 the turn needs |a| = 14.9 m/s^2 and so 14.9 m/s
+        (
+            "alpha0 = 1.2",
+            "alpha0 = 0.3",
+            "above platform.max_speed = 5",
+        ),
+        (
+            "alphadot0 = 0.0",
+            "alphadot0 = 0.1",
+            "remove the initial values",
+        ),
+        (
+            "workspace = [20.0, 20.0]",
+            "workspace = [20.0, 20.0]\nvelocity = [1.0, 0.0]",
+            "remove platform.velocity",
+        ),
+    ] {
+        let src = base.replace(from, to);
+        assert_ne!(src, base, "{from}");
+        let e = Scenario::parse("bad.toml", &src)
+            .and_then(|sc| sc.setup("bad.toml").map(|_| ()))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("controller.start") && e.contains(why),
+            "{from} -> {to}: {e}"
+        );
+    }
 }
 
 #[test]

@@ -643,6 +643,77 @@ fn solve_tasks(j: [[f64; 2]; 2], r: [f64; 2], eps: f64) -> [f64; 2] {
     ]
 }
 
+/// A steady turn of a passive robot on a driven platform: a relative equilibrium in which the
+/// joint holds its angle (`alphadot = alphaddot = 0`), the forward speed is constant and the
+/// heading turns at `omega`. The spring's torque is balanced by the platform's acceleration,
+/// which turns with the robot, so the platform circles a fixed centre.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SteadyTurn {
+    /// Forward speed [m/s]: `omega / kappa(alpha)`.
+    pub speed: f64,
+    /// Platform acceleration at the robot's present heading [m/s^2]; it turns with the robot,
+    /// at constant magnitude.
+    pub accel: [f64; 2],
+    /// The platform velocity that makes it circle a fixed centre, `-i a / omega` [m/s]; its
+    /// magnitude is `|a| / omega`.
+    pub platform_velocity: [f64; 2],
+    /// Radius of the platform's circle, `|a| / omega^2` [m].
+    pub radius: f64,
+}
+
+/// Why there is no steady turn.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SteadyTurnError {
+    #[error("a steady turn needs a turning rate; got omega = {0} rad/s")]
+    NoRate(f64),
+    #[error(
+        "the joint at alpha = {alpha} rad does not turn the robot (kappa = {kappa} rad/m): bend it"
+    )]
+    Straight { alpha: f64, kappa: f64 },
+    #[error("at alpha = {alpha} rad the platform cannot hold the joint and the speed at once (the 2x2 coupling is singular, det = {det:e})")]
+    Singular { alpha: f64, det: f64 },
+}
+
+/// The steady turn of robot `robot` at its present joint angle and heading, turning at
+/// `omega` [rad/s]. From the generated kernels only: `kappa(alpha)` from `turn`, and the
+/// accelerations `alphaddot`, `vdot`, affine in the platform acceleration, from the coupling
+/// kernel: `a` solves `alphaddot = 0`, `vdot = 0` at joint rate 0 and speed `omega / kappa`.
+/// Then the heading's own equation holds by itself (`thetadot = v kappa` is constant).
+pub fn steady_turn(
+    sys: &System,
+    robot: usize,
+    s: &RobotState,
+    omega: f64,
+) -> Result<SteadyTurn, SteadyTurnError> {
+    if !(omega.is_finite() && omega != 0.0) {
+        return Err(SteadyTurnError::NoRate(omega));
+    }
+    let c = roles(sys, robot);
+    let alpha = s.q()[c.joint];
+    let kappa = turn_at(sys, robot, s, alpha, 1.0).rate;
+    if !(kappa.abs() > 1e-9) {
+        return Err(SteadyTurnError::Straight { alpha, kappa });
+    }
+    let speed = omega / kappa;
+    let st = s.with_u(c.joint_velocity, 0.0).with_u(c.speed, speed);
+    let cp = sys.coupling(&st, robot, [0.0, 0.0]);
+    let (j, v) = (cp.udot_da[c.joint_velocity], cp.udot_da[c.speed]);
+    let det = j[0] * v[1] - j[1] * v[0];
+    let scale = (j[0].hypot(j[1]) * v[0].hypot(v[1])).max(f64::MIN_POSITIVE);
+    if !(det.abs() > 1e-9 * scale) {
+        return Err(SteadyTurnError::Singular { alpha, det });
+    }
+    let (r0, r1) = (-cp.udot0[c.joint_velocity], -cp.udot0[c.speed]);
+    let accel = [(r0 * v[1] - j[1] * r1) / det, (j[0] * r1 - v[0] * r0) / det];
+    let platform_velocity = [accel[1] / omega, -accel[0] / omega];
+    Ok(SteadyTurn {
+        speed,
+        accel,
+        platform_velocity,
+        radius: accel[0].hypot(accel[1]) / (omega * omega),
+    })
+}
+
 /// The joint angle that turns robot `robot` at `omega` [rad/s] in steady rolling at forward speed
 /// `v` [m/s]: the root of `|v| kappa(alpha) = |omega|` on `[0, alpha_max]`, with
 /// `kappa(alpha) = thetadot / v` at joint rate 0 from the generated `turn` kernel. Its sign is that of

@@ -89,7 +89,9 @@ pub struct Diagnostics {
     /// sampled velocity over the output interval (a mean over each interval, so a lower bound
     /// of the peak), from the trajectory rather than the controller's command.
     pub max_platform_acceleration: f64,
-    /// Largest |X - X0| and |Y - Y0| [m], from the samples (a workspace is a rectangle).
+    /// Largest |X| and |Y| [m]: the platform's offsets from the lab origin, which is the
+    /// workspace's centre and, unless a scenario starts it elsewhere, its start; from the
+    /// samples (a workspace is a rectangle).
     pub max_platform_offset: [f64; 2],
     /// Time the platform's limits kept the controller's primary task from being met [s]
     /// (samples where it was, times the output interval; controlled runs).
@@ -382,7 +384,7 @@ pub fn run_with(
                 }
             }
             for k in 0..2 {
-                diag.max_platform_offset[k] = diag.max_platform_offset[k].max((y[k] - y0[k]).abs());
+                diag.max_platform_offset[k] = diag.max_platform_offset[k].max(y[k].abs());
             }
             if let Some(c) = &command {
                 diag.peak_demand = Some(

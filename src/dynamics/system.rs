@@ -365,6 +365,8 @@ pub struct System {
     lanes: bool,
     /// The platform's velocity at t = 0 (a driven platform that is already moving) [m/s].
     platform_velocity0: [f64; 2],
+    /// The platform's position at t = 0 [m] (default the origin, the workspace's centre).
+    platform_position0: [f64; 2],
 }
 
 /// From this many robots on, a free platform's right-hand side runs on rayon's threads
@@ -437,6 +439,7 @@ impl System {
             parallel_min: PARALLEL_MIN_ROBOTS,
             lanes: true,
             platform_velocity0: [0.0, 0.0],
+            platform_position0: [0.0, 0.0],
         })
     }
 
@@ -461,8 +464,19 @@ impl System {
     /// The same system with the platform moving at `v` [m/s] at t = 0 (a fixed platform has
     /// no velocity; the setting is ignored there).
     pub fn with_platform_velocity(mut self, v: [f64; 2]) -> System {
-        self.platform_velocity0 = v;
+        self.set_platform_velocity(v);
         self
+    }
+
+    /// Set the platform's velocity at t = 0 (see [`System::with_platform_velocity`]).
+    pub fn set_platform_velocity(&mut self, v: [f64; 2]) {
+        self.platform_velocity0 = v;
+    }
+
+    /// Set the platform's position at t = 0 [m] (default the origin; ignored for a fixed
+    /// platform).
+    pub fn set_platform_position(&mut self, x: [f64; 2]) {
+        self.platform_position0 = x;
     }
 
     /// The joint inputs, `(robot, chart velocity)`, in the order of the `joint` argument of
@@ -509,6 +523,8 @@ impl System {
     pub fn initial_state(&self) -> Vec<f64> {
         let mut y = vec![0.0; self.dim];
         if !matches!(self.platform, Platform::Fixed) {
+            y[0] = self.platform_position0[0];
+            y[1] = self.platform_position0[1];
             y[2] = self.platform_velocity0[0];
             y[3] = self.platform_velocity0[1];
         }

@@ -527,11 +527,21 @@ fn viridis(t: f64) -> RGBColor {
 /// A sweep's figure: a heatmap with a colour bar for two parameters, a curve for one.
 /// Points without a value are drawn grey. Nothing is drawn for three or more parameters.
 pub fn sweep_figure(file: &Path, sw: &crate::sweep::SweepResult) -> Res {
-    let vals: Vec<f64> = sw
+    let raw: Vec<f64> = sw
         .points
         .iter()
         .filter_map(|p| p.metric.as_ref().ok().copied())
         .collect();
+    // a metric over three decades or more (a heading error, say) is drawn as its log10
+    let (rlo, rhi) = raw
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(a, b), v| (a.min(*v), b.max(*v)));
+    let log = !raw.is_empty() && rlo > 0.0 && rhi / rlo >= 1e3;
+    let tr = |v: f64| if log { v.log10() } else { v };
+    let vals: Vec<f64> = raw.iter().map(|v| tr(*v)).collect();
+    // tiny or huge values (a heading error of 1e-14 rad) in scientific notation
+    let sci = !log && !raw.is_empty() && (rhi.abs().max(rlo.abs()) < 1e-2 || rhi.abs() >= 1e5);
+    let fmt_value = |v: &f64| format!("{v:.2e}");
     let (lo, hi) = vals
         .iter()
         .fold((f64::MAX, f64::MIN), |(a, b), v| (a.min(*v), b.max(*v)));
@@ -542,7 +552,11 @@ pub fn sweep_figure(file: &Path, sw: &crate::sweep::SweepResult) -> Res {
     } else {
         (lo - 0.5, hi + 0.5)
     };
-    let mname = format!("{} [{}]", sw.metric.name(), sw.metric.unit());
+    let mname = if log {
+        format!("log10 {} [{}]", sw.metric.name(), sw.metric.unit())
+    } else {
+        format!("{} [{}]", sw.metric.name(), sw.metric.unit())
+    };
     let root = SVGBackend::new(file, (900, 760)).into_drawing_area();
     root.fill(&WHITE).map_err(e)?;
     match sw.params.as_slice() {
@@ -562,7 +576,7 @@ pub fn sweep_figure(file: &Path, sw: &crate::sweep::SweepResult) -> Res {
             ch.draw_series(LineSeries::new(
                 sw.points
                     .iter()
-                    .filter_map(|q| q.metric.as_ref().ok().map(|m| (q.values[0], *m))),
+                    .filter_map(|q| q.metric.as_ref().ok().map(|m| (q.values[0], tr(*m)))),
                 COLORS[0].stroke_width(2),
             ))
             .map_err(e)?
@@ -577,7 +591,7 @@ pub fn sweep_figure(file: &Path, sw: &crate::sweep::SweepResult) -> Res {
                 .map_err(e)?;
         }
         [px, py] => {
-            let (main, bar) = root.split_horizontally(770);
+            let (main, bar) = root.split_horizontally(if sci { 750 } else { 770 });
             let step = |p: &crate::sweep::Param| {
                 if p.n > 1 {
                     (p.hi - p.lo) / (p.n - 1) as f64
@@ -610,7 +624,7 @@ pub fn sweep_figure(file: &Path, sw: &crate::sweep::SweepResult) -> Res {
             ch.draw_series(sw.points.iter().map(|q| {
                 let (x, y) = (q.values[0], q.values[1]);
                 let c = match &q.metric {
-                    Ok(m) => viridis((m - lo) / (hi - lo)).filled(),
+                    Ok(m) => viridis((tr(*m) - lo) / (hi - lo)).filled(),
                     Err(_) => RGBColor(160, 160, 160).filled(),
                 };
                 Rectangle::new(
@@ -627,11 +641,14 @@ pub fn sweep_figure(file: &Path, sw: &crate::sweep::SweepResult) -> Res {
                     WHITE.stroke_width(2),
                 )))
                 .map_err(e)?
-                .label(format!(
-                    "largest: {:.3} {}",
-                    b.metric.as_ref().unwrap_or(&0.0),
-                    sw.metric.unit()
-                ))
+                .label({
+                    let m = b.metric.as_ref().unwrap_or(&0.0);
+                    if log || sci {
+                        format!("largest: {m:.3e} {}", sw.metric.unit())
+                    } else {
+                        format!("largest: {m:.3} {}", sw.metric.unit())
+                    }
+                })
                 .legend(|(x, y)| Circle::new((x + 10, y), 5, BLACK.stroke_width(2)));
                 ch.configure_series_labels()
                     .position(SeriesLabelPosition::UpperRight)
@@ -644,17 +661,19 @@ pub fn sweep_figure(file: &Path, sw: &crate::sweep::SweepResult) -> Res {
                 .margin_top(50)
                 .margin_bottom(55)
                 .margin_right(10)
-                .y_label_area_size(60)
+                .y_label_area_size(if sci { 82 } else { 60 })
                 .build_cartesian_2d(0.0..1.0, lo..hi)
                 .map_err(e)?;
-            cb.configure_mesh()
-                .disable_mesh()
+            let mut mesh = cb.configure_mesh();
+            mesh.disable_mesh()
                 .disable_x_axis()
                 .y_label_style(("sans-serif", 14))
                 .axis_desc_style(("sans-serif", 14))
-                .y_desc(mname.as_str())
-                .draw()
-                .map_err(e)?;
+                .y_desc(mname.as_str());
+            if sci {
+                mesh.y_label_formatter(&fmt_value);
+            }
+            mesh.draw().map_err(e)?;
             let n = 100;
             cb.draw_series((0..n).map(|k| {
                 let a = lo + (hi - lo) * k as f64 / n as f64;

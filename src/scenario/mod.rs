@@ -155,9 +155,10 @@ pub enum PlatformSpec {
         /// Largest |platform velocity| [m/s].
         #[serde(default)]
         max_speed: Option<f64>,
-        /// `[width, depth]` of the rectangle the platform's centre stays in, centred on its
-        /// start [m] (needs `max_acceleration`: the platform brakes before its edges).
-        #[serde(default, deserialize_with = "validate::pair")]
+        /// `[width, depth]` of the rectangle the platform's centre stays in, centred on the
+        /// lab's origin [m], or one number for a square (needs `max_acceleration`: the
+        /// platform brakes before its edges).
+        #[serde(default, deserialize_with = "validate::square_or_pair")]
         workspace: Option<[f64; 2]>,
         /// `[width, depth]` of the platform itself, centred on its origin [m]: a robot whose
         /// drawn points leave it stops the run.
@@ -283,9 +284,9 @@ pub struct ControllerSpec {
     /// Heading errors are measured after this time [s].
     #[serde(default = "default_transient")]
     pub transient: f64,
-    /// Task-priority law: design speed [m/s], bound of |alpha_ref| [rad], joint-task gains.
-    #[serde(default = "default_v_ref")]
-    pub v_ref: f64,
+    /// Task-priority law: design speed [m/s] (default 1.5, or the steady turn's speed under
+    /// `start = "steady_turn"`), bound of |alpha_ref| [rad], joint-task gains.
+    pub v_ref: Option<f64>,
     #[serde(default = "default_alpha_max")]
     pub alpha_max: f64,
     #[serde(default = "default_k_alpha")]
@@ -344,6 +345,11 @@ pub struct ControllerSpec {
     /// active joints; with two active joints there is no room for both).
     #[serde(default)]
     pub hold_passive_joint: bool,
+    /// Where the run starts: `"steady_turn"` puts the robot and a driven platform on the
+    /// steady turn that a ramp target's `rate` asks for, at the joint's `alpha0` (the forward
+    /// speed and the platform's velocity follow, see `control::steady_turn`); default the
+    /// scenario's own initial state.
+    pub start: Option<String>,
 }
 
 fn default_max_saturated() -> f64 {
@@ -389,9 +395,8 @@ fn default_law() -> String {
 fn default_transient() -> f64 {
     15.0
 }
-fn default_v_ref() -> f64 {
-    1.5
-}
+/// The design speed when `controller.v_ref` is not given [m/s].
+const DEFAULT_V_REF: f64 = 1.5;
 fn default_alpha_max() -> f64 {
     1.2
 }
@@ -747,6 +752,131 @@ impl Scenario {
         }
     }
 
+    /// `controller.start = "steady_turn"`: put the steered robot and the driven platform on
+    /// the steady turn of the ramp target's rate ([`crate::control::steady_turn`]). Returns
+    /// the note that says what it set.
+    fn steady_start(
+        &self,
+        path: &str,
+        start: &str,
+        system: &mut System,
+        controller: Option<&mut Controller>,
+    ) -> Result<String, ScenarioError> {
+        let at_key = |key: &str, message: String| self.invalid_at(path, key, message);
+        if start != "steady_turn" {
+            return Err(at_key(
+                "controller.start",
+                format!("`{start}` is unknown (use \"steady_turn\", or leave it out to start from the scenario's state)"),
+            ));
+        }
+        let Some(Controller::Heading(hc)) = controller else {
+            return Err(at_key(
+                "controller.start",
+                "\"steady_turn\" needs kind = \"heading\" on a driven platform".into(),
+            ));
+        };
+        if system.platform != Platform::Driven {
+            return Err(at_key(
+                "controller.start",
+                "\"steady_turn\" needs platform.kind = \"driven\"".into(),
+            ));
+        }
+        if let PlatformSpec::Driven {
+            velocity: Some(_), ..
+        } = self.platform
+        {
+            return Err(at_key(
+                "controller.start",
+                "\"steady_turn\" sets the platform's velocity; remove platform.velocity".into(),
+            ));
+        }
+        let v_ref_given = self.controller.as_ref().is_some_and(|c| c.v_ref.is_some());
+        let omega = match hc.target {
+            crate::control::Target::Ramp { rate, rise, .. } if rise == 0.0 => rate,
+            _ => {
+                return Err(at_key(
+                    "controller.start",
+                    "\"steady_turn\" needs a ramp target without a rise (the turn's rate is the target's rate from t = 0)".into(),
+                ))
+            }
+        };
+        let i = hc.robot;
+        let y0 = system.initial_state();
+        let s = system.robot_state(0.0, &y0, i);
+        let turn = crate::control::steady_turn(system, i, &s, omega)
+            .map_err(|e| at_key("controller.start", e.to_string()))?;
+        let a = turn.accel[0].hypot(turn.accel[1]);
+        if let PlatformSpec::Driven {
+            max_speed,
+            max_acceleration,
+            workspace,
+            ..
+        } = self.platform
+        {
+            // the steady turn must lie within the limits it starts in
+            let speed = a / omega.abs();
+            let over = [
+                ("platform.max_speed", max_speed, speed, "speed", "m/s"),
+                (
+                    "platform.max_acceleration",
+                    max_acceleration,
+                    a,
+                    "acceleration",
+                    "m/s^2",
+                ),
+                (
+                    "platform.workspace",
+                    workspace.map(|[w, h]| 0.5 * w.min(h)),
+                    turn.radius,
+                    "radius",
+                    "m (half the workspace's smaller side)",
+                ),
+            ];
+            for (key, limit, need, what, unit) in over {
+                if let Some(l) = limit.filter(|l| need > *l) {
+                    return Err(at_key(
+                        "controller.start",
+                        format!("the steady turn at alpha0 needs a platform {what} of {need:.4}, above {key} = {l} {unit}: bend the joint more (alpha0) or turn faster"),
+                    ));
+                }
+            }
+        }
+        let c = system
+            .descriptor(i)
+            .control
+            .expect("heading laws checked [runtime.control]");
+        let nq = system.descriptor(i).coordinates.len();
+        let r = &mut system.robots[i];
+        if r.initial[nq + c.joint_velocity] != 0.0 || r.initial[nq + c.speed] != 0.0 {
+            return Err(at_key(
+                "controller.start",
+                format!("\"steady_turn\" sets robot {i}'s joint rate to 0 and its forward speed; remove the initial values you gave them"),
+            ));
+        }
+        r.initial[nq + c.speed] = turn.speed;
+        system.set_platform_velocity(turn.platform_velocity);
+        // the platform circles X + a / omega^2: start it where that centre is the workspace's
+        let start = [
+            -turn.accel[0] / (omega * omega),
+            -turn.accel[1] / (omega * omega),
+        ];
+        system.set_platform_position(start);
+        // the design speed is the turn's own, unless the scenario gives one
+        let mut design = String::new();
+        if !v_ref_given {
+            if let crate::control::Law::TaskPriority { v_ref, .. }
+            | crate::control::Law::Pursuit { v_ref, .. } = &mut hc.law
+            {
+                *v_ref = turn.speed;
+                design = format!("; controller.v_ref defaults to that speed");
+            }
+        }
+        Ok(format!(
+            "controller.start = \"steady_turn\": robot {i} rolls at {:.6} m/s with its joint at its start; the platform starts at [{:.6}, {:.6}] m moving at [{:.6}, {:.6}] m/s, and circles the workspace's centre at radius {:.4} m, speed {:.4} m/s, acceleration {:.4} m/s^2{design}",
+            turn.speed, start[0], start[1], turn.platform_velocity[0], turn.platform_velocity[1], turn.radius, a / omega.abs(), a
+        ))
+    }
+
     /// The driven platform's limits from `[platform]`, checked.
     fn platform_limits(&self, path: &str) -> Result<crate::control::Limits, ScenarioError> {
         let at_key = |key: &str, message: String| self.invalid_at(path, key, message);
@@ -920,7 +1050,7 @@ impl Scenario {
             robots.push(self.robot(path, i, &mut notes, &mut bands)?);
         }
         let mut transient = 0.0;
-        let controller = match &self.controller {
+        let mut controller = match &self.controller {
             None => None,
             Some(c) => {
                 let school = match c.kind.as_str() {
@@ -1007,7 +1137,7 @@ impl Scenario {
                 let law = match c.law.as_str() {
                     "paper" => Law::Paper,
                     "task_priority" => Law::TaskPriority {
-                        v_ref: c.v_ref,
+                        v_ref: c.v_ref.unwrap_or(DEFAULT_V_REF),
                         alpha_max: c.alpha_max,
                         k_alpha: c.k_alpha,
                         d_alpha: c.d_alpha,
@@ -1015,7 +1145,7 @@ impl Scenario {
                         gait_frequency: c.gait_frequency,
                     },
                     "pursuit" => Law::Pursuit {
-                        v_ref: c.v_ref,
+                        v_ref: c.v_ref.unwrap_or(DEFAULT_V_REF),
                         alpha_min: c.alpha_min,
                         alpha_max: c.alpha_max,
                         k_alpha: c.k_alpha,
@@ -1150,7 +1280,7 @@ impl Scenario {
                         centre_stiffness: c.centre_stiffness,
                         centre_damping: c.centre_damping,
                         mu: c.mu,
-                        v_ref: c.v_ref,
+                        v_ref: c.v_ref.unwrap_or(DEFAULT_V_REF),
                         alpha_max: c.alpha_max,
                         k_alpha: c.k_alpha,
                         d_alpha: c.d_alpha,
@@ -1175,6 +1305,10 @@ impl Scenario {
         } = self.platform
         {
             system = system.with_platform_velocity(v);
+        }
+        if let Some(start) = self.controller.as_ref().and_then(|c| c.start.as_deref()) {
+            let note = self.steady_start(path, start, &mut system, controller.as_mut())?;
+            notes.push(note);
         }
         let mut controller = controller;
         if let Some(Controller::School(sc)) = controller.as_mut() {

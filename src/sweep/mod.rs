@@ -469,6 +469,13 @@ impl Sweep {
             |_| {},
         )
         .map_err(|e| e.to_string())?;
+        // a run cut short has no value: its metric would describe part of the run
+        if let Some(st) = &res.stopped {
+            return Err(format!(
+                "stopped ({}) at t = {}: {}",
+                st.limit, st.t, st.message
+            ));
+        }
         self.metric.measure(&res, setup.system.robots.len())
     }
 
