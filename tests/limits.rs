@@ -319,3 +319,16 @@ fn bad_limits_name_the_key() {
         assert!(e.contains(key) && e.contains(why), "{from} -> {to}: {e}");
     }
 }
+
+#[test]
+fn a_workspace_of_one_number_is_a_square() {
+    let base = limited(1.0);
+    let square = base.replace("workspace = [20.0, 20.0]", "workspace = 20");
+    assert_ne!(square, base);
+    let a = Scenario::parse("a.toml", &base).unwrap();
+    let b = Scenario::parse("b.toml", &square).unwrap();
+    assert_eq!(a.platform, b.platform);
+    let three = base.replace("workspace = [20.0, 20.0]", "workspace = [20.0, 20.0, 1.0]");
+    let e = Scenario::parse("c.toml", &three).unwrap_err().to_string();
+    assert!(e.contains("workspace") && e.contains("got 3 items"), "{e}");
+}

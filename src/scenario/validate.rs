@@ -75,7 +75,7 @@ pub fn pair<'de, D: Deserializer<'de>>(d: D) -> Result<Option<[f64; 2]>, D::Erro
     }
 }
 
-/// `[width, depth]`, or one number for a square (`8.0` is `[8.0, 8.0]`; a sweep over the
+/// `platform.workspace`: `[width, depth]`, or one number for a square (`8.0` is `[8.0, 8.0]`; a sweep over the
 /// key sets a square).
 pub fn square_or_pair<'de, D: Deserializer<'de>>(d: D) -> Result<Option<[f64; 2]>, D::Error> {
     #[derive(Deserialize)]
@@ -89,7 +89,7 @@ pub fn square_or_pair<'de, D: Deserializer<'de>>(d: D) -> Result<Option<[f64; 2]
         Some(Side::Square(s)) => Ok(Some([s, s])),
         Some(Side::Pair(v)) if v.len() == 2 => Ok(Some([v[0], v[1]])),
         Some(Side::Pair(v)) => Err(serde::de::Error::custom(format!(
-            "expected one number (a square) or exactly 2 numbers [width, depth], got {} items",
+            "platform.workspace: expected one number (a square) or exactly 2 numbers [width, depth], got {} items",
             v.len()
         ))),
     }
