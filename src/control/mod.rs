@@ -691,7 +691,7 @@ pub fn steady_turn(
     let c = roles(sys, robot);
     let alpha = s.q()[c.joint];
     let kappa = turn_at(sys, robot, s, alpha, 1.0).rate;
-    if !(kappa.abs() > 1e-9) {
+    if kappa.is_nan() || kappa.abs() <= 1e-9 {
         return Err(SteadyTurnError::Straight { alpha, kappa });
     }
     let speed = omega / kappa;
@@ -700,7 +700,7 @@ pub fn steady_turn(
     let (j, v) = (cp.udot_da[c.joint_velocity], cp.udot_da[c.speed]);
     let det = j[0] * v[1] - j[1] * v[0];
     let scale = (j[0].hypot(j[1]) * v[0].hypot(v[1])).max(f64::MIN_POSITIVE);
-    if !(det.abs() > 1e-9 * scale) {
+    if det.is_nan() || det.abs() <= 1e-9 * scale {
         return Err(SteadyTurnError::Singular { alpha, det });
     }
     let (r0, r1) = (-cp.udot0[c.joint_velocity], -cp.udot0[c.speed]);

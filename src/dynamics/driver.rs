@@ -383,8 +383,8 @@ pub fn run_with(
                     diag.max_platform_acceleration = diag.max_platform_acceleration.max(a);
                 }
             }
-            for k in 0..2 {
-                diag.max_platform_offset[k] = diag.max_platform_offset[k].max(y[k].abs());
+            for (m, x) in diag.max_platform_offset.iter_mut().zip(&y[..2]) {
+                *m = m.max(x.abs());
             }
             if let Some(c) = &command {
                 diag.peak_demand = Some(

@@ -792,7 +792,7 @@ impl Scenario {
         }
         let v_ref_given = self.controller.as_ref().is_some_and(|c| c.v_ref.is_some());
         let omega = match hc.target {
-            crate::control::Target::Ramp { rate, rise, .. } if rise == 0.0 => rate,
+            crate::control::Target::Ramp { rate, rise: 0.0, .. } => rate,
             _ => {
                 return Err(at_key(
                     "controller.start",
@@ -868,7 +868,7 @@ impl Scenario {
             | crate::control::Law::Pursuit { v_ref, .. } = &mut hc.law
             {
                 *v_ref = turn.speed;
-                design = format!("; controller.v_ref defaults to that speed");
+                design = "; controller.v_ref defaults to that speed".to_string();
             }
         }
         Ok(format!(
@@ -1310,7 +1310,6 @@ impl Scenario {
             let note = self.steady_start(path, start, &mut system, controller.as_mut())?;
             notes.push(note);
         }
-        let mut controller = controller;
         if let Some(Controller::School(sc)) = controller.as_mut() {
             for (j, &(ri, _)) in system.inputs().iter().enumerate() {
                 let coord = system.input_coordinate(j);
