@@ -310,7 +310,7 @@ pub struct ControllerSpec {
     /// robot at `thetadot_des + heading_gain (theta_des - theta)`).
     #[serde(default = "default_heading_gain")]
     pub heading_gain: f64,
-    /// Regulation of the platform towards its start through the free direction of the
+    /// Regulation of the platform towards the workspace's centre (the lab origin) through the free direction of the
     /// command, `a_reg = -k (X - X0) - d V` [1/s^2, 1/s]; default 0.25 and 1.0 when the
     /// platform has limits, else off.
     pub platform_stiffness: Option<f64>,
