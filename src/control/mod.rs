@@ -188,7 +188,7 @@ pub struct HeadingController {
     pub reached: Vec<Option<f64>>,
     /// The platform's limits; every command is made admissible ([`limits`]).
     pub limits: Limits,
-    /// Regulation of the platform towards its start, `a_reg = -k (X - X0) - d V`
+    /// Regulation of the platform towards the workspace's centre, `a_reg = -k (X - centre) - d V`
     /// (`[k, d]`, [1/s^2, 1/s]): the heading laws add its component along the null
     /// direction of `c` (the heading is untouched); the two-task laws add it whole, and the
     /// limits keep their primary task exact while it displaces the secondary one.
