@@ -232,7 +232,12 @@ fn run_prepared(
         let tmp = out.join(format!(".figures-tmp-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&tmp);
         std::fs::create_dir_all(&tmp).map_err(io)?;
-        shoal::plot::figures(&tmp, &sc.name, &setup.system, &res, &targets)
+        let workspace = setup
+            .controller
+            .as_ref()
+            .and_then(|c| c.limits())
+            .and_then(|l| l.half_workspace);
+        shoal::plot::figures(&tmp, &sc.name, &setup.system, &res, &targets, workspace)
             .map_err(|e| format!("{}: figures: {e}", out.display()))?;
         adopt(&mut dir, &tmp)?;
         dir.write(

@@ -229,13 +229,21 @@ fn refs(v: &[(String, Vec<f64>)]) -> Vec<(&str, Vec<f64>)> {
     v.iter().map(|(n, c)| (n.as_str(), c.clone())).collect()
 }
 
-/// Every figure that applies to this run.
-pub fn figures(dir: &Path, name: &str, sys: &System, res: &RunResult, targets: &[[f64; 2]]) -> Res {
+/// Every figure that applies to this run; `workspace` is a driven platform's workspace as
+/// half-widths about the origin (drawn on its path).
+pub fn figures(
+    dir: &Path,
+    name: &str,
+    sys: &System,
+    res: &RunResult,
+    targets: &[[f64; 2]],
+    workspace: Option<[f64; 2]>,
+) -> Res {
     paths(dir, name, sys, res, targets)?;
     let t: Vec<f64> = res.samples.iter().map(|s| s.t).collect();
     let col = |k: usize| -> Vec<f64> { res.samples.iter().map(|s| s.y[k]).collect() };
     if sys.platform == Platform::Driven {
-        platform_path(&dir.join("platform_path.svg"), name, res)?;
+        platform_path(&dir.join("platform_path.svg"), name, res, workspace)?;
     }
     if sys.platform != Platform::Fixed {
         let speed: Vec<f64> = res
@@ -459,11 +467,20 @@ pub fn overlay(file: &Path, title: &str, runs: &[(String, &RunResult)]) -> Res {
     svg_to_png(file)
 }
 
-/// The platform's inertial path (X, Y), equal aspect.
-pub fn platform_path(file: &Path, name: &str, res: &RunResult) -> Res {
+/// The platform's inertial path (X, Y), equal aspect, with its workspace (half-widths about
+/// the origin) when it has one.
+pub fn platform_path(file: &Path, name: &str, res: &RunResult, workspace: Option<[f64; 2]>) -> Res {
     let root = SVGBackend::new(file, (800, 800)).into_drawing_area();
     root.fill(&WHITE).map_err(e)?;
-    let ((x0, x1), (y0, y1)) = square_bounds(res.samples.iter().map(|s| (s.y[0], s.y[1])));
+    let corners: Vec<(f64, f64)> = workspace
+        .map(|[hx, hy]| vec![(-hx, -hy), (hx, -hy), (hx, hy), (-hx, hy), (-hx, -hy)])
+        .unwrap_or_default();
+    let ((x0, x1), (y0, y1)) = square_bounds(
+        res.samples
+            .iter()
+            .map(|s| (s.y[0], s.y[1]))
+            .chain(corners.iter().copied()),
+    );
     let mut ch = ChartBuilder::on(&root)
         .caption(
             format!("{name}: platform path (inertial)"),
@@ -479,6 +496,15 @@ pub fn platform_path(file: &Path, name: &str, res: &RunResult) -> Res {
         .y_desc("Y [m]")
         .draw()
         .map_err(e)?;
+    if !corners.is_empty() {
+        ch.draw_series(LineSeries::new(
+            corners.iter().copied(),
+            RED.stroke_width(2),
+        ))
+        .map_err(e)?
+        .label("workspace (its centre stays inside)")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED.stroke_width(2)));
+    }
     ch.draw_series(LineSeries::new(
         res.samples.iter().map(|s| (s.y[0], s.y[1])),
         BLACK.stroke_width(2),
