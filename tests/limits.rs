@@ -35,6 +35,8 @@
 //! - a steady start that cannot be had is an error naming `controller.start` and saying why:
 //!   an unknown start, a target that is not a ramp, a straight joint, a turn faster than
 //!   `max_speed`, initial velocities it would overwrite;
+//! - the CLI's `platform_path` figure draws the workspace, and `summary.json`'s notes say what
+//!   the steady start set;
 //! - without limits nothing changes (the paper regression and heading-law tests cover the
 //!   unlimited laws).
 
@@ -331,4 +333,29 @@ fn a_workspace_of_one_number_is_a_square() {
     let three = base.replace("workspace = [20.0, 20.0]", "workspace = [20.0, 20.0, 1.0]");
     let e = Scenario::parse("c.toml", &three).unwrap_err().to_string();
     assert!(e.contains("workspace") && e.contains("got 3 items"), "{e}");
+}
+
+#[test]
+fn the_platform_path_figure_draws_the_workspace() {
+    let out = std::env::temp_dir().join(format!("shoal-limits-fig-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let st = std::process::Command::new(env!("CARGO_BIN_EXE_shoal"))
+        .args(["run", ROLLING, "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    let svg = std::fs::read_to_string(out.join("platform_path.svg")).unwrap();
+    assert!(svg.contains("workspace (its centre stays inside)"));
+    // the notes say what the steady start set
+    let summary = std::fs::read_to_string(out.join("summary.json")).unwrap();
+    assert!(
+        summary.contains("controller.start = \\\"steady_turn\\\""),
+        "{summary}"
+    );
+    let _ = std::fs::remove_dir_all(&out);
 }
