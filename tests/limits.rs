@@ -35,6 +35,8 @@
 //! - a steady start that cannot be had is an error naming `controller.start` and saying why:
 //!   an unknown start, a target that is not a ramp, a straight joint, a turn faster than
 //!   `max_speed`, initial velocities it would overwrite;
+//! - `workspace = 20` is the square `[20, 20]`; three numbers are an error naming
+//!   `platform.workspace`;
 //! - the CLI's `platform_path` figure draws the workspace, and `summary.json`'s notes say what
 //!   the steady start set;
 //! - without limits nothing changes (the paper regression and heading-law tests cover the
