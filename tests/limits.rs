@@ -48,6 +48,18 @@ use shoal::sim::run;
 const LIMITED: &str = "scenarios/limits/circle_limited.toml";
 const ROLLING: &str = "scenarios/limits/circle_rolling_start.toml";
 
+/// Parse, set up and run a scenario's source.
+fn run_src(name: &str, src: &str) -> shoal::sim::RunResult {
+    let setup = Scenario::parse(name, src).unwrap().setup(name).unwrap();
+    run(
+        &setup.system,
+        setup.controller.clone(),
+        &setup.options,
+        |_| {},
+    )
+    .unwrap()
+}
+
 /// Every limit from the samples: applied `|u| <= amax`, sampled `|V| <= vmax`, the centre
 /// within `+-half` of the origin, mean acceleration between samples `<= amax` (relative
 /// slack 1e-9, see the header).
@@ -95,15 +107,7 @@ fn limited(duration: f64) -> String {
 
 #[test]
 fn the_limits_hold_along_the_trajectory() {
-    let sc = Scenario::parse("limited.toml", &limited(2.0)).unwrap();
-    let setup = sc.setup("limited.toml").unwrap();
-    let res = run(
-        &setup.system,
-        setup.controller.clone(),
-        &setup.options,
-        |_| {},
-    )
-    .unwrap();
+    let res = run_src("limited.toml", &limited(2.0));
     assert!(res.stopped.is_none());
     assert_within_limits(&res, 20.0, 5.0, 10.0);
     let d = &res.diagnostics;
@@ -247,15 +251,7 @@ fn a_robot_that_leaves_the_platform_stops_the_run() {
         "workspace = [20.0, 20.0]",
         "workspace = [20.0, 20.0]\nsize = [6.0, 6.0]",
     );
-    let sc = Scenario::parse("small.toml", &src).unwrap();
-    let setup = sc.setup("small.toml").unwrap();
-    let res = run(
-        &setup.system,
-        setup.controller.clone(),
-        &setup.options,
-        |_| {},
-    )
-    .unwrap();
+    let res = run_src("small.toml", &src);
     let st = res.stopped.expect("the robot leaves a 6 m platform");
     assert_eq!(st.limit, "platform_size");
     assert!(
