@@ -12,9 +12,30 @@ use crate::model::{Coupling, Descriptor, Model, LANES, MAX_Q, MAX_U};
 pub const PLATFORM_DOF: usize = 4;
 
 thread_local! {
-    /// Per-thread scratch of [`System::rhs_with`] on a free platform: each robot's chart
-    /// accelerations per unit platform acceleration, robot after robot.
-    static SLOPES: std::cell::RefCell<Vec<[f64; 2]>> = const { std::cell::RefCell::new(Vec::new()) };
+    /// Per-thread scratch of [`System::rhs_with`] on a free platform, kept between calls so
+    /// that a right-hand side neither allocates nor clears it.
+    static SCRATCH: std::cell::RefCell<Option<Box<FreeScratch>>> = const { std::cell::RefCell::new(None) };
+}
+
+/// Working storage of one pass over robots on a free platform ([`System::free_first_pass`]).
+/// Every entry a pass reads it has written first in the same pass, so it is never cleared.
+struct FreeScratch {
+    /// Each robot's chart accelerations per unit platform acceleration, robot after robot.
+    slopes: Vec<[f64; 2]>,
+    /// States of one batch of robots (or of one robot, in `states[0]`).
+    states: [RobotState; LANES],
+    /// Their coupling terms.
+    couplings: [Coupling; LANES],
+}
+
+impl FreeScratch {
+    fn new() -> Box<FreeScratch> {
+        Box::new(FreeScratch {
+            slopes: Vec::new(),
+            states: [RobotState::empty(); LANES],
+            couplings: [Coupling::default(); LANES],
+        })
+    }
 }
 
 /// A prescribed gait `offset + amplitude cos(frequency t + phase)` [rad or m, rad/s, rad].
@@ -779,11 +800,11 @@ impl System {
                 let body = &mut dy[PLATFORM_DOF..];
                 if n < self.parallel_min {
                     // one chunk, the scratch kept per thread between calls: no allocation
-                    SLOPES.with_borrow_mut(|slopes| {
-                        slopes.clear();
-                        let (g, f) = self.free_first_pass(t, y, joint, vel, 0..n, body, slopes);
+                    SCRATCH.with_borrow_mut(|scratch| {
+                        let scratch = scratch.get_or_insert_with(FreeScratch::new);
+                        let (g, f) = self.free_first_pass(t, y, joint, vel, 0..n, body, scratch);
                         let acc = solve([[mass + g[0][0], g[0][1]], [g[1][0], mass + g[1][1]]], f);
-                        self.free_second_pass(0..n, body, slopes, acc);
+                        self.free_second_pass(0..n, body, &scratch.slopes, acc);
                         acc
                     })
                 } else {
@@ -797,14 +818,14 @@ impl System {
                         let b = (a + per).min(n);
                         let end = if b < n { self.offsets[b] } else { self.dim };
                         let (piece, tail) = rest.split_at_mut(end - self.offsets[a]);
-                        chunks.push((a..b, piece, Vec::new()));
+                        chunks.push((a..b, piece, FreeScratch::new()));
                         rest = tail;
                         a = b;
                     }
                     let (g, f) = chunks
                         .par_iter_mut()
-                        .map(|(range, piece, slopes)| {
-                            self.free_first_pass(t, y, joint, vel, range.clone(), piece, slopes)
+                        .map(|(range, piece, scratch)| {
+                            self.free_first_pass(t, y, joint, vel, range.clone(), piece, scratch)
                         })
                         .reduce(
                             || ([[0.0; 2]; 2], [0.0; 2]),
@@ -819,8 +840,8 @@ impl System {
                             },
                         );
                     let acc = solve([[mass + g[0][0], g[0][1]], [g[1][0], mass + g[1][1]]], f);
-                    chunks.par_iter_mut().for_each(|(range, piece, slopes)| {
-                        self.free_second_pass(range.clone(), piece, slopes, acc);
+                    chunks.par_iter_mut().for_each(|(range, piece, scratch)| {
+                        self.free_second_pass(range.clone(), piece, &scratch.slopes, acc);
                     });
                     acc
                 }
@@ -843,8 +864,14 @@ impl System {
         vel: [f64; 2],
         range: std::ops::Range<usize>,
         piece: &mut [f64],
-        slopes: &mut Vec<[f64; 2]>,
+        scratch: &mut FreeScratch,
     ) -> ([[f64; 2]; 2], [f64; 2]) {
+        let FreeScratch {
+            slopes,
+            states: ss,
+            couplings: cs,
+        } = scratch;
+        slopes.clear();
         let mut g = [[0.0; 2]; 2];
         let mut f = [0.0; 2];
         let base = self.offsets.get(range.start).copied().unwrap_or(self.dim);
@@ -861,8 +888,6 @@ impl System {
             piece[o + nq..o + nq + nu].copy_from_slice(&c.udot0[..nu]);
             slopes.extend_from_slice(&c.udot_da[..nu]);
         };
-        let mut ss = [RobotState::empty(); LANES];
-        let mut cs = [Coupling::default(); LANES];
         let mut i = range.start;
         while i < range.end {
             // LANES robots of one model in one mode: one batched kernel call
@@ -885,7 +910,7 @@ impl System {
                     std::array::from_fn(|l| ss[l].ud()),
                     std::array::from_fn(|l| ss[l].qdd()),
                     vel,
-                    &mut cs,
+                    cs,
                 );
                 debug_assert!(ok, "System::try_new checked that a coupling kernel exists");
                 for (l, c) in cs.iter().enumerate() {
