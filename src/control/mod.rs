@@ -371,7 +371,13 @@ impl HeadingController {
             .model
             .heading_affine(&rob.params, s.q(), s.u())
             .expect("setup checked the heading kernel");
-        let thetadot = sys.robot_qdot(t, y, i)[h];
+        // thetadot from the generated turn kernel (the reconstruction alone, ~30 operations),
+        // or from the full rates where a model has no turn kernel
+        let turn = rob.model.turn(&rob.params, s.q(), s.u());
+        let thetadot = match turn {
+            Some(tr) => tr.rate,
+            None => sys.robot_rates_given(&s, i, vel, [0.0; 2]).0[h],
+        };
         let (alpha, alphadot, speed) = (s.q()[c.joint], s.u()[c.joint_velocity], s.u()[c.speed]);
         let (th_d, thd_d, thdd_d) = self.desired(t, &ps);
         if let Law::HeadingBySpeed {
@@ -382,10 +388,7 @@ impl HeadingController {
         {
             let cp = sys.coupling(&s, i, vel);
             // thetadot(alpha, alphadot, v) and its partial derivatives (generated turn kernel)
-            let tr = rob
-                .model
-                .turn(&rob.params, s.q(), s.u())
-                .expect("setup checked the turn kernel");
+            let tr = turn.expect("setup checked the turn kernel");
             let cmd = thdd_d - self.d1 * (thetadot - thd_d) - self.d2 * (ps.theta - th_d);
             let aldd_cmd = -d_alpha * alphadot - k_alpha * (alpha - alpha_hold);
             let vd_cmd = (cmd - tr.d_joint * alphadot - tr.d_joint_rate * aldd_cmd) / tr.d_speed;
