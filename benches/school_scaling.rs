@@ -55,6 +55,29 @@ fn main() {
         "{:>8} {:>10} {:>8} {:>14} {:>12} {:>14}",
         "N", "threads", "batched", "ns/robot/rhs", "evaluations", "peak RSS [MiB]"
     );
+    // SCHOOL_SCALING_ONLY=N,batched (or N,scalar): only that row on one thread, 16 evaluations,
+    // for an instruction count, e.g. `valgrind --tool=callgrind --toggle-collect='*System::rhs*'`
+    if let Ok(only) = std::env::var("SCHOOL_SCALING_ONLY") {
+        let (n, mode) = only.split_once(',').unwrap_or((only.as_str(), "batched"));
+        let n: usize = n.parse().expect("SCHOOL_SCALING_ONLY=N,batched|scalar");
+        let sys = school(n)
+            .with_parallel_min(usize::MAX)
+            .with_lanes(mode == "batched");
+        let mut y = sys.initial_state();
+        sys.apply_prescribed(0.0, &mut y);
+        let mut dy = vec![0.0; sys.dim()];
+        for k in 0..16 {
+            sys.rhs(
+                black_box(0.1 + k as f64 * 1e-3),
+                black_box(&y),
+                &mut dy,
+                [0.0; 2],
+            );
+        }
+        black_box(&dy);
+        println!("{n} robots, {mode}: 16 evaluations");
+        return;
+    }
     for n in [1usize, 10, 100, 1_000, 2_000, 5_000, 10_000, 100_000] {
         for (parallel, lanes) in [(false, false), (false, true), (true, true)] {
             if parallel && n < 100 {

@@ -144,8 +144,9 @@ pub fn lower_kernel(k: &KernelIr) -> Result<Lowered, EmitError> {
     };
     // One sin/cos pair per angle: every input whose sine or cosine the kernel takes, or that
     // enters an angle sum `a + b` whose sine or cosine it takes, gets one `sin_cos` at the top
-    // (LLVM lowers the pair to a single `sincos`); the sum's sine and cosine then come from the
-    // addition formulas (4 multiplications, 2 additions) instead of another libm call.
+    // (`crate::model::sin_cos`, the runtime's, vectorized across a batch's lanes); the sum's
+    // sine and cosine then come from the addition formulas (4 multiplications, 2 additions)
+    // instead of another call.
     let is_trig = |f: &str| f == "sin" || f == "cos";
     let fun_name =
         |f: &symbolica::atom::Symbol| f.get_name().rsplit("::").next().unwrap_or("").to_string();
@@ -200,7 +201,8 @@ pub fn lower_kernel(k: &KernelIr) -> Result<Lowered, EmitError> {
         fresh += 2;
         ops.funcs += 1;
         let a = format_ident!("{}", k.args[i].name);
-        stmts.push(quote!(let (#sn, #cs) = #a.sin_cos();));
+        // the runtime's `sin_cos` (one implementation for `f64` and for a batch's lanes)
+        stmts.push(quote!(let (#sn, #cs) = crate::model::sin_cos(#a);));
         trig.insert(i, (sn, cs));
     }
     let mut def: std::collections::HashMap<String, (usize, usize)> = Default::default();

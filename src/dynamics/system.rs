@@ -51,8 +51,8 @@ pub struct Gait {
 impl Gait {
     /// `(value, rate, acceleration)` at time `t`.
     pub fn at(&self, t: f64) -> (f64, f64, f64) {
-        let s = self.frequency * t + self.phase;
-        let swing = self.amplitude * s.cos();
+        let (sin, cos) = crate::model::trig::sin_cos(self.frequency * t + self.phase);
+        let swing = self.amplitude * cos;
         (
             // an offset of 0 leaves the value untouched (even the sign of a zero)
             if self.offset == 0.0 {
@@ -60,8 +60,8 @@ impl Gait {
             } else {
                 self.offset + swing
             },
-            -self.amplitude * self.frequency * s.sin(),
-            -self.amplitude * self.frequency * self.frequency * s.cos(),
+            -self.amplitude * self.frequency * sin,
+            -self.amplitude * self.frequency * self.frequency * cos,
         )
     }
 }

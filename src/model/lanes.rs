@@ -5,7 +5,9 @@
 //! arithmetic, so a batched kernel gives bit for bit what the scalar kernel gives for each
 //! robot (`tests/invariants.rs` checks it). The gain is that the compiler can keep the lanes in
 //! vector registers: the ~300 arithmetic operations of a coupling kernel run once per `LANES`
-//! robots. Transcendental functions call the scalar `libm` per lane.
+//! robots. [`Lanes::sin_cos`], the one every angle of a kernel goes through, is vectorized too
+//! (the shared [`crate::model::trig::sin_cos`] on all lanes at once); the other transcendental
+//! functions call the scalar `libm` per lane.
 
 use std::ops::{Add, Div, Mul, Neg, Sub};
 
@@ -43,15 +45,33 @@ impl Lanes {
         let a = self.to_array();
         Lanes::new([f(a[0]), f(a[1]), f(a[2]), f(a[3])])
     }
+    /// `(sin, cos)` of every lane: [`crate::model::trig::sin_cos`]'s operations on all lanes
+    /// at once (bit for bit its result per lane); a batch with a lane beyond its reduction
+    /// range, below [`crate::model::trig::TINY`] (a zero, say) or NaN goes lane by lane through
+    /// it.
     #[inline(always)]
     pub fn sin_cos(self) -> (Lanes, Lanes) {
         let a = self.to_array();
-        let mut s = [0.0; LANES];
-        let mut c = [0.0; LANES];
-        for l in 0..LANES {
-            (s[l], c[l]) = a[l].sin_cos();
+        use crate::model::trig::{REDUCE_MAX, TINY};
+        if !a.iter().all(|x| (TINY..=REDUCE_MAX).contains(&x.abs())) {
+            let mut s = [0.0; LANES];
+            let mut c = [0.0; LANES];
+            for l in 0..LANES {
+                (s[l], c[l]) = crate::model::trig::sin_cos(a[l]);
+            }
+            return (Lanes::new(s), Lanes::new(c));
         }
-        (Lanes::new(s), Lanes::new(c))
+        let (q, s, c) = crate::model::trig::sincos_core!(self);
+        let (one, two, three) = (Lanes::splat(1.0), Lanes::splat(2.0), Lanes::splat(3.0));
+        let swap = imp::or(imp::eq(q.0, one.0), imp::eq(q.0, three.0));
+        let neg_s = imp::ge(q.0, two.0);
+        let neg_c = imp::or(imp::eq(q.0, one.0), imp::eq(q.0, two.0));
+        let sign = Lanes::splat(-0.0).0;
+        let (s1, c1) = (imp::select(swap, c.0, s.0), imp::select(swap, s.0, c.0));
+        (
+            Lanes(imp::xor(s1, imp::and(neg_s, sign))),
+            Lanes(imp::xor(c1, imp::and(neg_c, sign))),
+        )
     }
     #[inline(always)]
     pub fn sin(self) -> Lanes {
@@ -146,6 +166,23 @@ mod imp {
     op!(sub, _mm_sub_pd);
     op!(mul, _mm_mul_pd);
     op!(div, _mm_div_pd);
+    // masks (all bits set where true) and bitwise operations
+    op!(eq, _mm_cmpeq_pd);
+    op!(ge, _mm_cmpge_pd);
+    op!(or, _mm_or_pd);
+    op!(and, _mm_and_pd);
+    op!(xor, _mm_xor_pd);
+    /// `a` where `m` is set, else `b`.
+    #[inline(always)]
+    pub fn select(m: V, a: V, b: V) -> V {
+        // SAFETY: see the module docs
+        unsafe {
+            (
+                _mm_or_pd(_mm_and_pd(m.0, a.0), _mm_andnot_pd(m.0, b.0)),
+                _mm_or_pd(_mm_and_pd(m.1, a.1), _mm_andnot_pd(m.1, b.1)),
+            )
+        }
+    }
 }
 
 #[cfg(not(target_arch = "x86_64"))]
@@ -171,6 +208,40 @@ mod imp {
     op!(sub, -);
     op!(mul, *);
     op!(div, /);
+    macro_rules! bits {
+        ($name:ident, $f:expr) => {
+            #[inline(always)]
+            pub fn $name(a: V, b: V) -> V {
+                let f = $f;
+                [f(a[0], b[0]), f(a[1], b[1]), f(a[2], b[2]), f(a[3], b[3])]
+            }
+        };
+    }
+    fn mask(t: bool) -> f64 {
+        f64::from_bits(if t { u64::MAX } else { 0 })
+    }
+    bits!(eq, |a: f64, b: f64| mask(a == b));
+    bits!(ge, |a: f64, b: f64| mask(a >= b));
+    bits!(or, |a: f64, b: f64| f64::from_bits(
+        a.to_bits() | b.to_bits()
+    ));
+    bits!(and, |a: f64, b: f64| f64::from_bits(
+        a.to_bits() & b.to_bits()
+    ));
+    bits!(xor, |a: f64, b: f64| f64::from_bits(
+        a.to_bits() ^ b.to_bits()
+    ));
+    /// `a` where `m` is set, else `b`.
+    #[inline(always)]
+    pub fn select(m: V, a: V, b: V) -> V {
+        let f = |m: f64, a: f64, b: f64| if m.to_bits() != 0 { a } else { b };
+        [
+            f(m[0], a[0], b[0]),
+            f(m[1], a[1], b[1]),
+            f(m[2], a[2], b[2]),
+            f(m[3], a[3], b[3]),
+        ]
+    }
 }
 
 macro_rules! binop {
@@ -226,5 +297,53 @@ impl IntoLanes for Lanes {
     #[inline(always)]
     fn into_lanes(self) -> Lanes {
         self
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The batched `sin_cos` is the scalar one lane by lane, to the bit (also where one lane
+    /// leaves the reduction range, is NaN or a signed zero, and at multiples of pi/2, where the
+    /// quadrant changes).
+    #[test]
+    fn batched_sin_cos_is_the_scalar_one_bit_for_bit() {
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let special = [
+            0.0,
+            -0.0,
+            f64::NAN,
+            f64::INFINITY,
+            1e-310,
+            crate::model::trig::REDUCE_MAX,
+            crate::model::trig::REDUCE_MAX * 2.0,
+            std::f64::consts::FRAC_PI_2,
+            std::f64::consts::PI,
+            -3.0 * std::f64::consts::FRAC_PI_2,
+            std::f64::consts::FRAC_PI_4,
+        ];
+        for n in 0..100_000 {
+            let mut v = [0.0; LANES];
+            for x in v.iter_mut() {
+                let scale = [1.0, 10.0, 1e3, 1e5][(next() * 4.0) as usize];
+                *x = (2.0 * next() - 1.0) * scale;
+            }
+            if n % 10 == 0 {
+                v[n / 10 % LANES] = special[n / 40 % special.len()];
+            }
+            let (s, c) = Lanes::new(v).sin_cos();
+            for l in 0..LANES {
+                let (s0, c0) = crate::model::trig::sin_cos(v[l]);
+                assert_eq!(s.get(l).to_bits(), s0.to_bits(), "sin, lane {l} of {v:?}");
+                assert_eq!(c.get(l).to_bits(), c0.to_bits(), "cos, lane {l} of {v:?}");
+            }
+        }
     }
 }

@@ -11,7 +11,32 @@
 //! coordinate; other entries are ignored).
 
 pub mod lanes;
+pub mod trig;
 pub use lanes::{IntoLanes, Lanes, LANES};
+
+/// `(sin x, cos x)` of an `f64` or of [`Lanes`]: what the generated kernels call for each angle
+/// ([`trig::sin_cos`]; the batched form is bit for bit the scalar one per lane).
+#[inline(always)]
+pub fn sin_cos<T: SinCos>(x: T) -> (T, T) {
+    x.sin_cos_pair()
+}
+
+/// A value whose sine and cosine [`sin_cos`] takes.
+pub trait SinCos: Sized {
+    fn sin_cos_pair(self) -> (Self, Self);
+}
+impl SinCos for f64 {
+    #[inline(always)]
+    fn sin_cos_pair(self) -> (f64, f64) {
+        trig::sin_cos(self)
+    }
+}
+impl SinCos for Lanes {
+    #[inline(always)]
+    fn sin_cos_pair(self) -> (Lanes, Lanes) {
+        self.sin_cos()
+    }
+}
 
 /// Most coordinates a model may have (the size of the stack buffers the runtime uses).
 pub const MAX_Q: usize = 24;
