@@ -19,7 +19,8 @@
 //!   rate bound for the exact trajectory (proof in `control::school`). The case that tests them
 //!   is the one that presses against them: theta_des = t, held for 20 s of saturation. The
 //!   integrated state differs from the exact one by the integrator's error (above, with
-//!   |alpha| <= 1: below 1e-8), so we allow 1e-8 rad and rad/s.
+//!   |alpha| <= 1: below 1e-8), so we allow 1e-8 rad and rad/s, in every scenario (a joint the
+//!   second task holds at its band's edge was measured 5.6e-17 rad outside it).
 //! * **Gaits rectify.** Without a controller, periodic joint gaits about a bent angle turn the
 //!   passive robot steadily (`gait_turn.toml`: measured -2.30 rad in 20 s), the same gaits about
 //!   0 hardly at all (1.4 mrad). A regression test of that measured effect, with margins of 2x
@@ -52,6 +53,10 @@ fn run_edited(name: &str, edit: impl Fn(String) -> String) -> (shoal::scenario::
     .expect("run");
     (setup, res)
 }
+
+/// How far the integrated joints may leave their band and rate bound: the integrator's error
+/// (module header; the barrier keeps the exact trajectory inside).
+const JOINT_SLACK: f64 = 1e-8;
 
 /// Largest excursion of the active joints outside their band and rate bound, from the samples.
 fn joint_violation(setup: &shoal::scenario::Setup, res: &RunResult) -> f64 {
@@ -102,7 +107,7 @@ fn check_tracking_edited(
     let p = d.max_momentum_error.expect("free platform");
     assert!(p < 1e-9, "{name}: momentum error {p:e}");
     let v = joint_violation(&setup, &res);
-    assert!(v <= 0.0, "{name}: a joint left its limits by {v:e}");
+    assert!(v < JOINT_SLACK, "{name}: a joint left its limits by {v:e}");
     (setup, res)
 }
 
@@ -150,7 +155,7 @@ fn the_joints_stay_in_their_bands_when_the_demand_presses_them_there() {
     // the joints did reach their bands' edges, and stayed inside
     let v = joint_violation(&setup, &res);
     assert!(v > -1e-3, "a joint came within 1e-3 of its limit: {v:e}");
-    assert!(v < 1e-8, "a joint left its limits by {v:e}");
+    assert!(v < JOINT_SLACK, "a joint left its limits by {v:e}");
     let p = res.diagnostics.max_momentum_error.expect("free platform");
     assert!(p < 1e-9, "momentum error {p:e}");
 }

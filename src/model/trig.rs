@@ -20,6 +20,9 @@
 //! the same order, without fused multiply-adds, so that it gives bit for bit what [`sin_cos`]
 //! gives for each lane.
 
+// The constants are written as fdlibm publishes them (21 digits); f64 rounds them.
+#![allow(clippy::excessive_precision)]
+
 /// Largest `|x|` reduced here; beyond it `libm` (which reduces exactly) is called. Below it
 /// `|k| < 2^17`, so that `k` times each of the first two parts of pi/2 (33 significant bits
 /// each) is exact.
@@ -77,8 +80,8 @@ pub(crate) use sincos_core;
 /// `(sin x, cos x)`.
 #[inline]
 pub fn sin_cos(x: f64) -> (f64, f64) {
-    // also false for NaN: libm then gives NaN, as for the infinities
-    if !(x.abs() <= REDUCE_MAX) {
+    // NaN is not within it either: libm then gives NaN, as for the infinities
+    if x.is_nan() || x.abs() > REDUCE_MAX {
         return x.sin_cos();
     }
     if x.abs() < TINY {
