@@ -6,7 +6,10 @@
 //! - `Venus = 0` for a front-to-back symmetric robot: its `pdot` vanishes at `p = 0`;
 //! - SE(2) symmetry: the reduced equations do not depend on `x`, `y`, `theta` once the
 //!   platform acceleration is written in the body frame;
-//! - the heading kernel's `Phi_theta + c . a` equals `d/dt thetadot` along the dynamics.
+//! - the heading kernel's `Phi_theta + c . a` equals `d/dt thetadot` along the dynamics;
+//! - every model's `turn` kernel gives the heading rate its `rates` reconstruct (the heading
+//!   laws take `thetadot` from it), to 1e-12 relative: two CSE'd forms of one expression of a
+//!   few dozen operations, each within some ulps.
 //! - the free platform's parallel right-hand side equals the serial one (to the order of sums).
 
 mod common;
@@ -198,6 +201,51 @@ fn heading_kernel_is_the_derivative_of_thetadot() {
             "heading {thdd} vs finite difference {fd}"
         );
     }
+}
+
+#[test]
+fn the_turn_kernel_gives_the_reconstructed_heading_rate() {
+    let mut r = rng(15);
+    let mut checked = 0;
+    for model in shoal::model::all() {
+        let d = model.descriptor();
+        let Some(h) = d.heading else { continue };
+        let (nq, nu) = (d.coordinates.len(), d.velocities.len());
+        let p: Vec<f64> = d.params.iter().map(|p| p.typical).collect();
+        if model.turn(&p, &vec![0.1; nq], &vec![0.1; nu]).is_none() {
+            continue;
+        }
+        for _ in 0..500 {
+            let q: Vec<f64> = (0..nq).map(|_| r.gen_range(-2.0..2.0)).collect();
+            let u: Vec<f64> = (0..nu).map(|_| r.gen_range(-2.0..2.0)).collect();
+            let (mut qd, mut ud) = (vec![0.0; nq], vec![0.0; nu]);
+            let zq = vec![0.0; nq];
+            model.rates(
+                0,
+                &p,
+                &q,
+                &u,
+                &vec![0.0; nu],
+                &zq,
+                [0.3, -0.2],
+                [0.0; 2],
+                &mut qd,
+                &mut ud,
+            );
+            let rate = model.turn(&p, &q, &u).expect("checked above").rate;
+            assert!(
+                rel(rate, qd[h], qd[h].abs().max(1.0)) < 1e-12,
+                "{}: turn {rate} vs rates {}",
+                d.name,
+                qd[h]
+            );
+        }
+        checked += 1;
+    }
+    assert!(
+        checked >= 2,
+        "two_link and two_link_offset have a turn kernel"
+    );
 }
 
 /// The free platform's right-hand side on rayon's threads (chunks of robots, sums reduced in
