@@ -5,16 +5,18 @@
 //! The method is the classic one (fdlibm's, as in Sun's `k_sin.c`/`k_cos.c`): reduce `x` by the
 //! nearest multiple `k` of pi/2 with pi/2 split in three parts (Cody and Waite), evaluate the
 //! minimax polynomials for sine and cosine on `[-pi/4, pi/4]`, and select and negate by `k mod 4`.
-//! The polynomial coefficients are fdlibm's (Sun Microsystems, 1993: "Permission to use, copy,
-//! modify, and distribute this software is freely granted, provided that this notice is
-//! preserved."). Arguments beyond [`REDUCE_MAX`] in magnitude, infinities and NaN go to `libm`.
+//! The polynomial coefficients and the parts of pi/2 are fdlibm's, whose notice reads:
+//! "Copyright (C) 1993 by Sun Microsystems, Inc. All rights reserved. Developed at SunSoft, a
+//! Sun Microsystems, Inc. business. Permission to use, copy, modify, and distribute this
+//! software is freely granted, provided that this notice is preserved." Arguments beyond
+//! [`REDUCE_MAX`] in magnitude, infinities and NaN go to `libm`.
 //!
-//! Error: fdlibm's kernels are within 1 ulp on `[-pi/4, pi/4]`; the three-part reduction is exact
-//! in its first two products and leaves an absolute error below `|k| 2^-100` in the reduced angle,
-//! so the result is within 1 ulp of the exact value, and within 2 ulp of `libm`'s (also within
-//! 1 ulp of it), except near multiples of pi/2 where the result itself is below ~1e-9 and the
-//! error is absolute, below 1e-25. Measured against glibc over [-1e5, 1e5]: at most 1.2 ulp
-//! (`tests`).
+//! Error: fdlibm's kernels are within 1 ulp on `[-pi/4, pi/4]`. The reduction's first two
+//! products are exact, and pi/2 minus its three parts is 8.5e-32, so the reduced angle is off by
+//! `|k| 8.5e-32` (below 1.2e-26 here) plus the rounding of two subtractions. Away from the zeros
+//! of sine and cosine that is about one more ulp at most; near them (results below ~1e-9) the
+//! error is absolute, below 1e-25. The tests bound the difference to glibc's (itself within 1 ulp)
+//! by 2 ulp; measured over [-1e5, 1e5]: at most 1.2 ulp.
 //!
 //! [`Lanes::sin_cos`](crate::model::Lanes::sin_cos) runs the same operations lane by lane, in
 //! the same order, without fused multiply-adds, so that it gives bit for bit what [`sin_cos`]
