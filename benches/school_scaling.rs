@@ -56,24 +56,15 @@ fn main() {
         "N", "threads", "batched", "ns/robot/rhs", "evaluations", "peak RSS [MiB]"
     );
     // SCHOOL_SCALING_ONLY=N,batched (or N,scalar): only that row on one thread, 16 evaluations,
-    // for an instruction count, e.g. `valgrind --tool=callgrind --toggle-collect='*System::rhs*'`
+    // for an instruction count, e.g. `valgrind --tool=callgrind --toggle-collect='*rhs_with*'`
     if let Ok(only) = std::env::var("SCHOOL_SCALING_ONLY") {
         let (n, mode) = only.split_once(',').unwrap_or((only.as_str(), "batched"));
         let n: usize = n.parse().expect("SCHOOL_SCALING_ONLY=N,batched|scalar");
         let sys = school(n)
             .with_parallel_min(usize::MAX)
             .with_lanes(mode == "batched");
-        let mut y = sys.initial_state();
-        sys.apply_prescribed(0.0, &mut y);
-        let mut dy = vec![0.0; sys.dim()];
-        for k in 0..16 {
-            sys.rhs(
-                black_box(0.1 + k as f64 * 1e-3),
-                black_box(&y),
-                &mut dy,
-                [0.0; 2],
-            );
-        }
+        let (y, mut dy) = start(&sys);
+        evaluate(&sys, &y, &mut dy, 16);
         black_box(&dy);
         println!("{n} robots, {mode}: 16 evaluations");
         return;
@@ -96,11 +87,23 @@ fn main() {
     }
 }
 
+/// The school's initial state (gaits applied) and a derivative buffer.
+fn start(sys: &System) -> (Vec<f64>, Vec<f64>) {
+    let mut y = sys.initial_state();
+    sys.apply_prescribed(0.0, &mut y);
+    (y, vec![0.0; sys.dim()])
+}
+
+/// `count` right-hand sides at t = 0.1, 0.101, ...
+fn evaluate(sys: &System, y: &[f64], dy: &mut [f64], count: usize) {
+    for k in 0..count {
+        sys.rhs(black_box(0.1 + k as f64 * 1e-3), black_box(y), dy, [0.0; 2]);
+    }
+}
+
 fn measure(sys: &System, n: usize, threads: &str, lanes: &str) {
     {
-        let mut y = sys.initial_state();
-        sys.apply_prescribed(0.0, &mut y);
-        let mut dy = vec![0.0; sys.dim()];
+        let (y, mut dy) = start(sys);
         // warm up, then repeat until 0.3 s have passed
         for _ in 0..3 {
             sys.rhs(0.1, &y, &mut dy, [0.0; 2]);
@@ -108,14 +111,7 @@ fn measure(sys: &System, n: usize, threads: &str, lanes: &str) {
         let mut evals = 0u64;
         let start = Instant::now();
         while start.elapsed().as_secs_f64() < 0.3 {
-            for k in 0..8 {
-                sys.rhs(
-                    black_box(0.1 + k as f64 * 1e-3),
-                    black_box(&y),
-                    &mut dy,
-                    [0.0; 2],
-                );
-            }
+            evaluate(sys, &y, &mut dy, 8);
             evals += 8;
         }
         let secs = start.elapsed().as_secs_f64();
