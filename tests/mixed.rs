@@ -25,6 +25,20 @@
 //!   passive robot steadily (`gait_turn.toml`: measured -2.30 rad in 20 s), the same gaits about
 //!   0 hardly at all (1.4 mrad). A regression test of that measured effect, with margins of 2x
 //!   and 7x on either side, not a derived bound: more than 1 rad against less than 0.01 rad.
+//! * **A steady turn is held** (`steady_circle*.toml`, `law = "lqr"`, `control::lqr`). Every
+//!   robot starts on its own circle at 1 rad/s with the momenta cancelling, the whole school
+//!   `e0` behind theta_des = t. (a) Started on the target (`e0 = 0`) the turn is held: the
+//!   heading error can only come from the integrator, whose local error per step is at most
+//!   `atol + rtol |theta|` (|theta| <= 40 rad: 4e-9 rad); the loop forgets what it can reach,
+//!   and what it cannot (below) maps to a heading offset at most as large, so the error stays
+//!   below the sum over the run's steps (111 steps: 4.5e-7 rad), asserted from the run's own
+//!   step count. (b) From `e0 != 0` the loop removes the error to first order: two directions
+//!   of the linearization (energy-like: the joints do no work at rest) are out of the joints'
+//!   reach, and the transient moves the state along them by `O(e0^2)`, which leaves a heading
+//!   offset of `O(e0^2)`. So doubling `e0` quadruples the residual: asserted as a ratio in
+//!   [3, 5], with the residual below `e0^2` (measured 0.53 `e0^2` at `e0` = 0.01). The joints
+//!   stay in their bands, the box never clamps, the platform stays within 0.1 m/s of rest
+//!   (measured 0.017), momentum to 1e-9.
 //! * **Not reachable.** Where the joint has no authority over the passive heading (one active
 //!   robot, `h = c . b = 0`), and where a sustained demand pins the joints at their bands
 //!   (theta_des = t), the run stops with a report (`stopped.limit`), every sample finite,
@@ -245,4 +259,101 @@ fn gaits_about_a_bent_joint_turn_the_passive_robot_and_gaits_about_zero_do_not()
     let (b, z) = (heading(&bent), heading(&zero));
     assert!(b.abs() > 1.0, "bent gaits turn the passive robot: {b}");
     assert!(z.abs() < 0.01, "gaits about 0 hardly turn it: {z}");
+}
+
+/// Runs a steady-turn scenario with the target's offset set to `offset` (the school starts on
+/// its turn at heading -0.01); returns the final heading error and the step count.
+fn steady_turn(name: &str, offset: f64) -> (f64, f64, usize) {
+    let (setup, res) = run_edited(name, |s| {
+        s.replace(
+            "rate = 1.0, offset = 0.0 }",
+            &format!("rate = 1.0, offset = {offset:?} }}"),
+        )
+    });
+    assert!(res.stopped.is_none(), "{name}: stopped: {:?}", res.stopped);
+    let d = &res.diagnostics;
+    assert_eq!(
+        d.saturated_seconds,
+        Some(0.0),
+        "{name}: the box never clamps"
+    );
+    let p = d.max_momentum_error.expect("free platform");
+    assert!(p < 1e-9, "{name}: momentum error {p:e}");
+    let v = joint_violation(&setup, &res);
+    assert!(v < JOINT_SLACK, "{name}: a joint left its limits by {v:e}");
+    assert!(
+        d.max_platform_speed < 0.1,
+        "{name}: the platform stays near rest: {}",
+        d.max_platform_speed
+    );
+    let sys = &setup.system;
+    let th = sys.offset(0) + sys.descriptor(0).heading.expect("a heading");
+    let last = res.samples.last().expect("samples");
+    let err = last.y[th] - (offset + last.t);
+    let max = d.heading_max_error.expect("controlled run");
+    (err, max, res.stats.steps)
+}
+
+#[test]
+fn a_steady_turn_on_its_target_is_held_to_the_integrators_error() {
+    for name in ["steady_circle", "steady_circle_asymmetric"] {
+        let (_, max, steps) = steady_turn(name, -0.01);
+        let bound = steps as f64 * (1e-12 + 1e-10 * 40.0);
+        assert!(
+            max < bound,
+            "{name}: heading error {max:e} (bound {bound:e})"
+        );
+    }
+}
+
+#[test]
+fn from_a_phase_error_the_residual_is_second_order() {
+    for name in ["steady_circle", "steady_circle_asymmetric"] {
+        let e0 = 0.01;
+        let (r1, max1, _) = steady_turn(name, 0.0);
+        let (r2, _, _) = steady_turn(name, e0);
+        let ratio = r2 / r1;
+        assert!(
+            (3.0..=5.0).contains(&ratio),
+            "{name}: residual {r1:e} at e0 = {e0}, {r2:e} at 2 e0: ratio {ratio}"
+        );
+        assert!(r1.abs() < e0 * e0, "{name}: residual {r1:e}");
+        // after the transient, the error stays at that residual
+        assert!(
+            max1 < 2.0 * r1.abs(),
+            "{name}: max error after the transient {max1:e}"
+        );
+    }
+}
+
+#[test]
+fn the_lqr_law_refuses_a_start_that_is_not_a_steady_turn() {
+    let path = format!(
+        "{}/scenarios/mixed/steady_circle.toml",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let src = std::fs::read_to_string(&path).expect("scenario file");
+    // the passive joint bent further: its turning rate is no longer 1 rad/s
+    let bent = src.replacen("alpha0 = 0.5,", "alpha0 = 0.51,", 1);
+    assert_ne!(bent, src);
+    let err = Scenario::parse(&path, &bent)
+        .expect("parses")
+        .setup(&path)
+        .expect_err("not a steady turn")
+        .to_string();
+    assert!(
+        err.contains("not a steady turn") && err.contains("r0_theta"),
+        "{err}"
+    );
+    // a ramp that rises is no steady turn's target
+    let rising = src.replace("offset = 0.0 }", "offset = 0.0, rise = 2.0 }");
+    let err = Scenario::parse(&path, &rising)
+        .expect("parses")
+        .setup(&path)
+        .expect_err("a rising ramp")
+        .to_string();
+    assert!(
+        err.contains("controller.target") && err.contains("rise = 0"),
+        "{err}"
+    );
 }

@@ -21,6 +21,7 @@
 //! the model file's `[runtime]` section.
 
 pub mod limits;
+pub mod lqr;
 pub mod school;
 
 pub use limits::Limits;

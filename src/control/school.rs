@@ -40,6 +40,7 @@
 //! `max_saturated` seconds on end (a sustained demand pins the joints at their band edges),
 //! the run stops with a report instead of diverging.
 
+use crate::control::lqr::TurnLqr;
 use crate::control::{Command, HeadingController};
 
 use crate::system::{Platform, System, MAX_INPUTS};
@@ -83,6 +84,9 @@ pub struct SchoolController {
     /// A heading task saturated by the joint limits for this long [s] (consecutive samples)
     /// is not reachable either: the run stops with a report.
     pub max_saturated: f64,
+    /// `law = "lqr"`: the steady turn the run starts on, held by state feedback
+    /// ([`TurnLqr`]); the joints' box still applies. Designed at setup.
+    pub lqr: Option<Box<TurnLqr>>,
 }
 
 /// A free platform's acceleration as an affine function of the joint inputs.
@@ -291,10 +295,24 @@ impl SchoolController {
             thetadot_des: thd_d,
             ..Command::default()
         };
-        let (lambda, saturated) = primary_lambda(h, &wref[..n], &lo[..n], &hi[..n], r1);
-        for j in 0..n {
-            cmd.joint[j] = (wref[j] + lambda * h[j]).clamp(lo[j], hi[j]);
-        }
+        let saturated = if let Some(lqr) = &self.lqr {
+            // the steady turn's state feedback, clamped to the box
+            let mut w = [0.0; MAX_INPUTS];
+            lqr.command(t, y, &mut w[..n]);
+            wref[..n].copy_from_slice(&w[..n]);
+            let mut clamped = false;
+            for j in 0..n {
+                cmd.joint[j] = w[j].clamp(lo[j], hi[j]);
+                clamped |= cmd.joint[j] != w[j];
+            }
+            clamped
+        } else {
+            let (lambda, saturated) = primary_lambda(h, &wref[..n], &lo[..n], &hi[..n], r1);
+            for j in 0..n {
+                cmd.joint[j] = (wref[j] + lambda * h[j]).clamp(lo[j], hi[j]);
+            }
+            saturated
+        };
         cmd.accel = pa.at(&cmd.joint[..n]);
         // the unconstrained two-task command's platform acceleration, before the box
         cmd.demand = pa.at(&wref[..n]);

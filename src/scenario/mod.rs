@@ -6,6 +6,7 @@ use std::path::Path;
 use toml::Spanned;
 
 use crate::control::{
+    lqr::{LqrError, TurnLqr},
     Advance, Controller, HeadingController, JointBand, Law, SchoolController, Target,
 };
 use crate::integrator::Tolerances;
@@ -345,6 +346,13 @@ pub struct ControllerSpec {
     /// active joints; with two active joints there is no room for both).
     #[serde(default)]
     pub hold_passive_joint: bool,
+    /// School controller, `law = "lqr"`: weight of the passive heading's error against the
+    /// other reduced states (weight 1 each), and of the joint accelerations (see
+    /// `control::lqr`).
+    #[serde(default = "default_lqr_heading_weight")]
+    pub lqr_heading_weight: f64,
+    #[serde(default = "default_lqr_input_weight")]
+    pub lqr_input_weight: f64,
     /// Where the run starts: `"steady_turn"` puts the robot and a driven platform on the
     /// steady turn that a ramp target's `rate` asks for, at the joint's `alpha0` (the forward
     /// speed and the platform's velocity follow, see `control::steady_turn`); default the
@@ -352,6 +360,12 @@ pub struct ControllerSpec {
     pub start: Option<String>,
 }
 
+fn default_lqr_heading_weight() -> f64 {
+    100.0
+}
+fn default_lqr_input_weight() -> f64 {
+    1.0
+}
 fn default_max_saturated() -> f64 {
     1.0
 }
@@ -1134,8 +1148,10 @@ impl Scenario {
                         format!("must lie in (-pi, pi) rad, got {}", c.alpha_min),
                     ));
                 }
+                // "lqr" is the school controller's own law (its outer heading law is not used)
                 let law = match c.law.as_str() {
                     "paper" => Law::Paper,
+                    "lqr" if school => Law::Paper,
                     "task_priority" => Law::TaskPriority {
                         v_ref: c.v_ref.unwrap_or(DEFAULT_V_REF),
                         alpha_max: c.alpha_max,
@@ -1287,6 +1303,7 @@ impl Scenario {
                         authority_min: c.authority_min,
                         max_saturated: c.max_saturated,
                         hold_passive_joint: c.hold_passive_joint,
+                        lqr: None, // designed around the initial state, below
                     }))
                 } else {
                     Some(Controller::Heading(outer.with_limits(limits, regulation)))
@@ -1309,6 +1326,43 @@ impl Scenario {
         if let Some(start) = self.controller.as_ref().and_then(|c| c.start.as_deref()) {
             let note = self.steady_start(path, start, &mut system, controller.as_mut())?;
             notes.push(note);
+        }
+        if let (Some(Controller::School(sc)), Some(c)) = (controller.as_mut(), &self.controller) {
+            if c.law == "lqr" {
+                for (key, v) in [
+                    ("controller.lqr_heading_weight", c.lqr_heading_weight),
+                    ("controller.lqr_input_weight", c.lqr_input_weight),
+                ] {
+                    if !(v > 0.0 && v.is_finite()) {
+                        return Err(at_key(key, format!("must be positive, got {v}")));
+                    }
+                }
+                let (omega, offset) = match sc.outer.target {
+                    Target::Ramp {
+                        rate,
+                        offset,
+                        rise: 0.0,
+                    } => (rate, offset),
+                    _ => return Err(at_key("controller.target", LqrError::Target.to_string())),
+                };
+                let lqr = TurnLqr::design(
+                    &system,
+                    &system.initial_state(),
+                    sc.outer.robot,
+                    omega,
+                    offset,
+                    c.lqr_heading_weight,
+                    c.lqr_input_weight,
+                )
+                .map_err(|e| bad(format!("controller.law = \"lqr\": {e}")))?;
+                notes.push(format!(
+                    "lqr: steady turn at {omega} rad/s held by state feedback ({} reduced states, {} of them out of the joints' reach to first order); the designed loop's slowest mode decays at {:.3e} 1/s",
+                    lqr.reduced_states(),
+                    lqr.uncontrollable,
+                    -lqr.slowest
+                ));
+                sc.lqr = Some(Box::new(lqr));
+            }
         }
         if let Some(Controller::School(sc)) = controller.as_mut() {
             for (j, &(ri, _)) in system.inputs().iter().enumerate() {

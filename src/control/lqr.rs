@@ -1,0 +1,408 @@
+//! A mixed school's steady turn, held by LQR (`kind = "school"`, `law = "lqr"`).
+//!
+//! **The steady turn.** On a free platform every robot may roll on a circle about its own
+//! instantaneous centre at one common rate `omega`, its joint fixed, with the robots' linear
+//! momenta summing to zero: the platform then stays at rest, each robot is on a steady turn
+//! as on a fixed platform, and the passive robot's heading is `theta0 + omega t` with no input
+//! at all. (Its initial state is the scenario's; `scenarios/mixed/steady_circle.toml` says how
+//! its numbers were found.)
+//!
+//! **Why feedback linearization fails there.** Holding the heading exactly through the small
+//! authority `|h|` makes the other states' dynamics (the zero dynamics) unstable: measured on
+//! that scenario, any round-off grows about 8-fold per second, whatever the heading gains. A
+//! PD law without the cancellation is unstable too, more slowly (growth rate about in
+//! proportion to its rate gain). So the whole state is fed back.
+//!
+//! **Reduction.** The dynamics are invariant under a translation of any one robot on the
+//! platform (the platform is uniform) and under one rotation of every robot together with the
+//! platform's velocity. So positions are left out, every heading is measured from
+//! `psi = omega t + delta`, and the platform velocity is not a state: it follows from the
+//! robots' states by momentum conservation (total momentum 0; a Galilean boost changes no
+//! relative motion). In these coordinates `z` the steady turn is an equilibrium `z*` of a
+//! time-invariant system `z' = F(z, w)`, `w` the joint accelerations. Leaving the platform's
+//! velocity out also removes the one mode no joint can move: the conserved total momentum.
+//!
+//! **Design.** `A = dF/dz`, `B = dF/dw` by central differences of the runtime's right-hand
+//! side (generated kernels; nothing physical here), a zero-order-hold discretization
+//! `exp([[A, B], [0, 0]] dt)`, and the discrete Riccati equation solved by the structured
+//! doubling algorithm. The law is `w = -K (z - z*)`, clamped to the joints' barrier box by the
+//! caller. Setup fails, with the residual or the eigenvalue, where the initial state is not a
+//! steady turn or the design does not stabilize it.
+
+use nalgebra::{DMatrix, DVector};
+
+use crate::system::{Platform, System};
+
+/// Sampling interval of the design's discretization [s].
+const DESIGN_DT: f64 = 0.01;
+
+/// The relative size of a steady-turn residual that is accepted: `|F(z*, 0)|` against the
+/// size of the rates it is made of.
+const STEADY_TOL: f64 = 1e-8;
+
+/// Singular values of the (block-normalized) controllability matrix below this fraction of
+/// the largest mark directions no input reaches.
+const CONTROLLABLE_TOL: f64 = 1e-7;
+
+/// Why no LQR law could be designed.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum LqrError {
+    #[error("the lqr law needs a free platform")]
+    NotFree,
+    #[error("the lqr law needs a target `ramp` with rise = 0 (the steady turn's rate)")]
+    Target,
+    #[error("the initial state is not a steady turn at {omega} rad/s: its rate of `{name}` is {residual:e} (relative to the state's rates, the lqr law accepts {tol:e}); start every robot on its circle, with the robots' momenta summing to 0")]
+    NotSteady {
+        omega: f64,
+        name: String,
+        residual: f64,
+        tol: f64,
+    },
+    #[error("the model is not symmetric under the rotation the lqr law uses: `{name}` changes by {diff:e}")]
+    NotSymmetric { name: String, diff: f64 },
+    #[error("the Riccati iteration did not converge in {iterations} steps (the steady turn is not stabilizable by the joints)")]
+    Riccati { iterations: usize },
+    #[error("the designed loop is not stable: its slowest mode grows at {growth:e} 1/s")]
+    Unstable { growth: f64 },
+}
+
+/// The designed law.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TurnLqr {
+    /// The steady turn's rate [rad/s] and phase: headings are measured from `omega t + delta`.
+    pub omega: f64,
+    pub delta: f64,
+    /// The state entries kept in `z`, and whether each is a heading.
+    idx: Vec<usize>,
+    heading: Vec<bool>,
+    z_star: Vec<f64>,
+    /// `K`, inputs by reduced states.
+    gain: DMatrix<f64>,
+    /// The largest real part of the continuous closed loop's eigenvalues on the
+    /// controllable subspace [1/s] (negative).
+    pub slowest: f64,
+    /// Directions of the linearization no joint input reaches (see the module docs).
+    pub uncontrollable: usize,
+}
+
+/// Reduced coordinates and their map from and to the full state.
+struct Reduction<'a> {
+    sys: &'a System,
+    template: Vec<f64>,
+    idx: Vec<usize>,
+    heading: Vec<bool>,
+    omega: f64,
+}
+
+impl Reduction<'_> {
+    fn new<'a>(sys: &'a System, y0: &[f64], omega: f64) -> Reduction<'a> {
+        let mut idx = Vec::new();
+        let mut heading = Vec::new();
+        for i in 0..sys.robots.len() {
+            let d = sys.descriptor(i);
+            let o = sys.offset(i);
+            let n = d.coordinates.len() + d.velocities.len();
+            for k in 0..n {
+                if k < d.coordinates.len() && d.position.contains(&k) {
+                    continue;
+                }
+                idx.push(o + k);
+                heading.push(d.heading == Some(k));
+            }
+        }
+        Reduction {
+            sys,
+            template: y0.to_vec(),
+            idx,
+            heading,
+            omega,
+        }
+    }
+
+    /// The full state at `psi = 0` for reduced `z`, the platform velocity from zero momentum.
+    fn full(&self, z: &[f64]) -> Vec<f64> {
+        let mut y = self.template.clone();
+        for (&k, &v) in self.idx.iter().zip(z) {
+            y[k] = v;
+        }
+        // the momentum is affine in the platform velocity
+        y[2] = 0.0;
+        y[3] = 0.0;
+        let p0 = self.sys.momentum(0.0, &y);
+        y[2] = 1.0;
+        let px = self.sys.momentum(0.0, &y);
+        y[2] = 0.0;
+        y[3] = 1.0;
+        let py = self.sys.momentum(0.0, &y);
+        let m = [
+            [px[0] - p0[0], py[0] - p0[0]],
+            [px[1] - p0[1], py[1] - p0[1]],
+        ];
+        let det = m[0][0] * m[1][1] - m[0][1] * m[1][0];
+        y[2] = (-p0[0] * m[1][1] + m[0][1] * p0[1]) / det;
+        y[3] = (-m[0][0] * p0[1] + m[1][0] * p0[0]) / det;
+        y
+    }
+
+    fn reduce(&self, y: &[f64], psi: f64) -> Vec<f64> {
+        self.idx
+            .iter()
+            .zip(&self.heading)
+            .map(|(&k, &h)| if h { y[k] - psi } else { y[k] })
+            .collect()
+    }
+
+    /// `F(z, w)`.
+    fn rates(&self, z: &[f64], w: &[f64]) -> Vec<f64> {
+        let y = self.full(z);
+        let mut dy = vec![0.0; y.len()];
+        self.sys.rhs_with(0.0, &y, &mut dy, [0.0; 2], w);
+        self.idx
+            .iter()
+            .zip(&self.heading)
+            .map(|(&k, &h)| if h { dy[k] - self.omega } else { dy[k] })
+            .collect()
+    }
+}
+
+/// Solves `P = Q + A' P A - A' P B (R + B' P B)^-1 B' P A` by the structured doubling
+/// algorithm (quadratic convergence).
+fn dare(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+) -> Option<DMatrix<f64>> {
+    let n = a.nrows();
+    let rinv = r.clone().try_inverse()?;
+    let mut ak = a.clone();
+    let mut gk = b * rinv * b.transpose();
+    let mut hk = q.clone();
+    let id = DMatrix::<f64>::identity(n, n);
+    for _ in 0..60 {
+        let winv = (&id + &gk * &hk).try_inverse()?;
+        let a1 = &ak * &winv * &ak;
+        let g1 = &gk + &ak * &winv * &gk * ak.transpose();
+        let h1 = &hk + ak.transpose() * &hk * &winv * &ak;
+        let change = (&h1 - &hk).norm();
+        let size = h1.norm();
+        ak = a1;
+        gk = (&g1 + g1.transpose()) * 0.5;
+        hk = (&h1 + h1.transpose()) * 0.5;
+        if !size.is_finite() {
+            return None;
+        }
+        if change <= 1e-13 * size {
+            return Some(hk);
+        }
+    }
+    None
+}
+
+impl TurnLqr {
+    /// Designs the law around the steady turn that `y0` starts on, at rate `omega`, with the
+    /// passive robot's heading target `offset + omega t`; `heading_weight` weighs its heading
+    /// error against the other reduced states (weight 1) and `input_weight` the joint
+    /// accelerations.
+    pub fn design(
+        sys: &System,
+        y0: &[f64],
+        passive: usize,
+        omega: f64,
+        offset: f64,
+        heading_weight: f64,
+        input_weight: f64,
+    ) -> Result<TurnLqr, LqrError> {
+        if !matches!(sys.platform, Platform::Free { .. }) {
+            return Err(LqrError::NotFree);
+        }
+        let red = Reduction::new(sys, y0, omega);
+        let names = sys.state_names();
+        let z_star = red.reduce(y0, 0.0);
+        let m = sys.inputs().len();
+        let n = z_star.len();
+        let zero = vec![0.0; m];
+        // the steady turn: F(z*, 0) = 0 relative to the rates it is made of
+        let f0 = red.rates(&z_star, &zero);
+        let y_star = red.full(&z_star);
+        let mut dy = vec![0.0; y_star.len()];
+        sys.rhs_with(0.0, &y_star, &mut dy, [0.0; 2], &zero);
+        let scale = dy.iter().fold(omega.abs(), |s, v| s.max(v.abs())).max(1.0);
+        if let Some((k, r)) = f0
+            .iter()
+            .enumerate()
+            .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
+        {
+            if r.abs() > STEADY_TOL * scale {
+                return Err(LqrError::NotSteady {
+                    omega,
+                    name: names[red.idx[k]].clone(),
+                    residual: r / scale,
+                    tol: STEADY_TOL,
+                });
+            }
+        }
+        // the symmetry the reduction relies on: turning every robot (headings, positions
+        // about the origin) and the platform velocity leaves the reduced rates unchanged
+        {
+            let turn = 0.3_f64;
+            let (s, c) = turn.sin_cos();
+            let mut yr = y_star.clone();
+            for i in 0..sys.robots.len() {
+                let d = sys.descriptor(i);
+                let o = sys.offset(i);
+                let [px, py] = d.position;
+                let (x, y) = (yr[o + px], yr[o + py]);
+                yr[o + px] = c * x - s * y;
+                yr[o + py] = s * x + c * y;
+                if let Some(h) = d.heading {
+                    yr[o + h] += turn;
+                }
+            }
+            let (vx, vy) = (yr[2], yr[3]);
+            yr[2] = c * vx - s * vy;
+            yr[3] = s * vx + c * vy;
+            let mut dyr = vec![0.0; yr.len()];
+            sys.rhs_with(0.0, &yr, &mut dyr, [0.0; 2], &zero);
+            for (&k, _) in red.idx.iter().zip(&red.heading) {
+                let diff = (dyr[k] - dy[k]).abs();
+                if diff > 1e-9 * scale {
+                    return Err(LqrError::NotSymmetric {
+                        name: names[k].clone(),
+                        diff,
+                    });
+                }
+            }
+        }
+        // A and B by central differences
+        let mut a = DMatrix::<f64>::zeros(n, n);
+        for j in 0..n {
+            let e = 1e-6 * (1.0 + z_star[j].abs());
+            let (mut zp, mut zm) = (z_star.clone(), z_star.clone());
+            zp[j] += e;
+            zm[j] -= e;
+            let (fp, fm) = (red.rates(&zp, &zero), red.rates(&zm, &zero));
+            for i in 0..n {
+                a[(i, j)] = (fp[i] - fm[i]) / (2.0 * e);
+            }
+        }
+        let mut b = DMatrix::<f64>::zeros(n, m);
+        for j in 0..m {
+            let e = 1e-6;
+            let (mut wp, mut wm) = (zero.clone(), zero.clone());
+            wp[j] = e;
+            wm[j] = -e;
+            let (fp, fm) = (red.rates(&z_star, &wp), red.rates(&z_star, &wm));
+            for i in 0..n {
+                b[(i, j)] = (fp[i] - fm[i]) / (2.0 * e);
+            }
+        }
+        // the controllable subspace (Kalman): its orthonormal basis T, from the SVD of
+        // [B, AB, ..., A^(n-1) B], each block scaled to unit size so that no power dominates
+        let mut blocks = Vec::with_capacity(n * m);
+        let mut blk = b.clone();
+        for _ in 0..n {
+            let s = blk.norm();
+            if s > 0.0 {
+                blk /= s;
+            }
+            blocks.extend(blk.column_iter().map(|c| c.into_owned()));
+            blk = &a * blk;
+        }
+        let svd = DMatrix::from_columns(&blocks).svd(true, false);
+        let sv = &svd.singular_values;
+        let top = sv.iter().fold(0.0_f64, |s, v| s.max(*v));
+        let mut order: Vec<usize> = (0..sv.len()).collect();
+        order.sort_by(|i, j| sv[*j].total_cmp(&sv[*i]));
+        let rank = order
+            .iter()
+            .filter(|&&k| sv[k] > CONTROLLABLE_TOL * top)
+            .count();
+        let u = svd.u.expect("asked for U");
+        let t_basis = DMatrix::from_columns(
+            &order[..rank]
+                .iter()
+                .map(|&k| u.column(k).into_owned())
+                .collect::<Vec<_>>(),
+        );
+        let a_full = a.clone();
+        let b_full = b.clone();
+        let a = t_basis.transpose() * &a_full * &t_basis;
+        let b = t_basis.transpose() * &b_full;
+        let n_full = n;
+        let n = rank;
+        // zero-order hold
+        let mut aug = DMatrix::<f64>::zeros(n + m, n + m);
+        aug.view_mut((0, 0), (n, n)).copy_from(&(&a * DESIGN_DT));
+        aug.view_mut((0, n), (n, m)).copy_from(&(&b * DESIGN_DT));
+        let e = aug.exp();
+        let ad = e.view((0, 0), (n, n)).into_owned();
+        let bd = e.view((0, n), (n, m)).into_owned();
+        let mut q = DMatrix::<f64>::identity(n_full, n_full) * DESIGN_DT;
+        let ph = sys.offset(passive)
+            + sys
+                .descriptor(passive)
+                .heading
+                .expect("the passive robot has a heading");
+        let hk = red
+            .idx
+            .iter()
+            .position(|&k| k == ph)
+            .expect("headings are kept");
+        q[(hk, hk)] = heading_weight * DESIGN_DT;
+        let q = t_basis.transpose() * q * &t_basis;
+        let r = DMatrix::<f64>::identity(m, m) * (input_weight * DESIGN_DT);
+        let p = dare(&ad, &bd, &q, &r).ok_or(LqrError::Riccati { iterations: 60 })?;
+        let btp = bd.transpose() * &p;
+        let gain_c = (&r + &btp * &bd)
+            .try_inverse()
+            .ok_or(LqrError::Riccati { iterations: 60 })?
+            * btp
+            * &ad;
+        // the continuous loop it gives, on the controllable subspace
+        let closed = &a - &b * &gain_c;
+        let gain = gain_c * t_basis.transpose();
+        let uncontrollable = n_full - rank;
+        let slowest = closed
+            .complex_eigenvalues()
+            .iter()
+            .map(|l| l.re)
+            .fold(f64::NEG_INFINITY, f64::max);
+        if slowest.is_nan() || slowest >= 0.0 {
+            return Err(LqrError::Unstable { growth: slowest });
+        }
+        let theta0 = y0[ph];
+        Ok(TurnLqr {
+            omega,
+            delta: offset - theta0,
+            idx: red.idx,
+            heading: red.heading,
+            z_star,
+            gain,
+            slowest,
+            uncontrollable,
+        })
+    }
+
+    /// How many states the reduced system has.
+    pub fn reduced_states(&self) -> usize {
+        self.idx.len()
+    }
+
+    /// The joint accelerations `w = -K (z - z*)` at `t`, state `y` (before the joints' box).
+    pub fn command(&self, t: f64, y: &[f64], w: &mut [f64]) {
+        let psi = self.omega * t + self.delta;
+        let dz = DVector::from_iterator(
+            self.idx.len(),
+            self.idx
+                .iter()
+                .zip(&self.heading)
+                .zip(&self.z_star)
+                .map(|((&k, &h), zs)| if h { y[k] - psi } else { y[k] } - zs),
+        );
+        let u = -(&self.gain * dz);
+        for (wj, uj) in w.iter_mut().zip(u.iter()) {
+            *wj = *uj;
+        }
+    }
+}
