@@ -32,13 +32,14 @@
 //!   `atol + rtol |theta|` (|theta| <= 40 rad: 4e-9 rad); the loop forgets what it can reach,
 //!   and what it cannot (below) maps to a heading offset at most as large, so the error stays
 //!   below the sum over the run's steps (111 steps: 4.5e-7 rad), asserted from the run's own
-//!   step count. (b) From `e0 != 0` the loop removes the error to first order: two directions
-//!   of the linearization (energy-like: the joints do no work at rest) are out of the joints'
-//!   reach, and the transient moves the state along them by `O(e0^2)`, which leaves a heading
-//!   offset of `O(e0^2)`. So doubling `e0` quadruples the residual: asserted as a ratio in
-//!   [3, 5], with the residual below `e0^2` (measured 0.53 `e0^2` at `e0` = 0.01). The joints
-//!   stay in their bands, the box never clamps, the platform stays within 0.1 m/s of rest
-//!   (measured 0.017), momentum to 1e-9.
+//!   step count. (b) From `e0 != 0` the loop removes the error at its designed rate: the
+//!   heading error is a combination of the closed loop's modes, so
+//!   `|e(t)| <= C e0 e^{-sigma t}` with `sigma` the design's slowest decay rate (0.42 1/s,
+//!   from the controller), down to the floor the linearization leaves, `O(e0^3)` (the law's
+//!   reference follows the steady turns the joints cannot leave, so no second-order offset
+//!   remains). `C` is measured (1.5) and asserted with a margin: `C = 10`, floor `e0^3`,
+//!   checked at every sample after 10 s. The joints stay in their bands, the box never
+//!   clamps, the platform stays within 0.1 m/s of rest (measured 0.017), momentum to 1e-9.
 //! * **Not reachable.** Where the joint has no authority over the passive heading (one active
 //!   robot, `h = c . b = 0`), and where a sustained demand pins the joints at their bands
 //!   (theta_des = t), the run stops with a report (`stopped.limit`), every sample finite,
@@ -262,8 +263,9 @@ fn gaits_about_a_bent_joint_turn_the_passive_robot_and_gaits_about_zero_do_not()
 }
 
 /// Runs a steady-turn scenario with the target's offset set to `offset` (the school starts on
-/// its turn at heading -0.01); returns the final heading error and the step count.
-fn steady_turn(name: &str, offset: f64) -> (f64, f64, usize) {
+/// its turn at heading -0.01); returns the heading error at every sample, the largest error
+/// after the transient, the step count and the design's slowest decay rate.
+fn steady_turn(name: &str, offset: f64) -> (Vec<(f64, f64)>, f64, usize, f64) {
     let (setup, res) = run_edited(name, |s| {
         s.replace(
             "rate = 1.0, offset = 0.0 }",
@@ -286,18 +288,25 @@ fn steady_turn(name: &str, offset: f64) -> (f64, f64, usize) {
         "{name}: the platform stays near rest: {}",
         d.max_platform_speed
     );
+    let Some(Controller::School(sc)) = &setup.controller else {
+        panic!("a school controller")
+    };
+    let sigma = -sc.lqr.as_ref().expect("law = \"lqr\"").slowest;
     let sys = &setup.system;
     let th = sys.offset(0) + sys.descriptor(0).heading.expect("a heading");
-    let last = res.samples.last().expect("samples");
-    let err = last.y[th] - (offset + last.t);
+    let err = res
+        .samples
+        .iter()
+        .map(|s| (s.t, s.y[th] - (offset + s.t)))
+        .collect();
     let max = d.heading_max_error.expect("controlled run");
-    (err, max, res.stats.steps)
+    (err, max, res.stats.steps, sigma)
 }
 
 #[test]
 fn a_steady_turn_on_its_target_is_held_to_the_integrators_error() {
     for name in ["steady_circle", "steady_circle_asymmetric"] {
-        let (_, max, steps) = steady_turn(name, -0.01);
+        let (_, max, steps, _) = steady_turn(name, -0.01);
         let bound = steps as f64 * (1e-12 + 1e-10 * 40.0);
         assert!(
             max < bound,
@@ -307,25 +316,21 @@ fn a_steady_turn_on_its_target_is_held_to_the_integrators_error() {
 }
 
 #[test]
-fn from_a_phase_error_the_residual_is_second_order() {
+fn from_a_phase_error_the_loop_removes_it_at_its_designed_rate() {
     for name in ["steady_circle", "steady_circle_asymmetric"] {
         let e0 = 0.01;
-        let (r1, max1, _) = steady_turn(name, 0.0);
-        let (r2, _, _) = steady_turn(name, e0);
-        let ratio = r2 / r1;
-        assert!(
-            (3.0..=5.0).contains(&ratio),
-            "{name}: residual {r1:e} at e0 = {e0}, {r2:e} at 2 e0: ratio {ratio}"
-        );
-        assert!(r1.abs() < e0 * e0, "{name}: residual {r1:e}");
-        // after the transient, the error stays at that residual
-        assert!(
-            max1 < 2.0 * r1.abs(),
-            "{name}: max error after the transient {max1:e}"
-        );
+        let (err, _, _, sigma) = steady_turn(name, 0.0);
+        assert!(sigma > 0.1, "{name}: designed decay rate {sigma}");
+        assert!((err[0].1 + e0).abs() < 1e-12, "{name}: starts e0 behind");
+        for &(t, e) in err.iter().filter(|(t, _)| *t >= 10.0) {
+            let bound = 10.0 * e0 * (-sigma * t).exp() + e0.powi(3);
+            assert!(
+                e.abs() <= bound,
+                "{name}: error {e:e} at t = {t} (bound {bound:e})"
+            );
+        }
     }
 }
-
 #[test]
 fn the_lqr_law_refuses_a_start_that_is_not_a_steady_turn() {
     let path = format!(

@@ -25,8 +25,13 @@
 //! **Design.** `A = dF/dz`, `B = dF/dw` by central differences of the runtime's right-hand
 //! side (generated kernels; nothing physical here), a zero-order-hold discretization
 //! `exp([[A, B], [0, 0]] dt)`, and the discrete Riccati equation solved by the structured
-//! doubling algorithm. The law is `w = -K (z - z*)`, clamped to the joints' barrier box by the
-//! caller. Setup fails, with the residual or the eigenvalue, where the initial state is not a
+//! doubling algorithm, on the subspace the joints reach (Kalman's controllable subspace `T`).
+//! Two directions `N` they do not reach to first order (on a steady turn the joints are at
+//! rest and do no work): their coordinates `eta = N' (z - z*)` stay put, and with `eta != 0`
+//! the loop would settle on a neighbouring steady turn with a heading error (second order in
+//! the initial error, measured). So the reference follows the steady turn with the same `eta`
+//! and no heading error, `xi_ref = L eta`. The law is `w = -K_c (T' (z - z*) - L eta)`,
+//! clamped to the joints' barrier box by the caller. Setup fails, with the residual or the eigenvalue, where the initial state is not a
 //! steady turn or the design does not stabilize it.
 
 use nalgebra::{DMatrix, DVector};
@@ -361,8 +366,35 @@ impl TurnLqr {
             * &ad;
         // the continuous loop it gives, on the controllable subspace
         let closed = &a - &b * &gain_c;
-        let gain = gain_c * t_basis.transpose();
         let uncontrollable = n_full - rank;
+        // The reference on the family of steady turns: the directions N that no joint reaches
+        // keep their coordinates eta = N' dz (to first order), and with eta != 0 the loop would
+        // settle where A_c xi + T' A N eta = 0 with a heading error. So the reference is moved
+        // to the steady turn with the same eta and no heading error: xi_ref = L eta, from
+        // [A_c; e_h' T] xi_ref = -[T' A N; e_h' N] eta (least squares). The law
+        // w = -K_c (xi - xi_ref) = -K_c (T' - L N') dz.
+        let gain = if uncontrollable > 0 {
+            let n_basis = DMatrix::from_columns(
+                &order[rank..]
+                    .iter()
+                    .map(|&k| u.column(k).into_owned())
+                    .collect::<Vec<_>>(),
+            );
+            let mut lhs = DMatrix::<f64>::zeros(rank + 1, rank);
+            lhs.view_mut((0, 0), (rank, rank)).copy_from(&a);
+            lhs.row_mut(rank).copy_from(&t_basis.row(hk));
+            let mut rhs = DMatrix::<f64>::zeros(rank + 1, uncontrollable);
+            rhs.view_mut((0, 0), (rank, uncontrollable))
+                .copy_from(&(-(t_basis.transpose() * &a_full * &n_basis)));
+            rhs.row_mut(rank).copy_from(&(-n_basis.row(hk)));
+            let l = lhs
+                .svd(true, true)
+                .solve(&rhs, 1e-12)
+                .map_err(|_| LqrError::Riccati { iterations: 60 })?;
+            &gain_c * (t_basis.transpose() - l * n_basis.transpose())
+        } else {
+            &gain_c * t_basis.transpose()
+        };
         let slowest = closed
             .complex_eigenvalues()
             .iter()
