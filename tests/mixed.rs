@@ -362,3 +362,54 @@ fn the_lqr_law_refuses_a_start_that_is_not_a_steady_turn() {
         "{err}"
     );
 }
+
+/// Runs `steady_circle.toml` on its target with the passive joint started `delta` off the
+/// steady turn the law was designed on; returns the largest heading error after the transient.
+fn off_design(delta: f64) -> f64 {
+    let path = format!(
+        "{}/scenarios/mixed/steady_circle.toml",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let src = std::fs::read_to_string(&path)
+        .expect("scenario file")
+        .replace("rate = 1.0, offset = 0.0 }", "rate = 1.0, offset = -0.01 }");
+    let mut setup = Scenario::parse(&path, &src)
+        .expect("parses")
+        .setup(&path)
+        .expect("sets up");
+    let r = &mut setup.system.robots[0];
+    let a0 = r.initial[r.descriptor().coordinate("alpha").expect("alpha")];
+    r.set_initial("alpha", a0 + delta).expect("alpha");
+    let res = run(
+        &setup.system,
+        setup.controller.clone(),
+        &setup.options,
+        |_| {},
+    )
+    .expect("run");
+    assert!(res.stopped.is_none(), "stopped: {:?}", res.stopped);
+    let d = &res.diagnostics;
+    assert_eq!(d.saturated_seconds, Some(0.0));
+    let v = joint_violation(&setup, &res);
+    assert!(v < JOINT_SLACK, "a joint left its limits by {v:e}");
+    d.heading_max_error.expect("controlled run")
+}
+
+/// A start off the steady turn the law was designed on: the passive joint bent by `delta`
+/// more, a direction no joint reaches to first order. Without feedback the heading would drift
+/// at `(d thetadot / d alpha) delta` (measured open loop: 0.018 rad/s at `delta` = 0.01). The
+/// law's reference follows the neighbouring steady turn, so what remains is second order in
+/// `delta`: doubling it quadruples the error after the transient (asserted as a ratio in
+/// [3, 5]; measured 1.6e-5 rad at `delta` = 1e-3, 6.5e-5 at 2e-3), and it stays below
+/// `delta / 10`.
+#[test]
+fn a_start_off_the_design_leaves_a_second_order_heading_error() {
+    let delta = 1e-3;
+    let (e1, e2) = (off_design(delta), off_design(2.0 * delta));
+    let ratio = e2 / e1;
+    assert!(
+        (3.0..=5.0).contains(&ratio),
+        "errors {e1:e} and {e2:e}: ratio {ratio}"
+    );
+    assert!(e1 < delta / 10.0, "error {e1:e} at delta = {delta}");
+}
