@@ -9,9 +9,9 @@
 //!
 //! **Why feedback linearization fails there.** Holding the heading exactly through the small
 //! authority `|h|` makes the other states' dynamics (the zero dynamics) unstable: measured on
-//! that scenario, any round-off grows about 8-fold per second, whatever the heading gains. A
-//! PD law without the cancellation is unstable too, more slowly (growth rate about in
-//! proportion to its rate gain). So the whole state is fed back.
+//! that scenario, any round-off grows at about 8 1/s (18-fold every 0.35 s), whatever the
+//! heading gains. A PD law without the cancellation is unstable too, more slowly (growth rate
+//! about in proportion to its rate gain). So the whole state is fed back.
 //!
 //! **Reduction.** The dynamics are invariant under a translation of any one robot on the
 //! platform (the platform is uniform) and under one rotation of every robot together with the
