@@ -265,7 +265,7 @@ fn gaits_about_a_bent_joint_turn_the_passive_robot_and_gaits_about_zero_do_not()
 /// Runs a steady-turn scenario with the target's offset set to `offset` (the school starts on
 /// its turn at heading -0.01); returns the heading error at every sample, the largest error
 /// after the transient, the step count and the design's slowest decay rate.
-fn steady_turn(name: &str, offset: f64) -> (Vec<(f64, f64)>, f64, usize, f64) {
+fn steady_turn(name: &str, offset: f64) -> (Vec<(f64, f64)>, f64, usize, f64, f64) {
     let (setup, res) = run_edited(name, |s| {
         s.replace(
             "rate = 1.0, offset = 0.0 }",
@@ -300,18 +300,21 @@ fn steady_turn(name: &str, offset: f64) -> (Vec<(f64, f64)>, f64, usize, f64) {
         .map(|s| (s.t, s.y[th] - (offset + s.t)))
         .collect();
     let max = d.heading_max_error.expect("controlled run");
-    (err, max, res.stats.steps, sigma)
+    (err, max, res.stats.steps, sigma, d.max_platform_speed)
 }
 
 #[test]
 fn a_steady_turn_on_its_target_is_held_to_the_integrators_error() {
     for name in ["steady_circle", "steady_circle_asymmetric"] {
-        let (_, max, steps, _) = steady_turn(name, -0.01);
+        let (_, max, steps, _, speed) = steady_turn(name, -0.01);
         let bound = steps as f64 * (1e-12 + 1e-10 * 40.0);
         assert!(
             max < bound,
             "{name}: heading error {max:e} (bound {bound:e})"
         );
+        // the momenta cancel, so the platform stays at rest: its velocity is what the robots'
+        // momenta leave over its 1 kg, to the 1e-9 kg m/s the momentum is asserted to
+        assert!(speed < 1e-9, "{name}: platform speed {speed:e}");
     }
 }
 
@@ -319,7 +322,7 @@ fn a_steady_turn_on_its_target_is_held_to_the_integrators_error() {
 fn from_a_phase_error_the_loop_removes_it_at_its_designed_rate() {
     for name in ["steady_circle", "steady_circle_asymmetric"] {
         let e0 = 0.01;
-        let (err, _, _, sigma) = steady_turn(name, 0.0);
+        let (err, _, _, sigma, _) = steady_turn(name, 0.0);
         assert!(sigma > 0.1, "{name}: designed decay rate {sigma}");
         assert!((err[0].1 + e0).abs() < 1e-12, "{name}: starts e0 behind");
         for &(t, e) in err.iter().filter(|(t, _)| *t >= 10.0) {
@@ -338,29 +341,38 @@ fn the_lqr_law_refuses_a_start_that_is_not_a_steady_turn() {
         env!("CARGO_MANIFEST_DIR")
     );
     let src = std::fs::read_to_string(&path).expect("scenario file");
-    // the passive joint bent further: its turning rate is no longer 1 rad/s
-    let bent = src.replacen("alpha0 = 0.5,", "alpha0 = 0.51,", 1);
-    assert_ne!(bent, src);
-    let err = Scenario::parse(&path, &bent)
-        .expect("parses")
-        .setup(&path)
-        .expect_err("not a steady turn")
-        .to_string();
+    let setup_err = |text: &str| {
+        Scenario::parse(&path, text)
+            .expect("parses")
+            .setup(&path)
+            .expect_err("refused")
+            .to_string()
+    };
+    // without `start = "steady_turn"` the robots start at rest: no turn at 1 rad/s
+    let at_rest = src.replace("start = \"steady_turn\"\n", "");
+    assert_ne!(at_rest, src);
+    let err = setup_err(&at_rest);
     assert!(
-        err.contains("not a steady turn") && err.contains("r0_theta"),
+        err.contains("not a steady turn") && err.contains("_theta"),
         "{err}"
     );
     // a ramp that rises is no steady turn's target
-    let rising = src.replace("offset = 0.0 }", "offset = 0.0, rise = 2.0 }");
-    let err = Scenario::parse(&path, &rising)
-        .expect("parses")
-        .setup(&path)
-        .expect_err("a rising ramp")
-        .to_string();
+    let err = setup_err(&src.replace("offset = 0.0 }", "offset = 0.0, rise = 2.0 }"));
     assert!(
-        err.contains("controller.target") && err.contains("rise = 0"),
+        err.contains("controller.start") && err.contains("rise"),
         "{err}"
     );
+    // active robots too light to cancel the passive robot's momentum
+    let light = src.replace(
+        "head = { mass = 1.5, length = 1.5, inertia = 1.0 }",
+        "head = { mass = 0.1, length = 1.5, inertia = 1.0 }",
+    );
+    let light = light.replace(
+        "tail = { mass = 1.5, length = 1.5, inertia = 1.0 }",
+        "tail = { mass = 0.1, length = 1.5, inertia = 1.0 }",
+    );
+    let err = setup_err(&light);
+    assert!(err.contains("cannot cancel"), "{err}");
 }
 
 /// Runs `steady_circle.toml` on its target with the passive joint started `delta` off the

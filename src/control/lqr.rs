@@ -438,3 +438,82 @@ impl TurnLqr {
         }
     }
 }
+
+/// A steady turn of a whole mixed school (`controller.start = "steady_turn"` with
+/// `kind = "school"`): every robot's forward speed and the two active robots' headings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SteadySchool {
+    /// Per robot: the forward speed of its turn at `omega` (joint rate 0) [m/s].
+    pub speed: Vec<f64>,
+    /// Per robot: its heading, the active robots' turned so that the momenta cancel [rad].
+    pub heading: Vec<f64>,
+}
+
+/// Puts every robot of `sys` (at its initial joint angle and heading) on a turn at `omega`
+/// about its own instantaneous centre, the speed from the generated turn kernel, and turns the
+/// two robots other than `passive` so that the robots' linear momenta (generated coupling
+/// kernels, at rest platform) sum to zero: a triangle of the three momenta. The platform then
+/// stays at rest (module docs).
+pub fn steady_school(sys: &System, passive: usize, omega: f64) -> Result<SteadySchool, String> {
+    if !(omega.is_finite() && omega != 0.0) {
+        return Err(format!("the steady turn needs a rate, got {omega}"));
+    }
+    let n = sys.robots.len();
+    if n != 3 {
+        return Err(format!(
+            "a school's steady turn is set for one passive and two active robots (the momenta's triangle); this school has {n} robots"
+        ));
+    }
+    let y0 = sys.initial_state();
+    let mut speed = vec![0.0; n];
+    let mut heading = vec![0.0; n];
+    let mut p = vec![[0.0; 2]; n];
+    for i in 0..n {
+        let d = sys.descriptor(i);
+        let (Some(c), Some(h)) = (d.control, d.heading) else {
+            return Err(format!(
+                "robot {i}'s model `{}` has no [runtime.control] or heading: its turn cannot be set",
+                d.name
+            ));
+        };
+        let s = sys.robot_state(0.0, &y0, i);
+        let alpha = s.q()[c.joint];
+        let unit = s.with_u(c.joint_velocity, 0.0).with_u(c.speed, 1.0);
+        let r = &sys.robots[i];
+        let Some(turn) = r.model.turn(&r.params, unit.q(), unit.u()) else {
+            return Err(format!(
+                "robot {i}'s model `{}` has no turn kernel: its turn cannot be set",
+                d.name
+            ));
+        };
+        let kappa = turn.rate;
+        if !(kappa.is_finite() && kappa.abs() > 1e-9) {
+            return Err(format!(
+                "robot {i} turns at {kappa:e} rad/s per m/s at its joint angle {alpha}: no steady turn (bend its joint)"
+            ));
+        }
+        speed[i] = omega / kappa;
+        heading[i] = s.q()[h];
+        let st = s.with_u(c.joint_velocity, 0.0).with_u(c.speed, speed[i]);
+        p[i] = sys.coupling(&st, i, [0.0, 0.0]).momentum;
+    }
+    let act: Vec<usize> = (0..n).filter(|&i| i != passive).collect();
+    let norm = |v: [f64; 2]| v[0].hypot(v[1]);
+    let (n0, n1, n2) = (norm(p[passive]), norm(p[act[0]]), norm(p[act[1]]));
+    if !(n0 <= n1 + n2 && n1 <= n0 + n2 && n2 <= n0 + n1) || n0 == 0.0 {
+        return Err(format!(
+            "on their turns the active robots' momenta ({n1:.4} and {n2:.4} kg m/s) cannot cancel the passive robot's ({n0:.4} kg m/s): change their masses or joint angles"
+        ));
+    }
+    let towards = (-p[passive][1]).atan2(-p[passive][0]);
+    let g1 = ((n0 * n0 + n1 * n1 - n2 * n2) / (2.0 * n0 * n1))
+        .clamp(-1.0, 1.0)
+        .acos();
+    let g2 = ((n0 * n0 + n2 * n2 - n1 * n1) / (2.0 * n0 * n2))
+        .clamp(-1.0, 1.0)
+        .acos();
+    for (k, g) in [(act[0], g1), (act[1], -g2)] {
+        heading[k] += towards + g - p[k][1].atan2(p[k][0]);
+    }
+    Ok(SteadySchool { speed, heading })
+}

@@ -6,7 +6,7 @@ use std::path::Path;
 use toml::Spanned;
 
 use crate::control::{
-    lqr::{LqrError, TurnLqr},
+    lqr::{steady_school, LqrError, TurnLqr},
     Advance, Controller, HeadingController, JointBand, Law, SchoolController, Target,
 };
 use crate::integrator::Tolerances;
@@ -355,7 +355,9 @@ pub struct ControllerSpec {
     pub lqr_input_weight: f64,
     /// Where the run starts: `"steady_turn"` puts the robot and a driven platform on the
     /// steady turn that a ramp target's `rate` asks for, at the joint's `alpha0` (the forward
-    /// speed and the platform's velocity follow, see `control::steady_turn`); default the
+    /// speed and the platform's velocity follow, see `control::steady_turn`); with
+    /// `kind = "school"` it puts every robot on its own circle at that rate and turns the two
+    /// active robots so that the momenta cancel (`control::lqr::steady_school`); default the
     /// scenario's own initial state.
     pub start: Option<String>,
 }
@@ -769,6 +771,58 @@ impl Scenario {
     /// `controller.start = "steady_turn"`: put the steered robot and the driven platform on
     /// the steady turn of the ramp target's rate ([`crate::control::steady_turn`]). Returns
     /// the note that says what it set.
+    /// `start = "steady_turn"` for a mixed school: every robot on its own circle at the ramp
+    /// target's rate, the active robots turned so that the momenta cancel (`control::lqr`).
+    fn steady_school_start(
+        &self,
+        path: &str,
+        system: &mut System,
+        sc: &SchoolController,
+    ) -> Result<String, ScenarioError> {
+        let at_key = |key: &str, message: String| self.invalid_at(path, key, message);
+        let omega = match sc.outer.target {
+            Target::Ramp {
+                rate, rise: 0.0, ..
+            } => rate,
+            _ => {
+                return Err(at_key(
+                    "controller.start",
+                    "\"steady_turn\" needs a ramp target without a rise (the turn's rate is the target's rate from t = 0)".into(),
+                ))
+            }
+        };
+        let turn = steady_school(system, sc.outer.robot, omega)
+            .map_err(|e| at_key("controller.start", e))?;
+        for i in 0..system.robots.len() {
+            let d = system.descriptor(i);
+            let (c, h) = (
+                d.control.expect("steady_school checked [runtime.control]"),
+                d.heading.expect("steady_school checked the heading"),
+            );
+            let nq = d.coordinates.len();
+            let r = &mut system.robots[i];
+            if r.initial[nq + c.joint_velocity] != 0.0 || r.initial[nq + c.speed] != 0.0 {
+                return Err(at_key(
+                    "controller.start",
+                    format!("\"steady_turn\" sets robot {i}'s joint rate to 0 and its forward speed; remove the initial values you gave them"),
+                ));
+            }
+            r.initial[nq + c.speed] = turn.speed[i];
+            r.initial[h] = turn.heading[i];
+        }
+        let fmt = |v: &[f64]| {
+            v.iter()
+                .map(|x| format!("{x:.6}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        Ok(format!(
+            "start = \"steady_turn\": every robot on its own circle at {omega} rad/s, the momenta cancelling (the platform stays at rest): forward speeds [{}] m/s, headings [{}] rad",
+            fmt(&turn.speed),
+            fmt(&turn.heading)
+        ))
+    }
+
     fn steady_start(
         &self,
         path: &str,
@@ -783,10 +837,13 @@ impl Scenario {
                 format!("`{start}` is unknown (use \"steady_turn\", or leave it out to start from the scenario's state)"),
             ));
         }
+        if let Some(Controller::School(sc)) = controller {
+            return self.steady_school_start(path, system, sc);
+        }
         let Some(Controller::Heading(hc)) = controller else {
             return Err(at_key(
                 "controller.start",
-                "\"steady_turn\" needs kind = \"heading\" on a driven platform".into(),
+                "\"steady_turn\" needs kind = \"heading\" on a driven platform, or kind = \"school\"".into(),
             ));
         };
         if system.platform != Platform::Driven {
