@@ -4,8 +4,9 @@
 //! instantaneous centre at one common rate `omega`, its joint fixed, with the robots' linear
 //! momenta summing to zero: the platform then stays at rest, each robot is on a steady turn
 //! as on a fixed platform, and the passive robot's heading is `theta0 + omega t` with no input
-//! at all. (Its initial state is the scenario's; `scenarios/mixed/steady_circle.toml` says how
-//! its numbers were found.)
+//! at all. `controller.start = "steady_turn"` sets such a start from the generated kernels
+//! ([`steady_school`]); the law designs around whatever initial state it is given and refuses
+//! one that is not steady.
 //!
 //! **Why feedback linearization fails there.** Holding the heading exactly through the small
 //! authority `|h|` makes the other states' dynamics (the zero dynamics) unstable: measured on
