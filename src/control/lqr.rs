@@ -518,3 +518,48 @@ pub fn steady_school(sys: &System, passive: usize, omega: f64) -> Result<SteadyS
     }
     Ok(SteadySchool { speed, heading })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::dare;
+    use nalgebra::DMatrix;
+
+    /// The scalar case has a closed form: `a = 2, b = q = r = 1` gives
+    /// `P = 1 + 4P - 4P^2/(1 + P)`, i.e. `P^2 - 4P - 1 = 0`, `P = 2 + sqrt(5)`.
+    #[test]
+    fn the_doubling_algorithm_solves_the_scalar_riccati_equation() {
+        let one = DMatrix::from_element(1, 1, 1.0);
+        let p = dare(&DMatrix::from_element(1, 1, 2.0), &one, &one, &one).expect("converges");
+        assert!(
+            (p[(0, 0)] - (2.0 + 5f64.sqrt())).abs() < 1e-12,
+            "{}",
+            p[(0, 0)]
+        );
+    }
+
+    /// An unstable, coupled 3-state system: the solution satisfies the equation to rounding and
+    /// its gain makes the loop stable (every closed-loop eigenvalue inside the unit circle).
+    #[test]
+    fn the_doubling_algorithm_satisfies_the_equation_and_stabilizes() {
+        let a = DMatrix::from_row_slice(3, 3, &[1.1, 0.2, 0.0, 0.0, 0.9, 0.3, 0.1, 0.0, 1.05]);
+        let b = DMatrix::from_row_slice(3, 1, &[0.0, 0.0, 1.0]);
+        let q = DMatrix::<f64>::identity(3, 3);
+        let r = DMatrix::from_element(1, 1, 0.5);
+        let p = dare(&a, &b, &q, &r).expect("converges");
+        let btp = b.transpose() * &p;
+        let s = (&r + &btp * &b).try_inverse().expect("invertible");
+        let rhs = &q + a.transpose() * &p * &a - a.transpose() * &p * &b * &s * &btp * &a;
+        assert!(
+            (&rhs - &p).norm() < 1e-10 * p.norm(),
+            "residual {}",
+            (&rhs - &p).norm()
+        );
+        let k = s * btp * &a;
+        let worst = (&a - &b * k)
+            .complex_eigenvalues()
+            .iter()
+            .map(|l| l.norm())
+            .fold(0.0, f64::max);
+        assert!(worst < 1.0, "closed-loop spectral radius {worst}");
+    }
+}
