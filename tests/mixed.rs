@@ -53,20 +53,45 @@ fn run_file(name: &str) -> (shoal::scenario::Setup, RunResult) {
     run_edited(name, |s| s)
 }
 
-/// Run `scenarios/mixed/{name}.toml` with its text changed by `edit`.
-fn run_edited(name: &str, edit: impl Fn(String) -> String) -> (shoal::scenario::Setup, RunResult) {
+/// Set up `scenarios/mixed/{name}.toml` with its text changed by `edit`.
+fn setup_edited(name: &str, edit: impl Fn(String) -> String) -> shoal::scenario::Setup {
     let path = format!("{}/scenarios/mixed/{name}.toml", env!("CARGO_MANIFEST_DIR"));
     let src = edit(std::fs::read_to_string(&path).expect("scenario file"));
     let sc = Scenario::parse(&path, &src).expect("scenario parses");
-    let setup = sc.setup(&path).expect("scenario sets up");
-    let res = run(
+    sc.setup(&path).expect("scenario sets up")
+}
+
+fn run_setup(setup: &shoal::scenario::Setup) -> RunResult {
+    run(
         &setup.system,
         setup.controller.clone(),
         &setup.options,
         |_| {},
     )
-    .expect("run");
+    .expect("run")
+}
+
+/// Run `scenarios/mixed/{name}.toml` with its text changed by `edit`.
+fn run_edited(name: &str, edit: impl Fn(String) -> String) -> (shoal::scenario::Setup, RunResult) {
+    let setup = setup_edited(name, edit);
+    let res = run_setup(&setup);
     (setup, res)
+}
+
+/// The checks every controlled mixed-school run makes: it completes, the joint box never
+/// blocks the command, momentum is conserved to 1e-9 and the joints stay in their limits.
+fn check_clean_run(name: &str, setup: &shoal::scenario::Setup, res: &RunResult) {
+    assert!(res.stopped.is_none(), "{name}: stopped: {:?}", res.stopped);
+    let d = &res.diagnostics;
+    assert_eq!(
+        d.saturated_seconds,
+        Some(0.0),
+        "{name}: the joint box never blocks the command"
+    );
+    let p = d.max_momentum_error.expect("free platform");
+    assert!(p < 1e-9, "{name}: momentum error {p:e}");
+    let v = joint_violation(setup, res);
+    assert!(v < JOINT_SLACK, "{name}: a joint left its limits by {v:e}");
 }
 
 /// How far the integrated joints may leave their band and rate bound: the integrator's error
@@ -106,23 +131,14 @@ fn check_tracking_edited(
     edit: impl Fn(String) -> String,
 ) -> (shoal::scenario::Setup, RunResult) {
     let (setup, res) = run_edited(name, edit);
-    assert!(res.stopped.is_none(), "{name}: stopped: {:?}", res.stopped);
+    check_clean_run(name, &setup, &res);
     let d = &res.diagnostics;
-    assert_eq!(
-        d.saturated_seconds,
-        Some(0.0),
-        "{name}: the joint box never blocks the heading task"
-    );
     let rms = d.heading_rms_error.expect("controlled run");
     let max = d.heading_max_error.expect("controlled run");
     assert!(
         rms < 1e-9 && max < 1e-9,
         "{name}: heading rms {rms:e}, max {max:e}"
     );
-    let p = d.max_momentum_error.expect("free platform");
-    assert!(p < 1e-9, "{name}: momentum error {p:e}");
-    let v = joint_violation(&setup, &res);
-    assert!(v < JOINT_SLACK, "{name}: a joint left its limits by {v:e}");
     (setup, res)
 }
 
@@ -272,17 +288,8 @@ fn steady_turn(name: &str, offset: f64) -> (Vec<(f64, f64)>, f64, usize, f64, f6
             &format!("rate = 1.0, offset = {offset:?} }}"),
         )
     });
-    assert!(res.stopped.is_none(), "{name}: stopped: {:?}", res.stopped);
+    check_clean_run(name, &setup, &res);
     let d = &res.diagnostics;
-    assert_eq!(
-        d.saturated_seconds,
-        Some(0.0),
-        "{name}: the box never clamps"
-    );
-    let p = d.max_momentum_error.expect("free platform");
-    assert!(p < 1e-9, "{name}: momentum error {p:e}");
-    let v = joint_violation(&setup, &res);
-    assert!(v < JOINT_SLACK, "{name}: a joint left its limits by {v:e}");
     assert!(
         d.max_platform_speed < 0.1,
         "{name}: the platform stays near rest: {}",
@@ -378,32 +385,15 @@ fn the_lqr_law_refuses_a_start_that_is_not_a_steady_turn() {
 /// Runs `steady_circle.toml` on its target with the passive joint started `delta` off the
 /// steady turn the law was designed on; returns the largest heading error after the transient.
 fn off_design(delta: f64) -> f64 {
-    let path = format!(
-        "{}/scenarios/mixed/steady_circle.toml",
-        env!("CARGO_MANIFEST_DIR")
-    );
-    let src = std::fs::read_to_string(&path)
-        .expect("scenario file")
-        .replace("rate = 1.0, offset = 0.0 }", "rate = 1.0, offset = -0.01 }");
-    let mut setup = Scenario::parse(&path, &src)
-        .expect("parses")
-        .setup(&path)
-        .expect("sets up");
+    let mut setup = setup_edited("steady_circle", |s| {
+        s.replace("rate = 1.0, offset = 0.0 }", "rate = 1.0, offset = -0.01 }")
+    });
     let r = &mut setup.system.robots[0];
     let a0 = r.initial[r.descriptor().coordinate("alpha").expect("alpha")];
     r.set_initial("alpha", a0 + delta).expect("alpha");
-    let res = run(
-        &setup.system,
-        setup.controller.clone(),
-        &setup.options,
-        |_| {},
-    )
-    .expect("run");
-    assert!(res.stopped.is_none(), "stopped: {:?}", res.stopped);
+    let res = run_setup(&setup);
+    check_clean_run("steady_circle off its design", &setup, &res);
     let d = &res.diagnostics;
-    assert_eq!(d.saturated_seconds, Some(0.0));
-    let v = joint_violation(&setup, &res);
-    assert!(v < JOINT_SLACK, "a joint left its limits by {v:e}");
     d.heading_max_error.expect("controlled run")
 }
 
