@@ -302,7 +302,8 @@ fn the_parallel_right_hand_side_equals_the_serial_one() {
 /// The batched coupling kernels (`<kernel>_lanes`, four robots per call) give bit for bit the
 /// scalar kernels' results: every lane does the scalar operations in the scalar order (no fused
 /// or reassociated arithmetic), and the transcendental functions are the scalar ones per lane.
-/// The school mixes both paths: runs of four like robots are batched, the rest are not.
+/// The school mixes both paths: runs of four like robots are batched, the rest are not. Checked
+/// for both lane types (`Lanes`, SSE2, and `Wide`, AVX, where the processor has it).
 #[test]
 fn the_batched_coupling_kernels_equal_the_scalar_ones_bit_for_bit() {
     use shoal::system::{Gait, Robot};
@@ -357,14 +358,24 @@ fn the_batched_coupling_kernels_equal_the_scalar_ones_bit_for_bit() {
     batched.apply_prescribed(0.7, &mut y);
     y[2] = -0.3;
     y[3] = 0.25;
-    let (mut a, mut b) = (vec![0.0; y.len()], vec![0.0; y.len()]);
-    batched.rhs(0.7, &y, &mut a, [0.0; 2]);
+    let mut b = vec![0.0; y.len()];
     scalar.rhs(0.7, &y, &mut b, [0.0; 2]);
-    for (k, (x, z)) in a.iter().zip(&b).enumerate() {
-        assert_eq!(
-            x.to_bits(),
-            z.to_bits(),
-            "entry {k}: batched {x}, scalar {z}"
-        );
+    // both lane types: SSE2 everywhere, AVX where the processor has it (the lane type is a
+    // process-wide choice; every other test's results are the same with either)
+    for wide in [false, true] {
+        let used = shoal::model::lanes::set_wide(wide);
+        if wide && !used {
+            continue;
+        }
+        let mut a = vec![0.0; y.len()];
+        batched.rhs(0.7, &y, &mut a, [0.0; 2]);
+        for (k, (x, z)) in a.iter().zip(&b).enumerate() {
+            assert_eq!(
+                x.to_bits(),
+                z.to_bits(),
+                "entry {k}: batched (wide = {used}) {x}, scalar {z}"
+            );
+        }
     }
+    shoal::model::lanes::set_wide(true);
 }

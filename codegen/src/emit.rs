@@ -555,7 +555,7 @@ pub fn emit_model(
                 .collect();
             let louts = &low.outs;
             let ldoc = format!(
-                " [`{}`] for `crate::model::LANES` robots at once, one per lane: the same statements on `crate::model::Lanes` values (bit for bit the scalar kernel's results per lane).",
+                " [`{}`] for `crate::model::LANES` robots at once, one per lane: the same statements on a lane type `L` (`crate::model::Lanes`, or `crate::model::Wide` inside an AVX function), bit for bit the scalar kernel's results per lane.",
                 k.name
             );
             let lin_doc = format!(" Inputs of [`{}_lanes`], one robot per lane.", k.name);
@@ -563,18 +563,18 @@ pub fn emit_model(
             items.push(quote! {
                 #[doc = #lin_doc]
                 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-                pub struct #lin_ty { #(pub #in_names: crate::model::Lanes,)* }
-                impl #lin_ty {
+                pub struct #lin_ty<L = crate::model::Lanes> { #(pub #in_names: L,)* }
+                impl<L: crate::model::LaneOps> #lin_ty<L> {
                     /// One robot's inputs per lane.
                     #[inline(always)]
                     pub fn from_lanes(i: [&#in_ty; crate::model::LANES]) -> Self {
-                        #lin_ty { #(#in_names: crate::model::Lanes::new([i[0].#in_names, i[1].#in_names, i[2].#in_names, i[3].#in_names]),)* }
+                        #lin_ty { #(#in_names: L::new([i[0].#in_names, i[1].#in_names, i[2].#in_names, i[3].#in_names]),)* }
                     }
                 }
                 #[doc = #lout_doc]
                 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-                pub struct #lout_ty { #(pub #out_names: crate::model::Lanes,)* }
-                impl #lout_ty {
+                pub struct #lout_ty<L = crate::model::Lanes> { #(pub #out_names: L,)* }
+                impl<L: crate::model::LaneOps> #lout_ty<L> {
                     /// Lane `l`'s outputs.
                     #[inline(always)]
                     pub fn lane(&self, l: usize) -> #out_ty {
@@ -582,9 +582,12 @@ pub fn emit_model(
                     }
                 }
                 #[doc = #ldoc]
-                #[inline]
+                #[inline(always)]
                 #[allow(unused_variables, non_snake_case)]
-                pub fn #lfname(params: &ParamsLanes, input: &#lin_ty) -> #lout_ty {
+                pub fn #lfname<L: crate::model::LaneOps>(params: &ParamsLanes<L>, input: &#lin_ty<L>) -> #lout_ty<L>
+                where
+                    f64: core::ops::Add<L, Output = L> + core::ops::Sub<L, Output = L> + core::ops::Mul<L, Output = L> + core::ops::Div<L, Output = L>,
+                {
                     let ParamsLanes { #(#pnames),* } = *params;
                     let #lin_ty { #(#in_names),* } = *input;
                     #body
@@ -598,12 +601,12 @@ pub fn emit_model(
         items.push(quote! {
             /// [`Params`] of `crate::model::LANES` robots, one per lane.
             #[derive(Debug, Clone, Copy, PartialEq, Default)]
-            pub struct ParamsLanes { #(pub #pnames: crate::model::Lanes,)* }
-            impl ParamsLanes {
+            pub struct ParamsLanes<L = crate::model::Lanes> { #(pub #pnames: L,)* }
+            impl<L: crate::model::LaneOps> ParamsLanes<L> {
                 /// One robot's parameters per lane.
                 #[inline(always)]
                 pub fn from_lanes(p: [&Params; crate::model::LANES]) -> Self {
-                    ParamsLanes { #(#pnames: crate::model::Lanes::new([p[0].#pnames, p[1].#pnames, p[2].#pnames, p[3].#pnames]),)* }
+                    ParamsLanes { #(#pnames: L::new([p[0].#pnames, p[1].#pnames, p[2].#pnames, p[3].#pnames]),)* }
                 }
             }
         });
@@ -905,21 +908,43 @@ pub fn emit_runtime(
                 let lin_ty = format_ident!("{}InLanes", base);
                 let lf = format_ident!("{}_lanes", ck.name);
                 lanes_arms.push(quote!(#mi => {
-                    let ps = [Params::from_slice(p[0]), Params::from_slice(p[1]), Params::from_slice(p[2]), Params::from_slice(p[3])];
-                    let input = |l: usize| {
-                        let (q, u, ud, qdd) = (q[l], u[l], ud[l], qdd[l]);
-                        #in_ty { #(#fields)* }
-                    };
-                    let ins = [input(0), input(1), input(2), input(3)];
-                    let ol = #lf(
-                        &ParamsLanes::from_lanes([&ps[0], &ps[1], &ps[2], &ps[3]]),
-                        &#lin_ty::from_lanes([&ins[0], &ins[1], &ins[2], &ins[3]]),
-                    );
-                    for (l, c) in cs.iter_mut().enumerate() {
-                        let o = ol.lane(l);
-                        let ud = ud[l];
-                        #(#sets)*
+                    /// This mode's batch on lane type `L`.
+                    #[inline(always)]
+                    #[allow(unused_variables, clippy::too_many_arguments)]
+                    fn arm<L: crate::model::LaneOps>(p: [&[f64]; crate::model::LANES], q: [&[f64]; crate::model::LANES], u: [&[f64]; crate::model::LANES], ud: [&[f64]; crate::model::LANES], qdd: [&[f64]; crate::model::LANES], vel: [f64; 2], cs: &mut [crate::model::Coupling; crate::model::LANES])
+                    where
+                        f64: core::ops::Add<L, Output = L> + core::ops::Sub<L, Output = L> + core::ops::Mul<L, Output = L> + core::ops::Div<L, Output = L>,
+                    {
+                        let ps = [Params::from_slice(p[0]), Params::from_slice(p[1]), Params::from_slice(p[2]), Params::from_slice(p[3])];
+                        let input = |l: usize| {
+                            let (q, u, ud, qdd) = (q[l], u[l], ud[l], qdd[l]);
+                            #in_ty { #(#fields)* }
+                        };
+                        let ins = [input(0), input(1), input(2), input(3)];
+                        let ol = #lf::<L>(
+                            &ParamsLanes::from_lanes([&ps[0], &ps[1], &ps[2], &ps[3]]),
+                            &#lin_ty::from_lanes([&ins[0], &ins[1], &ins[2], &ins[3]]),
+                        );
+                        for (l, c) in cs.iter_mut().enumerate() {
+                            let o = ol.lane(l);
+                            let ud = ud[l];
+                            #(#sets)*
+                        }
                     }
+                    /// [`arm`] on [`crate::model::Wide`], compiled for AVX.
+                    #[cfg(target_arch = "x86_64")]
+                    #[target_feature(enable = "avx")]
+                    #[allow(clippy::too_many_arguments)]
+                    fn arm_wide(p: [&[f64]; crate::model::LANES], q: [&[f64]; crate::model::LANES], u: [&[f64]; crate::model::LANES], ud: [&[f64]; crate::model::LANES], qdd: [&[f64]; crate::model::LANES], vel: [f64; 2], cs: &mut [crate::model::Coupling; crate::model::LANES]) {
+                        arm::<crate::model::Wide>(p, q, u, ud, qdd, vel, cs)
+                    }
+                    #[cfg(target_arch = "x86_64")]
+                    if crate::model::lanes::wide() {
+                        // SAFETY: `wide()` is true only where the processor has AVX
+                        unsafe { arm_wide(p, q, u, ud, qdd, vel, cs) };
+                        return true;
+                    }
+                    arm::<crate::model::Lanes>(p, q, u, ud, qdd, vel, cs);
                     true
                 }));
             }

@@ -66,7 +66,9 @@ fn generated_header_and_docs() {
     // every kernel states its op count: the 12 kernels of the model file, plus `draw` (from
     // [drawing]) and `regularity` (from [runtime])
     // (and the two coupling kernels' batched forms, `<kernel>_lanes`, which share their docs)
-    let lanes = src.matches("_lanes(\n    params: &ParamsLanes").count();
+    let lanes = src
+        .matches("_lanes<L: crate::model::LaneOps>(\n    params: &ParamsLanes<L>")
+        .count();
     assert_eq!(lanes, 2);
     let kernels = src
         .matches("#[allow(unused_variables, non_snake_case)]\npub fn ")

@@ -1,110 +1,94 @@
-//! [`Lanes`]: `LANES` values of `f64` operated on together, one robot per lane, for the batched
-//! form of the generated coupling kernels (`<kernel>_lanes`).
+//! Batches of `LANES` values of `f64` operated on together, one robot per lane, for the batched
+//! form of the generated coupling kernels (`<kernel>_lanes`), which is generic over
+//! [`LaneOps`]: [`Lanes`] (two SSE2 registers, the x86_64 baseline, or a plain array elsewhere)
+//! and, on x86_64 processors with AVX, [`Wide`] (one 256-bit register), chosen at run time by
+//! [`wide`].
 //!
 //! Every operation is the scalar one per lane, in the same order, with no fused or reassociated
 //! arithmetic, so a batched kernel gives bit for bit what the scalar kernel gives for each
-//! robot (`tests/invariants.rs` checks it). The gain is that the compiler can keep the lanes in
-//! vector registers: the ~300 arithmetic operations of a coupling kernel run once per `LANES`
-//! robots. [`Lanes::sin_cos`], the one every angle of a kernel goes through, is vectorized too
-//! (the shared [`crate::model::trig::sin_cos`] on all lanes at once); the other transcendental
-//! functions call the scalar `libm` per lane.
+//! robot, with either type (`tests/invariants.rs` checks both). The gain is that the lanes stay
+//! in vector registers: the ~300 arithmetic operations of a coupling kernel run once per `LANES`
+//! robots, as two packed instructions each with SSE2 and one with AVX. `sin_cos`, the one every
+//! angle of a kernel goes through, is vectorized too (the shared
+//! [`crate::model::trig::sin_cos`] on all lanes at once); the other transcendental functions
+//! call the scalar `libm` per lane.
 
 use std::ops::{Add, Div, Mul, Neg, Sub};
+use std::sync::atomic::{AtomicU8, Ordering};
 
 /// Robots per batch.
 pub const LANES: usize = 4;
 
-/// One `f64` per lane. On x86_64 two SSE2 registers (SSE2 is part of the x86_64 baseline), so
-/// that every arithmetic operation is two packed instructions; elsewhere a plain array.
-#[derive(Clone, Copy)]
-pub struct Lanes(imp::V);
-
-impl Lanes {
+/// What a batched kernel computes with: `LANES` `f64`, the four arithmetic operations (also
+/// with an `f64` on the right; the generated kernels state the left-hand forms, `f64 op L`, in
+/// their `where` clauses) and the functions the kernels call, each lane by lane as the scalar
+/// operation.
+pub trait LaneOps:
+    Copy
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Add<f64, Output = Self>
+    + Sub<f64, Output = Self>
+    + Mul<f64, Output = Self>
+    + Div<f64, Output = Self>
+    + Neg<Output = Self>
+    + crate::model::SinCos
+    + IntoLanes<Self>
+{
     /// Lanes from values, lane `l` = `v[l]`.
-    #[inline(always)]
-    pub fn new(v: [f64; LANES]) -> Lanes {
-        Lanes(imp::from_array(v))
-    }
+    fn new(v: [f64; LANES]) -> Self;
     /// The values, lane by lane.
-    #[inline(always)]
-    pub fn to_array(self) -> [f64; LANES] {
-        imp::to_array(self.0)
-    }
+    fn to_array(self) -> [f64; LANES];
     /// Lane `l`'s value.
     #[inline(always)]
-    pub fn get(self, l: usize) -> f64 {
+    fn get(self, l: usize) -> f64 {
         self.to_array()[l]
     }
     /// The same value in every lane.
     #[inline(always)]
-    pub fn splat(v: f64) -> Lanes {
-        Lanes::new([v; LANES])
+    fn splat(v: f64) -> Self {
+        Self::new([v; LANES])
     }
+    /// Each lane through `f`.
     #[inline(always)]
-    fn map(self, f: impl Fn(f64) -> f64) -> Lanes {
+    fn map(self, f: impl Fn(f64) -> f64) -> Self {
         let a = self.to_array();
-        Lanes::new([f(a[0]), f(a[1]), f(a[2]), f(a[3])])
-    }
-    /// `(sin, cos)` of every lane: [`crate::model::trig::sin_cos`]'s operations on all lanes
-    /// at once (bit for bit its result per lane); a batch with a lane beyond its reduction
-    /// range, below [`crate::model::trig::TINY`] (a zero, say) or NaN goes lane by lane through
-    /// it.
-    #[inline(always)]
-    pub fn sin_cos(self) -> (Lanes, Lanes) {
-        let a = self.to_array();
-        use crate::model::trig::{REDUCE_MAX, TINY};
-        if !a.iter().all(|x| (TINY..=REDUCE_MAX).contains(&x.abs())) {
-            let mut s = [0.0; LANES];
-            let mut c = [0.0; LANES];
-            for l in 0..LANES {
-                (s[l], c[l]) = crate::model::trig::sin_cos(a[l]);
-            }
-            return (Lanes::new(s), Lanes::new(c));
-        }
-        let (q, s, c) = crate::model::trig::sincos_core!(self);
-        let (one, two, three) = (Lanes::splat(1.0), Lanes::splat(2.0), Lanes::splat(3.0));
-        let swap = imp::or(imp::eq(q.0, one.0), imp::eq(q.0, three.0));
-        let neg_s = imp::ge(q.0, two.0);
-        let neg_c = imp::or(imp::eq(q.0, one.0), imp::eq(q.0, two.0));
-        let sign = Lanes::splat(-0.0).0;
-        let (s1, c1) = (imp::select(swap, c.0, s.0), imp::select(swap, s.0, c.0));
-        (
-            Lanes(imp::xor(s1, imp::and(neg_s, sign))),
-            Lanes(imp::xor(c1, imp::and(neg_c, sign))),
-        )
+        Self::new([f(a[0]), f(a[1]), f(a[2]), f(a[3])])
     }
     #[inline(always)]
-    pub fn sin(self) -> Lanes {
+    fn sin(self) -> Self {
         self.map(f64::sin)
     }
     #[inline(always)]
-    pub fn cos(self) -> Lanes {
+    fn cos(self) -> Self {
         self.map(f64::cos)
     }
     #[inline(always)]
-    pub fn exp(self) -> Lanes {
+    fn exp(self) -> Self {
         self.map(f64::exp)
     }
     #[inline(always)]
-    pub fn ln(self) -> Lanes {
+    fn ln(self) -> Self {
         self.map(f64::ln)
     }
     #[inline(always)]
-    pub fn sqrt(self) -> Lanes {
+    fn sqrt(self) -> Self {
         self.map(f64::sqrt)
     }
     #[inline(always)]
-    pub fn abs(self) -> Lanes {
+    fn abs(self) -> Self {
         self.map(f64::abs)
     }
     #[inline(always)]
-    pub fn powi(self, e: i32) -> Lanes {
+    fn powi(self, e: i32) -> Self {
         self.map(|x| x.powi(e))
     }
     #[inline(always)]
-    pub fn powf(self, e: Lanes) -> Lanes {
+    fn powf(self, e: Self) -> Self {
         let (a, b) = (self.to_array(), e.to_array());
-        Lanes::new([
+        Self::new([
             a[0].powf(b[0]),
             a[1].powf(b[1]),
             a[2].powf(b[2]),
@@ -113,23 +97,195 @@ impl Lanes {
     }
 }
 
-impl Default for Lanes {
-    fn default() -> Self {
-        Lanes::splat(0.0)
+/// A kernel output as lanes: a constant output (the same `f64` for every robot) is splat.
+pub trait IntoLanes<L> {
+    fn into_lanes(self) -> L;
+}
+impl<L: LaneOps> IntoLanes<L> for f64 {
+    #[inline(always)]
+    fn into_lanes(self) -> L {
+        L::splat(self)
     }
 }
 
-impl PartialEq for Lanes {
-    fn eq(&self, o: &Lanes) -> bool {
-        self.to_array() == o.to_array()
+/// 0: not yet decided, 1: [`Lanes`], 2: [`Wide`].
+static WIDE: AtomicU8 = AtomicU8::new(0);
+
+/// Whether the batched kernels run on [`Wide`]: on x86_64 where the processor has AVX (detected
+/// once), unless [`set_wide`] said otherwise.
+#[inline]
+pub fn wide() -> bool {
+    match WIDE.load(Ordering::Relaxed) {
+        1 => false,
+        2 => true,
+        _ => {
+            #[cfg(target_arch = "x86_64")]
+            let w = std::arch::is_x86_feature_detected!("avx");
+            #[cfg(not(target_arch = "x86_64"))]
+            let w = false;
+            WIDE.store(if w { 2 } else { 1 }, Ordering::Relaxed);
+            w
+        }
     }
 }
 
-impl std::fmt::Debug for Lanes {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        self.to_array().fmt(f)
-    }
+/// Choose the batched kernels' lane type for this process: `false` for [`Lanes`] everywhere,
+/// `true` for [`Wide`] where the processor has AVX (ignored elsewhere). Returns what is now in
+/// use. For benchmarks and the tests that compare the two; the results are bit for bit equal.
+pub fn set_wide(on: bool) -> bool {
+    #[cfg(target_arch = "x86_64")]
+    let on = on && std::arch::is_x86_feature_detected!("avx");
+    #[cfg(not(target_arch = "x86_64"))]
+    let on = false;
+    WIDE.store(if on { 2 } else { 1 }, Ordering::Relaxed);
+    on
 }
+
+/// A lane type over an `imp` module (`V`, `from_array`, `to_array`, the four operations, the
+/// masks `eq`, `ge`, the bitwise `or`, `and`, `xor`, and `select`).
+macro_rules! lane_type {
+    ($(#[$m:meta])* $name:ident, $imp:ident) => {
+        $(#[$m])*
+        #[derive(Clone, Copy)]
+        pub struct $name($imp::V);
+
+        impl LaneOps for $name {
+            #[inline(always)]
+            fn new(v: [f64; LANES]) -> $name {
+                $name($imp::from_array(v))
+            }
+            #[inline(always)]
+            fn to_array(self) -> [f64; LANES] {
+                $imp::to_array(self.0)
+            }
+        }
+
+        impl $name {
+            /// `(sin, cos)` of every lane: [`crate::model::trig::sin_cos`]'s operations on all
+            /// lanes at once (bit for bit its result per lane); a batch with a lane beyond its
+            /// reduction range, below [`crate::model::trig::TINY`] (a zero, say) or NaN goes
+            /// lane by lane through it.
+            #[inline(always)]
+            pub fn sin_cos(self) -> ($name, $name) {
+                let a = self.to_array();
+                use crate::model::trig::{REDUCE_MAX, TINY};
+                if !a.iter().all(|x| (TINY..=REDUCE_MAX).contains(&x.abs())) {
+                    let mut s = [0.0; LANES];
+                    let mut c = [0.0; LANES];
+                    for l in 0..LANES {
+                        (s[l], c[l]) = crate::model::trig::sin_cos(a[l]);
+                    }
+                    return ($name::new(s), $name::new(c));
+                }
+                let (q, s, c): ($name, $name, $name) = crate::model::trig::sincos_core!(self);
+                let (one, two, three) = ($name::splat(1.0), $name::splat(2.0), $name::splat(3.0));
+                let swap = $imp::or($imp::eq(q.0, one.0), $imp::eq(q.0, three.0));
+                let neg_s = $imp::ge(q.0, two.0);
+                let neg_c = $imp::or($imp::eq(q.0, one.0), $imp::eq(q.0, two.0));
+                let sign = $name::splat(-0.0).0;
+                let (s1, c1) = ($imp::select(swap, c.0, s.0), $imp::select(swap, s.0, c.0));
+                (
+                    $name($imp::xor(s1, $imp::and(neg_s, sign))),
+                    $name($imp::xor(c1, $imp::and(neg_c, sign))),
+                )
+            }
+        }
+
+        impl crate::model::SinCos for $name {
+            #[inline(always)]
+            fn sin_cos_pair(self) -> ($name, $name) {
+                self.sin_cos()
+            }
+        }
+
+        impl IntoLanes<$name> for $name {
+            #[inline(always)]
+            fn into_lanes(self) -> $name {
+                self
+            }
+        }
+
+        impl Default for $name {
+            fn default() -> Self {
+                $name::splat(0.0)
+            }
+        }
+
+        impl PartialEq for $name {
+            fn eq(&self, o: &$name) -> bool {
+                self.to_array() == o.to_array()
+            }
+        }
+
+        impl std::fmt::Debug for $name {
+            fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                self.to_array().fmt(f)
+            }
+        }
+
+        binop!($name, $imp, Add, add);
+        binop!($name, $imp, Sub, sub);
+        binop!($name, $imp, Mul, mul);
+        binop!($name, $imp, Div, div);
+
+        impl Neg for $name {
+            type Output = $name;
+            #[inline(always)]
+            fn neg(self) -> $name {
+                // 0 - x differs from -x at x = 0 (sign of zero): negate lane by lane as the
+                // scalar does
+                self.map(|a| -a)
+            }
+        }
+    };
+}
+
+macro_rules! binop {
+    ($name:ident, $imp:ident, $tr:ident, $f:ident) => {
+        impl $tr for $name {
+            type Output = $name;
+            #[inline(always)]
+            fn $f(self, o: $name) -> $name {
+                $name($imp::$f(self.0, o.0))
+            }
+        }
+        impl $tr<f64> for $name {
+            type Output = $name;
+            #[inline(always)]
+            fn $f(self, o: f64) -> $name {
+                $name($imp::$f(self.0, $name::splat(o).0))
+            }
+        }
+        impl $tr<$name> for f64 {
+            type Output = $name;
+            #[inline(always)]
+            fn $f(self, o: $name) -> $name {
+                $name($imp::$f($name::splat(self).0, o.0))
+            }
+        }
+    };
+}
+
+lane_type!(
+    /// One `f64` per lane. On x86_64 two SSE2 registers (SSE2 is part of the x86_64 baseline),
+    /// so that every arithmetic operation is two packed instructions; elsewhere a plain array.
+    Lanes,
+    imp
+);
+
+#[cfg(target_arch = "x86_64")]
+lane_type!(
+    /// One `f64` per lane in one 256-bit AVX register: every arithmetic operation is one packed
+    /// instruction. Only for code that runs where [`wide`] is true, inside a function compiled
+    /// with `#[target_feature(enable = "avx")]` (the generated dispatch does both): its
+    /// operations are AVX instructions.
+    Wide,
+    imp_avx
+);
+
+#[cfg(not(target_arch = "x86_64"))]
+/// Elsewhere than x86_64 the same as [`Lanes`] ([`wide`] is always false there).
+pub type Wide = Lanes;
 
 #[cfg(target_arch = "x86_64")]
 mod imp {
@@ -244,59 +400,50 @@ mod imp {
     }
 }
 
-macro_rules! binop {
-    ($tr:ident, $f:ident) => {
-        impl $tr for Lanes {
-            type Output = Lanes;
-            #[inline(always)]
-            fn $f(self, o: Lanes) -> Lanes {
-                Lanes(imp::$f(self.0, o.0))
-            }
-        }
-        impl $tr<f64> for Lanes {
-            type Output = Lanes;
-            #[inline(always)]
-            fn $f(self, o: f64) -> Lanes {
-                Lanes(imp::$f(self.0, Lanes::splat(o).0))
-            }
-        }
-        impl $tr<Lanes> for f64 {
-            type Output = Lanes;
-            #[inline(always)]
-            fn $f(self, o: Lanes) -> Lanes {
-                Lanes(imp::$f(Lanes::splat(self).0, o.0))
-            }
-        }
-    };
-}
-binop!(Add, add);
-binop!(Sub, sub);
-binop!(Mul, mul);
-binop!(Div, div);
-
-impl Neg for Lanes {
-    type Output = Lanes;
+#[cfg(target_arch = "x86_64")]
+mod imp_avx {
+    //! One `__m256d`. SAFETY of every intrinsic here: [`super::Wide`] is only used where
+    //! [`super::wide`] found AVX on the processor (see its docs); the operations are the IEEE
+    //! ones of the scalar code, lane by lane.
+    use std::arch::x86_64::*;
+    pub type V = __m256d;
     #[inline(always)]
-    fn neg(self) -> Lanes {
-        // 0 - x differs from -x at x = 0 (sign of zero): negate lane by lane as the scalar does
-        self.map(|a| -a)
+    pub fn from_array(v: [f64; 4]) -> V {
+        // SAFETY: see the module docs; the load reads `v`'s 4 f64
+        unsafe { _mm256_loadu_pd(v.as_ptr()) }
     }
-}
-
-/// A kernel output as lanes: a constant output (the same `f64` for every robot) is splat.
-pub trait IntoLanes {
-    fn into_lanes(self) -> Lanes;
-}
-impl IntoLanes for f64 {
     #[inline(always)]
-    fn into_lanes(self) -> Lanes {
-        Lanes::splat(self)
+    pub fn to_array(v: V) -> [f64; 4] {
+        let mut o = [0.0; 4];
+        // SAFETY: see the module docs; the store writes 4 f64 into `o`
+        unsafe { _mm256_storeu_pd(o.as_mut_ptr(), v) };
+        o
     }
-}
-impl IntoLanes for Lanes {
+    macro_rules! op {
+        ($name:ident, $e:expr) => {
+            #[inline(always)]
+            pub fn $name(a: V, b: V) -> V {
+                // SAFETY: see the module docs
+                unsafe { $e(a, b) }
+            }
+        };
+    }
+    op!(add, _mm256_add_pd);
+    op!(sub, _mm256_sub_pd);
+    op!(mul, _mm256_mul_pd);
+    op!(div, _mm256_div_pd);
+    // masks (all bits set where true; the predicates of SSE2's cmpeq and cmpge) and bitwise
+    // operations
+    op!(eq, _mm256_cmp_pd::<_CMP_EQ_OQ>);
+    op!(ge, _mm256_cmp_pd::<_CMP_GE_OS>);
+    op!(or, _mm256_or_pd);
+    op!(and, _mm256_and_pd);
+    op!(xor, _mm256_xor_pd);
+    /// `a` where `m` is set, else `b`.
     #[inline(always)]
-    fn into_lanes(self) -> Lanes {
-        self
+    pub fn select(m: V, a: V, b: V) -> V {
+        // SAFETY: see the module docs
+        unsafe { _mm256_or_pd(_mm256_and_pd(m, a), _mm256_andnot_pd(m, b)) }
     }
 }
 
@@ -304,7 +451,8 @@ impl IntoLanes for Lanes {
 mod tests {
     use super::*;
 
-    /// The batched `sin_cos` is the scalar one lane by lane, to the bit (also where one lane
+    /// The batched `sin_cos` ([`Lanes`], and [`Wide`] where the processor has AVX) is the
+    /// scalar one lane by lane, to the bit (also where one lane
     /// leaves the reduction range, is NaN or a signed zero, and at multiples of pi/2, where the
     /// quadrant changes).
     #[test]
@@ -329,6 +477,18 @@ mod tests {
             -3.0 * std::f64::consts::FRAC_PI_2,
             std::f64::consts::FRAC_PI_4,
         ];
+        fn check<L: LaneOps>(v: [f64; LANES]) {
+            let (s, c) = crate::model::sin_cos(L::new(v));
+            for l in 0..LANES {
+                let (s0, c0) = crate::model::trig::sin_cos(v[l]);
+                assert_eq!(s.get(l).to_bits(), s0.to_bits(), "sin, lane {l} of {v:?}");
+                assert_eq!(c.get(l).to_bits(), c0.to_bits(), "cos, lane {l} of {v:?}");
+            }
+        }
+        #[cfg(target_arch = "x86_64")]
+        let has_avx = std::arch::is_x86_feature_detected!("avx");
+        #[cfg(not(target_arch = "x86_64"))]
+        let has_avx = false;
         for n in 0..100_000 {
             let mut v = [0.0; LANES];
             for x in v.iter_mut() {
@@ -338,11 +498,9 @@ mod tests {
             if n % 10 == 0 {
                 v[n / 10 % LANES] = special[n / 40 % special.len()];
             }
-            let (s, c) = Lanes::new(v).sin_cos();
-            for l in 0..LANES {
-                let (s0, c0) = crate::model::trig::sin_cos(v[l]);
-                assert_eq!(s.get(l).to_bits(), s0.to_bits(), "sin, lane {l} of {v:?}");
-                assert_eq!(c.get(l).to_bits(), c0.to_bits(), "cos, lane {l} of {v:?}");
+            check::<Lanes>(v);
+            if has_avx {
+                check::<Wide>(v);
             }
         }
     }

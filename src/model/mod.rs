@@ -12,9 +12,9 @@
 
 pub mod lanes;
 pub mod trig;
-pub use lanes::{IntoLanes, Lanes, LANES};
+pub use lanes::{IntoLanes, LaneOps, Lanes, Wide, LANES};
 
-/// `(sin x, cos x)` of an `f64` or of [`Lanes`]: what the generated kernels call for each angle
+/// `(sin x, cos x)` of an `f64` or of a batch ([`LaneOps`]): what the generated kernels call for each angle
 /// ([`trig::sin_cos`]; the batched form is bit for bit the scalar one per lane).
 #[inline(always)]
 pub fn sin_cos<T: SinCos>(x: T) -> (T, T) {
@@ -29,12 +29,6 @@ impl SinCos for f64 {
     #[inline(always)]
     fn sin_cos_pair(self) -> (f64, f64) {
         trig::sin_cos(self)
-    }
-}
-impl SinCos for Lanes {
-    #[inline(always)]
-    fn sin_cos_pair(self) -> (Lanes, Lanes) {
-        self.sin_cos()
     }
 }
 
