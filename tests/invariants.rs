@@ -302,7 +302,8 @@ fn the_parallel_right_hand_side_equals_the_serial_one() {
 /// The batched coupling kernels (`<kernel>_lanes`, four robots per call) give bit for bit the
 /// scalar kernels' results: every lane does the scalar operations in the scalar order (no fused
 /// or reassociated arithmetic), and the transcendental functions are the scalar ones per lane.
-/// The school mixes both paths: runs of four like robots are batched, the rest are not. Checked
+/// The school mixes the paths: runs of four like robots are batched, runs of two or three too
+/// (the last robot repeated in the spare lanes), single robots are not. Checked
 /// for both lane types (`Lanes`, SSE2, and `Wide`, AVX, where the processor has it).
 #[test]
 fn the_batched_coupling_kernels_equal_the_scalar_ones_bit_for_bit() {

@@ -916,11 +916,12 @@ pub fn emit_runtime(
                         f64: core::ops::Add<L, Output = L> + core::ops::Sub<L, Output = L> + core::ops::Mul<L, Output = L> + core::ops::Div<L, Output = L>,
                     {
                         let ps = [Params::from_slice(p[0]), Params::from_slice(p[1]), Params::from_slice(p[2]), Params::from_slice(p[3])];
-                        let input = |l: usize| {
-                            let (q, u, ud, qdd) = (q[l], u[l], ud[l], qdd[l]);
+                        #[inline(always)]
+                        #[allow(unused_variables)]
+                        fn input(q: &[f64], u: &[f64], ud: &[f64], qdd: &[f64], vel: [f64; 2]) -> #in_ty {
                             #in_ty { #(#fields)* }
-                        };
-                        let ins = [input(0), input(1), input(2), input(3)];
+                        }
+                        let ins = [input(q[0], u[0], ud[0], qdd[0], vel), input(q[1], u[1], ud[1], qdd[1], vel), input(q[2], u[2], ud[2], qdd[2], vel), input(q[3], u[3], ud[3], qdd[3], vel)];
                         let ol = #lf::<L>(
                             &ParamsLanes::from_lanes([&ps[0], &ps[1], &ps[2], &ps[3]]),
                             &#lin_ty::from_lanes([&ins[0], &ins[1], &ins[2], &ins[3]]),
@@ -1019,7 +1020,7 @@ pub fn emit_runtime(
     Ok(quote! {
         impl Params {
             /// Parameters from a slice in declaration order (the order of [`DESCRIPTOR`]`.params`).
-            #[inline]
+            #[inline(always)]
             pub fn from_slice(p: &[f64]) -> Params { Params { #(#from_fields)* } }
             /// The parameters as a slice in declaration order.
             pub fn to_vec(&self) -> Vec<f64> { vec![#(#to_fields)*] }

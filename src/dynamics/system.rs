@@ -6,7 +6,7 @@
 //! side calls only generated kernels (through [`Model`]) and a 2x2 solve; a free platform costs
 //! O(N) per evaluation. Prescribed coordinates hold their exact gait values.
 
-use crate::model::{Coupling, Descriptor, Model, LANES, MAX_Q, MAX_U};
+use crate::model::{Coupling, Descriptor, LaneOps, Model, LANES, MAX_Q, MAX_U};
 
 /// Platform state entries.
 pub const PLATFORM_DOF: usize = 4;
@@ -20,7 +20,8 @@ thread_local! {
 /// Working storage of one pass over robots on a free platform ([`System::free_first_pass`]).
 /// Every entry a pass reads it has written first in the same pass, so it is never cleared.
 struct FreeScratch {
-    /// Each robot's chart accelerations per unit platform acceleration, robot after robot.
+    /// Each state entry's rate per unit platform acceleration, in the layout of the pass's piece
+    /// of the derivative (zero for coordinates).
     slopes: Vec<[f64; 2]>,
     /// States of one batch of robots (or of one robot, in `states[0]`).
     states: [RobotState; LANES],
@@ -51,7 +52,15 @@ pub struct Gait {
 impl Gait {
     /// `(value, rate, acceleration)` at time `t`.
     pub fn at(&self, t: f64) -> (f64, f64, f64) {
-        let (sin, cos) = crate::model::trig::sin_cos(self.frequency * t + self.phase);
+        let (sin, cos) = crate::model::trig::sin_cos(self.phase_at(t));
+        self.from_sin_cos(sin, cos)
+    }
+    #[inline(always)]
+    fn phase_at(&self, t: f64) -> f64 {
+        self.frequency * t + self.phase
+    }
+    #[inline(always)]
+    fn from_sin_cos(&self, sin: f64, cos: f64) -> (f64, f64, f64) {
         let swing = self.amplitude * cos;
         (
             // an offset of 0 leaves the value untouched (even the sign of a zero)
@@ -64,6 +73,27 @@ impl Gait {
             -self.amplitude * self.frequency * self.frequency * cos,
         )
     }
+    /// [`Gait::at`] of `LANES` gaits at once, bit for bit its result per gait (one batched
+    /// `sin_cos`, on AVX where [`crate::model::lanes::wide`]).
+    pub fn at_lanes(g: [&Gait; LANES], t: f64) -> [(f64, f64, f64); LANES] {
+        #[inline(always)]
+        fn on<L: LaneOps>(g: [&Gait; LANES], t: f64) -> [(f64, f64, f64); LANES] {
+            let (s, c) = crate::model::sin_cos(L::new(std::array::from_fn(|l| g[l].phase_at(t))));
+            let (s, c) = (s.to_array(), c.to_array());
+            std::array::from_fn(|l| g[l].from_sin_cos(s[l], c[l]))
+        }
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx")]
+        fn on_wide(g: [&Gait; LANES], t: f64) -> [(f64, f64, f64); LANES] {
+            on::<crate::model::Wide>(g, t)
+        }
+        #[cfg(target_arch = "x86_64")]
+        if crate::model::lanes::wide() {
+            // SAFETY: `wide()` is true only where the processor has AVX
+            return unsafe { on_wide(g, t) };
+        }
+        on::<crate::model::Lanes>(g, t)
+    }
 }
 
 /// A prescribed coordinate.
@@ -75,6 +105,19 @@ pub struct Prescribed {
     /// solves with a border row for it (see [`crate::model::ModeInfo::bordered`]).
     pub velocity: Option<usize>,
     pub gait: Gait,
+}
+
+impl Prescribed {
+    /// Its gait's `(value, rate, acceleration)` into a robot state.
+    #[inline(always)]
+    fn set(&self, s: &mut RobotState, (a, ad, add): (f64, f64, f64)) {
+        s.q[self.coordinate] = a;
+        s.qdd[self.coordinate] = add;
+        if let Some(k) = self.velocity {
+            s.u[k] = ad;
+            s.ud[k] = add;
+        }
+    }
 }
 
 /// Errors building a robot or a system.
@@ -374,6 +417,12 @@ pub struct System {
     pub platform: Platform,
     pub robots: Vec<Robot>,
     offsets: Vec<usize>,
+    /// Each robot's `(coordinates, chart velocities)`, from its model (the models and modes of
+    /// `robots` are fixed once the system is built).
+    sizes: Vec<(usize, usize)>,
+    /// How many robots from `i` on (at most `LANES`) have robot `i`'s model, mode and number of
+    /// gaits: a batch for the batched coupling kernels if 2 or more.
+    like_run: Vec<usize>,
     dim: usize,
     /// The joint inputs: `(robot, chart velocity)` of every actuated coordinate, robot by robot.
     inputs: Vec<(usize, usize)>,
@@ -388,6 +437,38 @@ pub struct System {
     platform_velocity0: [f64; 2],
     /// The platform's position at t = 0 [m] (default the origin, the workspace's centre).
     platform_position0: [f64; 2],
+}
+
+/// `dst[..src.len()] = src` and `zero[..src.len()] = 0`, without a call to `memcpy` or `memset`
+/// for the few entries of one robot (a loop over both at once is not turned into those calls).
+#[inline(always)]
+fn copy_short(dst: &mut [f64], src: &[f64], zero: &mut [f64]) {
+    for ((d, &x), z) in dst.iter_mut().zip(src).zip(zero.iter_mut()) {
+        *d = x;
+        *z = 0.0;
+    }
+}
+
+/// `dst.copy_from_slice(src)` for one robot's few entries: up to 8 as copies of a fixed size
+/// (moves, not a call to `memcpy`, which a loop would become).
+#[inline(always)]
+fn copy_few<T: Copy>(dst: &mut [T], src: &[T]) {
+    #[inline(always)]
+    fn fixed<const N: usize, T: Copy>(dst: &mut [T], src: &[T]) {
+        dst[..N].copy_from_slice(&src[..N]);
+    }
+    match src.len() {
+        0 => {}
+        1 => fixed::<1, T>(dst, src),
+        2 => fixed::<2, T>(dst, src),
+        3 => fixed::<3, T>(dst, src),
+        4 => fixed::<4, T>(dst, src),
+        5 => fixed::<5, T>(dst, src),
+        6 => fixed::<6, T>(dst, src),
+        7 => fixed::<7, T>(dst, src),
+        8 => fixed::<8, T>(dst, src),
+        _ => dst.copy_from_slice(src),
+    }
 }
 
 /// From this many robots on, a free platform's right-hand side runs on rayon's threads
@@ -435,6 +516,26 @@ impl System {
             offsets.push(o);
             o += d.dof();
         }
+        let sizes = robots
+            .iter()
+            .map(|r| {
+                let d = r.descriptor();
+                (d.coordinates.len(), d.velocities.len())
+            })
+            .collect();
+        let like_run = (0..robots.len())
+            .map(|i| {
+                let a = &robots[i];
+                robots[i..(i + LANES).min(robots.len())]
+                    .iter()
+                    .take_while(|b| {
+                        std::ptr::eq(a.descriptor(), b.descriptor())
+                            && a.mode == b.mode
+                            && a.prescribed.len() == b.prescribed.len()
+                    })
+                    .count()
+            })
+            .collect();
         let inputs: Vec<(usize, usize)> = robots
             .iter()
             .enumerate()
@@ -454,6 +555,8 @@ impl System {
             platform,
             robots,
             offsets,
+            sizes,
+            like_run,
             dim: o,
             inputs,
             input_coordinates,
@@ -670,25 +773,52 @@ impl System {
     /// [`System::robot_state_with`] into a caller's buffer (reused across robots: only the
     /// robot's own entries are written, and they are all written).
     pub fn robot_state_into(&self, t: f64, y: &[f64], i: usize, joint: &[f64], s: &mut RobotState) {
-        let r = &self.robots[i];
-        let d = r.descriptor();
-        let (nq, nu) = (d.coordinates.len(), d.velocities.len());
+        self.robot_state_from_y(y, i, s);
+        for p in &self.robots[i].prescribed {
+            p.set(s, p.gait.at(t));
+        }
+        self.robot_state_inputs(i, joint, s);
+    }
+
+    /// [`System::robot_state_into`] for robots `i .. i + ss.len()` (at most `LANES`, each with
+    /// as many gaits, as `like_run` says), their gaits' sines and cosines taken at
+    /// once ([`Gait::at_lanes`]): the same states.
+    #[inline(always)]
+    fn robot_states_into(&self, t: f64, y: &[f64], i: usize, joint: &[f64], ss: &mut [RobotState]) {
+        let k = ss.len();
+        let n = self.robots[i].prescribed.len();
+        for (l, s) in ss.iter_mut().enumerate() {
+            self.robot_state_from_y(y, i + l, s);
+        }
+        for g in 0..n {
+            // lanes beyond `k` repeat the last robot (their results are not used)
+            let p: [&Prescribed; LANES] =
+                std::array::from_fn(|l| &self.robots[i + l.min(k - 1)].prescribed[g]);
+            let v = Gait::at_lanes(std::array::from_fn(|l| &p[l].gait), t);
+            for (l, s) in ss.iter_mut().enumerate() {
+                p[l].set(s, v[l]);
+            }
+        }
+        for (l, s) in ss.iter_mut().enumerate() {
+            self.robot_state_inputs(i + l, joint, s);
+        }
+    }
+
+    /// Robot `i`'s coordinates and chart velocities from `y`, its prescribed accelerations 0.
+    #[inline(always)]
+    fn robot_state_from_y(&self, y: &[f64], i: usize, s: &mut RobotState) {
+        let (nq, nu) = self.sizes[i];
         let o = self.offsets[i];
         s.nq = nq;
         s.nu = nu;
-        s.ud[..nu].fill(0.0);
-        s.qdd[..nq].fill(0.0);
-        s.q[..nq].copy_from_slice(&y[o..o + nq]);
-        s.u[..nu].copy_from_slice(&y[o + nq..o + nq + nu]);
-        for p in &r.prescribed {
-            let (a, ad, add) = p.gait.at(t);
-            s.q[p.coordinate] = a;
-            s.qdd[p.coordinate] = add;
-            if let Some(k) = p.velocity {
-                s.u[k] = ad;
-                s.ud[k] = add;
-            }
-        }
+        copy_short(&mut s.q, &y[o..o + nq], &mut s.qdd);
+        copy_short(&mut s.u, &y[o + nq..o + nq + nu], &mut s.ud);
+    }
+
+    /// Robot `i`'s joint inputs into its state's chart accelerations.
+    #[inline(always)]
+    fn robot_state_inputs(&self, i: usize, joint: &[f64], s: &mut RobotState) {
+        let r = &self.robots[i];
         if !r.actuated.is_empty() && !joint.is_empty() {
             for (j, &(ri, k)) in self.inputs.iter().enumerate() {
                 if ri == i {
@@ -804,7 +934,7 @@ impl System {
                         let scratch = scratch.get_or_insert_with(FreeScratch::new);
                         let (g, f) = self.free_first_pass(t, y, joint, vel, 0..n, body, scratch);
                         let acc = solve([[mass + g[0][0], g[0][1]], [g[1][0], mass + g[1][1]]], f);
-                        self.free_second_pass(0..n, body, &scratch.slopes, acc);
+                        System::free_second_pass(body, &scratch.slopes, acc);
                         acc
                     })
                 } else {
@@ -840,8 +970,8 @@ impl System {
                             },
                         );
                     let acc = solve([[mass + g[0][0], g[0][1]], [g[1][0], mass + g[1][1]]], f);
-                    chunks.par_iter_mut().for_each(|(range, piece, scratch)| {
-                        self.free_second_pass(range.clone(), piece, &scratch.slopes, acc);
+                    chunks.par_iter_mut().for_each(|(_, piece, scratch)| {
+                        System::free_second_pass(piece, &scratch.slopes, acc);
                     });
                     acc
                 }
@@ -854,7 +984,7 @@ impl System {
 
     /// First pass of the free-platform right-hand side over robots `range`, whose state
     /// derivatives start at `piece[0]`: rates at zero platform acceleration into `piece`, their
-    /// slopes in it appended to `slopes`. Returns this chunk's `sum G_i` and `-sum dp0_i`.
+    /// slopes in it into the scratch's `slopes` (the same layout). Returns this chunk's `sum G_i` and `-sum dp0_i`.
     #[allow(clippy::too_many_arguments)]
     fn free_first_pass(
         &self,
@@ -871,52 +1001,52 @@ impl System {
             states: ss,
             couplings: cs,
         } = scratch;
-        slopes.clear();
+        // every entry is written below: each belongs to one robot of `range`
+        slopes.resize(piece.len(), [0.0; 2]);
         let mut g = [[0.0; 2]; 2];
         let mut f = [0.0; 2];
         let base = self.offsets.get(range.start).copied().unwrap_or(self.dim);
-        let mut add = |i: usize, c: &Coupling, slopes: &mut Vec<[f64; 2]>| {
+        // robot i's coupling terms into the sums, its rates and slopes into the piece
+        #[inline(always)]
+        #[allow(clippy::too_many_arguments)]
+        fn add(
+            (nq, nu): (usize, usize),
+            o: usize,
+            c: &Coupling,
+            f: &mut [f64; 2],
+            g: &mut [[f64; 2]; 2],
+            piece: &mut [f64],
+            slopes: &mut [[f64; 2]],
+        ) {
             for (a, (fa, ga)) in f.iter_mut().zip(g.iter_mut()).enumerate() {
                 *fa -= c.dp0[a];
                 ga[0] += c.dp_da[a][0];
                 ga[1] += c.dp_da[a][1];
             }
-            let d = self.robots[i].descriptor();
-            let (nq, nu) = (d.coordinates.len(), d.velocities.len());
-            let o = self.offsets[i] - base;
-            piece[o..o + nq].copy_from_slice(&c.qdot[..nq]);
-            piece[o + nq..o + nq + nu].copy_from_slice(&c.udot0[..nu]);
-            slopes.extend_from_slice(&c.udot_da[..nu]);
-        };
+            copy_few(&mut piece[o..o + nq], &c.qdot[..nq]);
+            copy_few(&mut piece[o + nq..o + nq + nu], &c.udot0[..nu]);
+            copy_few(&mut slopes[o..o + nq], &[[0.0; 2]; MAX_Q][..nq]);
+            copy_few(&mut slopes[o + nq..o + nq + nu], &c.udot_da[..nu]);
+        }
+        let at = |i: usize| (self.sizes[i], self.offsets[i] - base);
         let mut i = range.start;
         while i < range.end {
-            // LANES robots of one model in one mode: one batched kernel call
-            let batch = self.lanes
-                && i + LANES <= range.end
-                && (1..LANES).all(|l| {
-                    let (a, b) = (&self.robots[i], &self.robots[i + l]);
-                    std::ptr::eq(a.descriptor(), b.descriptor()) && a.mode == b.mode
-                });
-            if batch {
-                for (l, s) in ss.iter_mut().enumerate() {
-                    self.robot_state_into(t, y, i + l, joint, s);
+            // 2 to LANES robots of one model in one mode: one batched kernel call (with fewer
+            // than LANES, the last robot fills the other lanes, whose results are dropped: the
+            // batched kernel costs less than two scalar ones)
+            let k = self.like_run[i].min(range.end - i);
+            if self.lanes && k >= 2 {
+                // a constant k for full batches, so that the lane arithmetic folds away
+                let k = if k == LANES {
+                    self.batch_into(t, y, i, LANES, joint, vel, ss, cs)
+                } else {
+                    self.batch_into(t, y, i, k, joint, vel, ss, cs)
+                };
+                for (l, c) in cs[..k].iter().enumerate() {
+                    let (n, o) = at(i + l);
+                    add(n, o, c, &mut f, &mut g, piece, slopes);
                 }
-                let r = &self.robots[i];
-                let ok = r.model.coupling_lanes(
-                    r.mode,
-                    std::array::from_fn(|l| self.robots[i + l].params.as_slice()),
-                    std::array::from_fn(|l| ss[l].q()),
-                    std::array::from_fn(|l| ss[l].u()),
-                    std::array::from_fn(|l| ss[l].ud()),
-                    std::array::from_fn(|l| ss[l].qdd()),
-                    vel,
-                    cs,
-                );
-                debug_assert!(ok, "System::try_new checked that a coupling kernel exists");
-                for (l, c) in cs.iter().enumerate() {
-                    add(i + l, c, slopes);
-                }
-                i += LANES;
+                i += k;
             } else {
                 let s = &mut ss[0];
                 self.robot_state_into(t, y, i, joint, s);
@@ -932,32 +1062,52 @@ impl System {
                     &mut cs[0],
                 );
                 debug_assert!(ok, "System::try_new checked that a coupling kernel exists");
-                add(i, &cs[0], slopes);
+                let (n, o) = at(i);
+                add(n, o, &cs[0], &mut f, &mut g, piece, slopes);
                 i += 1;
             }
         }
         (g, f)
     }
 
-    /// Second pass over robots `range` (as [`System::free_first_pass`] left them): add each
-    /// chart acceleration's slope times the platform acceleration `acc`.
-    fn free_second_pass(
+    /// Robots `i .. i + k` (2 to `LANES` of one model and mode) through the batched coupling
+    /// kernel into `cs[..k]`: their states into `ss[..k]`, the last robot repeated in lanes
+    /// beyond `k` (their results are not used). Returns `k`.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn batch_into(
         &self,
-        range: std::ops::Range<usize>,
-        piece: &mut [f64],
-        slopes: &[[f64; 2]],
-        acc: [f64; 2],
-    ) {
-        let base = self.offsets.get(range.start).copied().unwrap_or(self.dim);
-        let mut k = 0;
-        for i in range {
-            let d = self.robots[i].descriptor();
-            let (nq, nu) = (d.coordinates.len(), d.velocities.len());
-            let o = self.offsets[i] - base + nq;
-            for (v, sl) in piece[o..o + nu].iter_mut().zip(&slopes[k..k + nu]) {
-                *v += sl[0] * acc[0] + sl[1] * acc[1];
-            }
-            k += nu;
+        t: f64,
+        y: &[f64],
+        i: usize,
+        k: usize,
+        joint: &[f64],
+        vel: [f64; 2],
+        ss: &mut [RobotState; LANES],
+        cs: &mut [Coupling; LANES],
+    ) -> usize {
+        self.robot_states_into(t, y, i, joint, &mut ss[..k]);
+        let r = &self.robots[i];
+        let last = |l: usize| l.min(k - 1);
+        let ok = r.model.coupling_lanes(
+            r.mode,
+            std::array::from_fn(|l| self.robots[i + last(l)].params.as_slice()),
+            std::array::from_fn(|l| ss[last(l)].q()),
+            std::array::from_fn(|l| ss[last(l)].u()),
+            std::array::from_fn(|l| ss[last(l)].ud()),
+            std::array::from_fn(|l| ss[last(l)].qdd()),
+            vel,
+            cs,
+        );
+        debug_assert!(ok, "System::try_new checked that a coupling kernel exists");
+        k
+    }
+
+    /// Second pass over a piece of the derivative (as [`System::free_first_pass`] left it): add
+    /// each entry's slope times the platform acceleration `acc` (coordinates' slopes are 0).
+    fn free_second_pass(piece: &mut [f64], slopes: &[[f64; 2]], acc: [f64; 2]) {
+        for (v, sl) in piece.iter_mut().zip(slopes) {
+            *v += sl[0] * acc[0] + sl[1] * acc[1];
         }
     }
 
