@@ -53,14 +53,14 @@ impl Gait {
     /// `(value, rate, acceleration)` at time `t`.
     pub fn at(&self, t: f64) -> (f64, f64, f64) {
         let (sin, cos) = crate::model::trig::sin_cos(self.phase_at(t));
-        self.from_sin_cos(sin, cos)
+        self.values_at(sin, cos)
     }
     #[inline(always)]
     fn phase_at(&self, t: f64) -> f64 {
         self.frequency * t + self.phase
     }
     #[inline(always)]
-    fn from_sin_cos(&self, sin: f64, cos: f64) -> (f64, f64, f64) {
+    fn values_at(&self, sin: f64, cos: f64) -> (f64, f64, f64) {
         let swing = self.amplitude * cos;
         (
             // an offset of 0 leaves the value untouched (even the sign of a zero)
@@ -80,7 +80,7 @@ impl Gait {
         fn on<L: LaneOps>(g: [&Gait; LANES], t: f64) -> [(f64, f64, f64); LANES] {
             let (s, c) = crate::model::sin_cos(L::new(std::array::from_fn(|l| g[l].phase_at(t))));
             let (s, c) = (s.to_array(), c.to_array());
-            std::array::from_fn(|l| g[l].from_sin_cos(s[l], c[l]))
+            std::array::from_fn(|l| g[l].values_at(s[l], c[l]))
         }
         #[cfg(target_arch = "x86_64")]
         #[target_feature(enable = "avx")]
