@@ -29,6 +29,23 @@ struct FreeScratch {
     couplings: [Coupling; LANES],
 }
 
+/// The parallel right-hand side's scratch, one per chunk, kept between calls so that no call
+/// allocates or clears its slopes (a clone starts empty).
+#[derive(Default)]
+struct ScratchPool(std::sync::Mutex<Vec<Box<FreeScratch>>>);
+
+impl Clone for ScratchPool {
+    fn clone(&self) -> Self {
+        ScratchPool::default()
+    }
+}
+
+impl std::fmt::Debug for ScratchPool {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("ScratchPool")
+    }
+}
+
 impl FreeScratch {
     fn new() -> Box<FreeScratch> {
         Box::new(FreeScratch {
@@ -437,6 +454,8 @@ pub struct System {
     platform_velocity0: [f64; 2],
     /// The platform's position at t = 0 [m] (default the origin, the workspace's centre).
     platform_position0: [f64; 2],
+    /// Scratch of the parallel right-hand side's chunks.
+    pool: ScratchPool,
 }
 
 /// `dst[..src.len()] = src` and `zero[..src.len()] = 0`, without a call to `memcpy` or `memset`
@@ -564,6 +583,7 @@ impl System {
             lanes: true,
             platform_velocity0: [0.0, 0.0],
             platform_position0: [0.0, 0.0],
+            pool: ScratchPool::default(),
         })
     }
 
@@ -942,13 +962,15 @@ impl System {
                     // chunks of robots with their disjoint pieces of dy
                     let per = n.div_ceil(4 * rayon::current_num_threads()).max(1);
                     let mut chunks = Vec::with_capacity(n.div_ceil(per));
+                    let mut pool =
+                        std::mem::take(&mut *self.pool.0.lock().unwrap_or_else(|e| e.into_inner()));
                     let mut rest = body;
                     let mut a = 0;
                     while a < n {
                         let b = (a + per).min(n);
                         let end = if b < n { self.offsets[b] } else { self.dim };
                         let (piece, tail) = rest.split_at_mut(end - self.offsets[a]);
-                        chunks.push((a..b, piece, FreeScratch::new()));
+                        chunks.push((a..b, piece, pool.pop().unwrap_or_else(FreeScratch::new)));
                         rest = tail;
                         a = b;
                     }
@@ -973,6 +995,9 @@ impl System {
                     chunks.par_iter_mut().for_each(|(_, piece, scratch)| {
                         System::free_second_pass(piece, &scratch.slopes, acc);
                     });
+                    // back in the order they were taken, so each chunk gets its own next time
+                    pool.extend(chunks.into_iter().rev().map(|c| c.2));
+                    *self.pool.0.lock().unwrap_or_else(|e| e.into_inner()) = pool;
                     acc
                 }
             }
@@ -1001,8 +1026,12 @@ impl System {
             states: ss,
             couplings: cs,
         } = scratch;
-        // every entry is written below: each belongs to one robot of `range`
-        slopes.resize(piece.len(), [0.0; 2]);
+        // every entry of the piece's length is written below (each belongs to one robot of
+        // `range`); the buffer only grows
+        if slopes.len() < piece.len() {
+            slopes.resize(piece.len(), [0.0; 2]);
+        }
+        let slopes = &mut slopes[..piece.len()];
         let mut g = [[0.0; 2]; 2];
         let mut f = [0.0; 2];
         let base = self.offsets.get(range.start).copied().unwrap_or(self.dim);
