@@ -3,8 +3,8 @@
 //! right-hand-side evaluation at N = 1, 10, 100, 1000, 10^4, 10^5 and the process's peak
 //! resident memory after each N (VmHWM, so each row includes the ones before it), on one
 //! thread and on rayon's threads (the parallel path of `System::rhs_with`), with and without
-//! the batched coupling kernels (`System::with_lanes`), whose lane type is SSE2 (`Lanes`) or,
-//! where the processor has AVX, `Wide` (`shoal::model::lanes::set_wide`).
+//! the batched coupling kernels (`System::with_lanes`; on x86_64 they run on AVX, `Wide`, where
+//! the processor has it, and are the scalar kernels otherwise).
 //!
 //! The robots are the paper's (two_link, typical parameters), with prescribed gaits of
 //! different phases and positions, so that no two evaluate the same numbers.
@@ -56,32 +56,31 @@ fn main() {
         "{:>8} {:>10} {:>8} {:>14} {:>12} {:>14}",
         "N", "threads", "batched", "ns/robot/rhs", "evaluations", "peak RSS [MiB]"
     );
-    // SCHOOL_SCALING_ONLY=N,batched (or N,sse2: batched on SSE2 lanes, or N,scalar): only that
-    // row on one thread, 16 evaluations, for an instruction count, e.g.
+    // SCHOOL_SCALING_ONLY=N,batched (or N,scalar): only that row on one thread, 16 evaluations,
+    // for an instruction count, e.g.
     // `valgrind --tool=callgrind --toggle-collect='*rhs_with*'`
     if let Ok(only) = std::env::var("SCHOOL_SCALING_ONLY") {
         let (n, mode) = only.split_once(',').unwrap_or((only.as_str(), "batched"));
-        let n: usize = n
-            .parse()
-            .expect("SCHOOL_SCALING_ONLY=N,batched|sse2|scalar");
-        shoal::model::lanes::set_wide(mode == "batched");
+        let n: usize = n.parse().expect("SCHOOL_SCALING_ONLY=N,batched|scalar");
         let sys = school(n)
             .with_parallel_min(usize::MAX)
-            .with_lanes(mode != "scalar");
+            .with_lanes(mode == "batched");
         let (y, mut dy) = start(&sys);
         evaluate(&sys, &y, &mut dy, 16);
         black_box(&dy);
         println!("{n} robots, {mode}: 16 evaluations");
         return;
     }
-    let avx = shoal::model::lanes::set_wide(true);
-    let best = if avx { "avx" } else { "sse2" };
+    let batched = if shoal::model::lanes::wide() {
+        "avx"
+    } else {
+        "yes"
+    };
     for n in [1usize, 10, 100, 1_000, 2_000, 5_000, 10_000, 100_000] {
-        for (parallel, lanes) in [(false, "no"), (false, "sse2"), (false, "avx"), (true, best)] {
-            if (parallel && n < 100) || (lanes == "avx" && !avx) {
+        for (parallel, lanes) in [(false, "no"), (false, batched), (true, batched)] {
+            if parallel && n < 100 {
                 continue;
             }
-            shoal::model::lanes::set_wide(lanes == "avx");
             let sys = school(n)
                 .with_parallel_min(if parallel { 1 } else { usize::MAX })
                 .with_lanes(lanes != "no");

@@ -304,7 +304,7 @@ fn the_parallel_right_hand_side_equals_the_serial_one() {
 /// or reassociated arithmetic), and the transcendental functions are the scalar ones per lane.
 /// The school mixes the paths: runs of four like robots are batched, runs of two or three too
 /// (the last robot repeated in the spare lanes), single robots are not. Checked
-/// for both lane types (`Lanes`, SSE2, and `Wide`, AVX, where the processor has it).
+/// with AVX (`Wide`, where the processor has it) and without.
 #[test]
 fn the_batched_coupling_kernels_equal_the_scalar_ones_bit_for_bit() {
     use shoal::system::{Gait, Robot};
@@ -361,8 +361,9 @@ fn the_batched_coupling_kernels_equal_the_scalar_ones_bit_for_bit() {
     y[3] = 0.25;
     let mut b = vec![0.0; y.len()];
     scalar.rhs(0.7, &y, &mut b, [0.0; 2]);
-    // both lane types: SSE2 everywhere, AVX where the processor has it (the lane type is a
-    // process-wide choice; every other test's results are the same with either)
+    // with and without AVX (without it, x86_64 sends a batch's robots through the scalar kernel
+    // and other targets use the portable lanes; the choice is process-wide and every other
+    // test's results are the same with either)
     for wide in [false, true] {
         let used = shoal::model::lanes::set_wide(wide);
         if wide && !used {

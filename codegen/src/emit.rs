@@ -523,6 +523,14 @@ pub fn emit_model(
         let ops_doc = format!(" Operation count of [`{}`].", k.name);
         let body = low.body.clone();
         let (a, m, d, f, p) = (ops.adds, ops.muls, ops.divs, ops.funcs, ops.pows);
+        // a coupling kernel with a batched form is always inlined into the glue that calls it (it
+        // has two callers, `coupling_into` and the kernel-by-name evaluator; without this the
+        // former calls it out of line once the batched glue's fallback calls `coupling_into`)
+        let inline = if coupling_kernels.contains(&ki) && ops.total() <= LANES_MAX_OPS {
+            quote!(#[inline(always)])
+        } else {
+            quote!(#[inline])
+        };
         items.push(quote! {
             #[doc = #in_doc]
             #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -533,7 +541,7 @@ pub fn emit_model(
             #[doc = #ops_doc]
             pub const #ops_name: OpCount = OpCount { adds: #a, muls: #m, divs: #d, funcs: #f, pows: #p };
             #fdoc
-            #[inline]
+            #inline
             #[allow(unused_variables, non_snake_case)]
             pub fn #fname(params: &Params, input: &#in_ty) -> #out_ty {
                 let Params { #(#pnames),* } = *params;
@@ -939,14 +947,27 @@ pub fn emit_runtime(
                     fn arm_wide(p: [&[f64]; crate::model::LANES], q: [&[f64]; crate::model::LANES], u: [&[f64]; crate::model::LANES], ud: [&[f64]; crate::model::LANES], qdd: [&[f64]; crate::model::LANES], vel: [f64; 2], cs: &mut [crate::model::Coupling; crate::model::LANES]) {
                         arm::<crate::model::Wide>(p, q, u, ud, qdd, vel, cs)
                     }
+                    // x86_64: AVX where the processor has it, else each robot through the
+                    // scalar kernel (one batched form to compile, not two); elsewhere the
+                    // portable lanes
                     #[cfg(target_arch = "x86_64")]
-                    if crate::model::lanes::wide() {
-                        // SAFETY: `wide()` is true only where the processor has AVX
-                        unsafe { arm_wide(p, q, u, ud, qdd, vel, cs) };
-                        return true;
+                    {
+                        if crate::model::lanes::wide() {
+                            // SAFETY: `wide()` is true only where the processor has AVX
+                            unsafe { arm_wide(p, q, u, ud, qdd, vel, cs) };
+                            return true;
+                        }
+                        let mut ok = true;
+                        for (l, c) in cs.iter_mut().enumerate() {
+                            ok &= self.coupling_into(mode, p[l], q[l], u[l], ud[l], qdd[l], vel, c);
+                        }
+                        ok
                     }
-                    arm::<crate::model::Lanes>(p, q, u, ud, qdd, vel, cs);
-                    true
+                    #[cfg(not(target_arch = "x86_64"))]
+                    {
+                        arm::<crate::model::Lanes>(p, q, u, ud, qdd, vel, cs);
+                        true
+                    }
                 }));
             }
         }
@@ -1072,7 +1093,7 @@ pub fn emit_runtime(
                     _ => panic!("mode {mode} out of range"),
                 }
             }
-            #[inline]
+            #[inline(never)]
             fn coupling_into(&self, mode: usize, p: &[f64], q: &[f64], u: &[f64], ud: &[f64], qdd: &[f64], vel: [f64; 2], c: &mut crate::model::Coupling) -> bool {
                 match mode {
                     #(#coupling_arms)*

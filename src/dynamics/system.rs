@@ -1064,7 +1064,7 @@ impl System {
             // than LANES, the last robot fills the other lanes, whose results are dropped: the
             // batched kernel costs less than two scalar ones)
             let k = self.like_run[i].min(range.end - i);
-            if self.lanes && k >= 2 {
+            if self.lanes && k >= 2 && crate::model::lanes::batched() {
                 // a constant k for full batches, so that the lane arithmetic folds away
                 let k = if k == LANES {
                     self.batch_into(t, y, i, LANES, joint, vel, ss, cs)

@@ -1,8 +1,10 @@
 //! Batches of `LANES` values of `f64` operated on together, one robot per lane, for the batched
 //! form of the generated coupling kernels (`<kernel>_lanes`), which is generic over
-//! [`LaneOps`]: [`Lanes`] (two SSE2 registers, the x86_64 baseline, or a plain array elsewhere)
-//! and, on x86_64 processors with AVX, [`Wide`] (one 256-bit register), chosen at run time by
-//! [`wide`].
+//! [`LaneOps`]. On x86_64 the generated glue runs it on [`Wide`] (one 256-bit AVX register) where
+//! the processor has AVX ([`wide`], detected at run time) and otherwise sends each robot through
+//! the scalar kernel, so that only one batched form is compiled; elsewhere it runs on [`Lanes`]
+//! (a plain array there). [`Lanes`] on x86_64 (two SSE2 registers, the baseline) remains for
+//! [`crate::system::Gait::at_lanes`] without AVX.
 //!
 //! Every operation is the scalar one per lane, in the same order, with no fused or reassociated
 //! arithmetic, so a batched kernel gives bit for bit what the scalar kernel gives for each
@@ -112,7 +114,8 @@ impl<L: LaneOps> IntoLanes<L> for f64 {
 static WIDE: AtomicU8 = AtomicU8::new(0);
 
 /// Whether the batched kernels run on [`Wide`]: on x86_64 where the processor has AVX (detected
-/// once), unless [`set_wide`] said otherwise.
+/// once), unless [`set_wide`] said otherwise. Without it, on x86_64 the batched glue evaluates
+/// each robot's scalar kernel.
 #[inline]
 pub fn wide() -> bool {
     match WIDE.load(Ordering::Relaxed) {
@@ -129,9 +132,20 @@ pub fn wide() -> bool {
     }
 }
 
-/// Choose the batched kernels' lane type for this process: `false` for [`Lanes`] everywhere,
-/// `true` for [`Wide`] where the processor has AVX (ignored elsewhere). Returns what is now in
-/// use. For benchmarks and the tests that compare the two; the results are bit for bit equal.
+/// Whether a batch of robots is worth sending through the batched kernels here: on x86_64 where
+/// [`wide`] (without AVX the generated glue would evaluate each lane's scalar kernel), elsewhere
+/// always.
+#[inline]
+pub fn batched() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    return wide();
+    #[cfg(not(target_arch = "x86_64"))]
+    true
+}
+
+/// Choose for this process: `true` for [`Wide`] where the processor has AVX (ignored elsewhere),
+/// `false` for no AVX (on x86_64 the scalar kernels, elsewhere [`Lanes`]). Returns what is now in
+/// use. For the tests that compare the two; the results are bit for bit equal.
 pub fn set_wide(on: bool) -> bool {
     #[cfg(target_arch = "x86_64")]
     let on = on && std::arch::is_x86_feature_detected!("avx");
