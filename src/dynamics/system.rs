@@ -432,6 +432,9 @@ pub struct PlatformMotion {
 #[derive(Debug, Clone)]
 pub struct System {
     pub platform: Platform,
+    /// The robots. Once the system is built, change only their parameters, initial values and
+    /// gaits' numbers: their models, modes and prescribed and actuated coordinates are what the
+    /// system's layout and batches were built from.
     pub robots: Vec<Robot>,
     offsets: Vec<usize>,
     /// Each robot's `(coordinates, chart velocities)`, from its model (the models and modes of
