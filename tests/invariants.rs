@@ -251,7 +251,8 @@ fn the_turn_kernel_gives_the_reconstructed_heading_rate() {
 /// The free platform's right-hand side on rayon's threads (chunks of robots, sums reduced in
 /// another order) equals the serial one up to the order of the sums: the platform acceleration
 /// is `G^-1 f` with `f`, `G` sums of N = 300 terms of O(10), so reordering moves them by a few
-/// ulps of 300 * 10, and every derivative by less than 1e-11 relative.
+/// ulps of 300 * 10, and every derivative by less than 1e-11 relative; also on a second call,
+/// which reuses each chunk's scratch.
 #[test]
 fn the_parallel_right_hand_side_equals_the_serial_one() {
     use shoal::system::{Gait, Robot};
@@ -282,21 +283,24 @@ fn the_parallel_right_hand_side_equals_the_serial_one() {
         .collect();
     let serial = System::new(Platform::Free { mass: 2.0 }, robots).with_parallel_min(usize::MAX);
     let parallel = serial.clone().with_parallel_min(1);
-    let mut y = serial.initial_state();
-    serial.apply_prescribed(0.3, &mut y);
-    y[2] = 0.2;
-    y[3] = -0.1;
-    let (mut a, mut b) = (vec![0.0; y.len()], vec![0.0; y.len()]);
-    serial.rhs(0.3, &y, &mut a, [0.0; 2]);
-    parallel.rhs(0.3, &y, &mut b, [0.0; 2]);
-    let scale = a.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    for (k, (x, z)) in a.iter().zip(&b).enumerate() {
-        assert!(
-            (x - z).abs() <= 1e-11 * scale,
-            "entry {k}: serial {x}, parallel {z}"
-        );
+    // twice, at two times and states: the second parallel call reuses the chunks' scratch
+    for (t, vx) in [(0.3, 0.2), (1.1, -0.4)] {
+        let mut y = serial.initial_state();
+        serial.apply_prescribed(t, &mut y);
+        y[2] = vx;
+        y[3] = -0.1;
+        let (mut a, mut b) = (vec![0.0; y.len()], vec![0.0; y.len()]);
+        serial.rhs(t, &y, &mut a, [0.0; 2]);
+        parallel.rhs(t, &y, &mut b, [0.0; 2]);
+        let scale = a.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        for (k, (x, z)) in a.iter().zip(&b).enumerate() {
+            assert!(
+                (x - z).abs() <= 1e-11 * scale,
+                "t = {t}, entry {k}: serial {x}, parallel {z}"
+            );
+        }
+        assert!(a[2] != 0.0, "the platform accelerates");
     }
-    assert!(a[2] != 0.0, "the platform accelerates");
 }
 
 /// The batched coupling kernels (`<kernel>_lanes`, four robots per call) give bit for bit the
