@@ -165,6 +165,18 @@ pub(crate) fn trial_step(
 }
 
 pub(crate) fn check_finite(t: f64, v: &[f64], state: &[f64]) -> Result<(), IntegrationError> {
+    // an infinity or NaN has every exponent bit set, and only then does adding one unit of the
+    // exponent to its exponent bits carry into bit 63: one OR over the entries (branch-free
+    // integer operations, so it vectorizes), the search for the index only when one is there
+    const EXP: u64 = 0x7ff0_0000_0000_0000;
+    const ONE: u64 = 1 << 52;
+    if v.iter()
+        .fold(0u64, |acc, x| acc | ((x.to_bits() & EXP) + ONE))
+        >> 63
+        == 0
+    {
+        return Ok(());
+    }
     if let Some((index, &value)) = v.iter().enumerate().find(|(_, x)| !x.is_finite()) {
         return Err(IntegrationError::NonFinite {
             t,
@@ -522,6 +534,45 @@ impl Integrator {
         match self {
             Integrator::Dopri5(i) => i.dense(t, out),
             Integrator::Dop853(i) => i.dense(t, out),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `check_finite` passes every finite value (the largest, the smallest subnormal, signed
+    /// zeros) and reports the first infinity or NaN with its index, wherever it sits.
+    #[test]
+    fn check_finite_finds_the_first_non_finite_entry() {
+        let finite = [
+            0.0,
+            -0.0,
+            1.0,
+            -2.5e300,
+            f64::MAX,
+            f64::MIN,
+            f64::MIN_POSITIVE,
+            5e-324,
+            -5e-324,
+        ];
+        assert!(check_finite(0.0, &finite, &finite).is_ok());
+        for bad in [f64::INFINITY, f64::NEG_INFINITY, f64::NAN, -f64::NAN] {
+            for at in 0..=finite.len() {
+                let mut v = finite.to_vec();
+                v.insert(at, bad);
+                v.push(f64::NAN);
+                match check_finite(1.5, &v, &v) {
+                    Err(IntegrationError::NonFinite {
+                        t, index, value, ..
+                    }) => {
+                        assert_eq!((t, index), (1.5, at), "{bad} at {at}");
+                        assert_eq!(value.to_bits(), bad.to_bits());
+                    }
+                    other => panic!("{bad} at {at}: {other:?}"),
+                }
+            }
         }
     }
 }
