@@ -43,7 +43,9 @@ fn main() {
             Law::TaskPriority {
                 v_ref, alpha_max, ..
             } => alpha_reference(sys, 0, &st, v_ref, thd, alpha_max),
-            Law::HeadingBySpeed { alpha_hold, .. } => alpha_hold,
+            Law::HeadingBySpeed { alpha_hold, .. } | Law::DriftSteering { alpha_hold, .. } => {
+                alpha_hold
+            }
             Law::Paper | Law::Pursuit { .. } => f64::NAN,
         };
         println!(

@@ -13,6 +13,10 @@
 //!   through the forward speed (a turn reverses through the sign of `v`).
 //! * [`Law::Pursuit`]: for reaching waypoints: joint angle and forward speed as the two tasks,
 //!   the heading by pure pursuit.
+//! * [`Law::DriftSteering`]: the heading exact, the joint held bent, and the platform's drift
+//!   (the velocity and position of the centre it circles) steered by moving the joint's
+//!   reference once per turn; with a planned spin-up ([`SpinUp`]) it starts the circle from rest
+//!   within a real platform's limits.
 //!
 //! Every physical quantity comes from the robot model's generated kernels: the heading's
 //! control-affine form (`heading_affine`), the reconstruction of the heading rate and its
@@ -107,6 +111,43 @@ pub enum Target {
 /// guiding centre (see [`HeadingController::command`]).
 pub const GUIDING_MIN_RATE: f64 = 0.1;
 
+/// Below this desired turning rate [rad/s] [`Law::DriftSteering`] leaves the joint reference
+/// alone: the guiding centre lies `|a| / w^2` from the platform, more than 11 times the design
+/// circle's radius below 0.3 rad/s, and its estimate would only pin the reference at a band edge.
+pub const DRIFT_MIN_RATE: f64 = 0.3;
+
+/// A planned input along the null direction of `c` during a spin-up from rest: piecewise linear
+/// in time on `[0, window]`, 0 at both ends and at the `knots.len()` interior knots equally
+/// spaced [m/s^2]. It leaves the heading task untouched; `crate::sim::plan` finds it.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct SpinUp {
+    /// Length of the spin-up [s].
+    pub window: f64,
+    /// Values at the interior knots `k window / (n + 1)`, `k = 1..=n` [m/s^2].
+    pub knots: Vec<f64>,
+}
+
+impl SpinUp {
+    /// The input at time `t` [m/s^2].
+    pub fn at(&self, t: f64) -> f64 {
+        if !(t > 0.0 && t < self.window) || self.knots.is_empty() {
+            return 0.0;
+        }
+        let n = self.knots.len();
+        let x = t / self.window * (n + 1) as f64;
+        let k = (x.floor() as usize).min(n);
+        let f = x - k as f64;
+        let at = |j: usize| {
+            if j == 0 || j > n {
+                0.0
+            } else {
+                self.knots[j - 1]
+            }
+        };
+        (1.0 - f) * at(k) + f * at(k + 1)
+    }
+}
+
 /// The control law.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Law {
@@ -170,6 +211,38 @@ pub enum Law {
         /// geometry instead).
         heading_gain: f64,
     },
+    /// For a steady turn (ramp target) within a platform's limits. The heading is the primary
+    /// task, exact as in the task-priority law; the null direction of `c` holds the joint at
+    /// `alpha_hold + delta`. On a steady turn the platform acceleration `a` turns with the
+    /// robot, so the platform circles a guiding centre `X_g = X + a / w^2` with velocity
+    /// `V_g = V + i a / w`, both constant; moving the joint changes them,
+    /// `dV_g/dt = (i / w) R(theta) m alphadot` to first order, with `m = d a_body / d alpha` the
+    /// slope of the steady turn's body-frame acceleration (generated coupling and turn kernels,
+    /// [`steady_turn`]). The direction `R(theta) m` turns with the robot, so a joint offset that
+    /// follows the error's projection on it, `delta = -drift_gain (R(theta + drift_phase) m^) . E`
+    /// with `E = V_g + drift_position_gain X_g` (clamped to `drift_band`), moves `E` towards 0
+    /// on average over each turn: the platform's drift is steered by the joint once per turn.
+    /// `drift_phase` makes up for what the first-order picture leaves out (the joint loop's lag
+    /// and the forward speed's own adjustment).
+    DriftSteering {
+        /// Joint angle held [rad] (on one side of 0).
+        alpha_hold: f64,
+        /// Joint task gains [1/s^2, 1/s].
+        k_alpha: f64,
+        d_alpha: f64,
+        /// Joint offset per guiding-centre velocity error [rad per m/s].
+        drift_gain: f64,
+        /// Weight of the guiding centre's position in the error [1/s].
+        drift_position_gain: f64,
+        /// Bounds of the joint offset `delta` [rad].
+        drift_band: [f64; 2],
+        /// Phase added to the steering direction [rad].
+        drift_phase: f64,
+        /// The steady turn's platform acceleration at `alpha_hold` in the robot's frame
+        /// (heading 0) [m/s^2], and its slope in the joint angle [m/s^2 per rad].
+        turn_accel: [f64; 2],
+        turn_slope: [f64; 2],
+    },
 }
 
 /// Heading controller with its supervisor state.
@@ -196,6 +269,8 @@ pub struct HeadingController {
     pub regulation: Option<[f64; 2]>,
     /// The robot whose heading is controlled (default 0).
     pub robot: usize,
+    /// A planned spin-up from rest ([`Law::DriftSteering`]; `None` otherwise).
+    pub spin_up: Option<SpinUp>,
 }
 
 /// The controller's command at one instant.
@@ -250,6 +325,7 @@ impl HeadingController {
             limits: Limits::default(),
             regulation: None,
             robot: 0,
+            spin_up: None,
         }
     }
 
@@ -446,9 +522,10 @@ impl HeadingController {
         // |c|^2 > epsilon (which its joint task keeps true).
         let den = match self.law {
             Law::Paper => c2 + self.epsilon,
-            Law::TaskPriority { .. } | Law::Pursuit { .. } | Law::HeadingBySpeed { .. } => {
-                c2.max(self.epsilon)
-            }
+            Law::TaskPriority { .. }
+            | Law::Pursuit { .. }
+            | Law::HeadingBySpeed { .. }
+            | Law::DriftSteering { .. } => c2.max(self.epsilon),
         };
         let mut a = [u * c_x / den, u * c_y / den];
         if let Law::TaskPriority {
@@ -475,6 +552,58 @@ impl HeadingController {
             let want = gait_acc - d_alpha * (alphadot - gait_rate) - k_alpha * (alpha - alpha_ref);
             let resid = want - (g0 + g[0] * a[0] + g[1] * a[1]);
             let sgain = gn * resid / (gn * gn + self.epsilon);
+            a[0] += sgain * n[0];
+            a[1] += sgain * n[1];
+        }
+        if let Law::DriftSteering {
+            alpha_hold,
+            k_alpha,
+            d_alpha,
+            drift_gain,
+            drift_position_gain,
+            drift_band,
+            drift_phase,
+            turn_accel,
+            turn_slope,
+        } = self.law
+        {
+            let mut alpha_ref = alpha_hold;
+            let w = thd_d;
+            if drift_gain > 0.0 && w.abs() > DRIFT_MIN_RATE {
+                let rot = |ang: f64, v: [f64; 2]| {
+                    let (sn, cs) = ang.sin_cos();
+                    [cs * v[0] - sn * v[1], sn * v[0] + cs * v[1]]
+                };
+                // the steady turn's acceleration at the present heading: its guiding centre
+                let at = rot(ps.theta, turn_accel);
+                let x = [y[0], y[1]];
+                let c0 = self.limits.centre;
+                let vg = [vel[0] - at[1] / w, vel[1] + at[0] / w];
+                let xg = [
+                    x[0] + at[0] / (w * w) - c0[0],
+                    x[1] + at[1] / (w * w) - c0[1],
+                ];
+                let e = [
+                    vg[0] + drift_position_gain * xg[0],
+                    vg[1] + drift_position_gain * xg[1],
+                ];
+                let m = rot(ps.theta + drift_phase, turn_slope);
+                let mn = m[0].hypot(m[1]).max(f64::MIN_POSITIVE);
+                let delta = -drift_gain * (m[0] * e[0] + m[1] * e[1]) / mn;
+                alpha_ref += delta.clamp(drift_band[0], drift_band[1]);
+            }
+            let cp = sys.coupling(&s, i, vel);
+            let g = cp.udot_da[c.joint_velocity];
+            let g0 = cp.udot0[c.joint_velocity];
+            let cn = c2.sqrt().max(1e-12);
+            let n = [-c_y / cn, c_x / cn];
+            let gn = g[0] * n[0] + g[1] * n[1];
+            let want = -d_alpha * alphadot - k_alpha * (alpha - alpha_ref);
+            let resid = want - (g0 + g[0] * a[0] + g[1] * a[1]);
+            let mut sgain = gn * resid / (gn * gn + self.epsilon);
+            if let Some(sp) = &self.spin_up {
+                sgain += sp.at(t);
+            }
             a[0] += sgain * n[0];
             a[1] += sgain * n[1];
         }
@@ -716,6 +845,33 @@ pub fn steady_turn(
         platform_velocity,
         radius: accel[0].hypot(accel[1]) / (omega * omega),
     })
+}
+
+/// The steady turn's platform acceleration in the robot's frame (heading 0) at joint angle
+/// `alpha`, and its slope in `alpha` (central difference, step 1e-4 rad), for
+/// [`Law::DriftSteering`]: from [`steady_turn`] at the robot's state `s` with its joint at
+/// `alpha`. The acceleration does not depend on the rate `omega` (the spring's torque is
+/// what it balances), only its circle does.
+pub fn turn_acceleration_slope(
+    sys: &System,
+    robot: usize,
+    s: &RobotState,
+    alpha: f64,
+    omega: f64,
+) -> Result<([f64; 2], [f64; 2]), SteadyTurnError> {
+    let c = roles(sys, robot);
+    let theta = pose(sys, robot, s).theta;
+    let (sn, cs) = (-theta).sin_cos();
+    let body = |al: f64| -> Result<[f64; 2], SteadyTurnError> {
+        let a = steady_turn(sys, robot, &s.with_q(c.joint, al), omega)?.accel;
+        Ok([cs * a[0] - sn * a[1], sn * a[0] + cs * a[1]])
+    };
+    let h = 1e-4;
+    let (p, m) = (body(alpha + h)?, body(alpha - h)?);
+    Ok((
+        body(alpha)?,
+        [(p[0] - m[0]) / (2.0 * h), (p[1] - m[1]) / (2.0 * h)],
+    ))
 }
 
 /// The joint angle that turns robot `robot` at `omega` [rad/s] in steady rolling at forward speed

@@ -2,4 +2,5 @@
 pub mod dop853;
 pub mod driver;
 pub mod integrator;
+pub mod plan;
 pub mod system;

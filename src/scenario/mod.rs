@@ -357,9 +357,49 @@ pub struct ControllerSpec {
     /// steady turn that a ramp target's `rate` asks for, at the joint's `alpha0` (the forward
     /// speed and the platform's velocity follow, see `control::steady_turn`); with
     /// `kind = "school"` it puts every robot on its own circle at that rate and turns the two
-    /// active robots so that the momenta cancel (`control::lqr::steady_school`); default the
+    /// active robots so that the momenta cancel (`control::lqr::steady_school`); `"plan"`
+    /// (driven platform with limits, `law = "drift_steering"`) starts from the scenario's
+    /// state at rest and plans the spin-up and the platform's start (`sim::plan`); default the
     /// scenario's own initial state.
     pub start: Option<String>,
+    /// Drift-steering law (`control::Law::DriftSteering`): joint offset per guiding-centre
+    /// velocity error [rad per m/s], weight of the guiding centre's position [1/s], bounds of
+    /// the offset [rad] and the steering direction's phase [rad].
+    #[serde(default = "default_drift_gain")]
+    pub drift_gain: f64,
+    #[serde(default = "default_drift_position_gain")]
+    pub drift_position_gain: f64,
+    #[serde(
+        default = "default_drift_band",
+        deserialize_with = "validate::pair_required"
+    )]
+    pub drift_band: [f64; 2],
+    #[serde(default = "default_drift_phase")]
+    pub drift_phase: f64,
+    /// `start = "plan"`: length of the planned spin-up [s] and its interior knots.
+    #[serde(default = "default_plan_window")]
+    pub plan_window: f64,
+    #[serde(default = "default_plan_knots")]
+    pub plan_knots: usize,
+}
+
+fn default_drift_gain() -> f64 {
+    0.1
+}
+fn default_drift_position_gain() -> f64 {
+    0.1
+}
+fn default_drift_band() -> [f64; 2] {
+    [-0.5, 0.2]
+}
+fn default_drift_phase() -> f64 {
+    std::f64::consts::FRAC_PI_2
+}
+fn default_plan_window() -> f64 {
+    crate::dynamics::plan::PlanSpec::default().window
+}
+fn default_plan_knots() -> usize {
+    crate::dynamics::plan::PlanSpec::default().knots
 }
 
 fn default_lqr_heading_weight() -> f64 {
@@ -1240,9 +1280,53 @@ impl Scenario {
                             d_alpha: c.d_alpha,
                         }
                     }
+                    "drift_steering" => {
+                        let hold = c
+                            .alpha_hold
+                            .unwrap_or(robots[steered].initial[ci.joint]);
+                        if !(hold.abs() >= 1e-2 && hold.abs() < 3.0) {
+                            return Err(at_key(
+                                "controller.alpha_hold",
+                                format!("= {hold}: the drift-steering law holds the joint away from 0 (|alpha_hold| between 0.01 and 3 rad); set alpha_hold or start the joint bent"),
+                            ));
+                        }
+                        for (key, v) in [
+                            ("controller.drift_gain", c.drift_gain),
+                            ("controller.drift_position_gain", c.drift_position_gain),
+                        ] {
+                            if !(v >= 0.0 && v.is_finite()) {
+                                return Err(at_key(key, format!("must be >= 0, got {v}")));
+                            }
+                        }
+                        let [lo, hi] = c.drift_band;
+                        if !(lo <= 0.0 && hi >= 0.0 && (hold + lo) * (hold + hi) > 0.0) {
+                            return Err(at_key(
+                                "controller.drift_band",
+                                format!("= [{lo}, {hi}]: it must contain 0 and keep alpha_hold + offset on the side of 0 of alpha_hold = {hold}"),
+                            ));
+                        }
+                        if !c.drift_phase.is_finite() {
+                            return Err(at_key(
+                                "controller.drift_phase",
+                                format!("must be finite, got {}", c.drift_phase),
+                            ));
+                        }
+                        Law::DriftSteering {
+                            alpha_hold: hold,
+                            k_alpha: c.k_alpha,
+                            d_alpha: c.d_alpha,
+                            drift_gain: c.drift_gain,
+                            drift_position_gain: c.drift_position_gain,
+                            drift_band: c.drift_band,
+                            drift_phase: c.drift_phase,
+                            // from the generated kernels once the system is built, below
+                            turn_accel: [0.0; 2],
+                            turn_slope: [0.0; 2],
+                        }
+                    }
                     other => {
                         return Err(bad(format!(
-                        "controller.law `{other}` is unknown (use \"paper\", \"task_priority\", \"heading_by_speed\" or \"pursuit\")"
+                        "controller.law `{other}` is unknown (use \"paper\", \"task_priority\", \"heading_by_speed\", \"pursuit\" or \"drift_steering\")"
                     )))
                     }
                 };
@@ -1296,8 +1380,9 @@ impl Scenario {
                     }
                 };
                 transient = c.transient;
-                // with limits, the platform is regulated unless the file says otherwise
-                let default_reg = if limits.any() {
+                // with limits, the platform is regulated unless the file says otherwise (the
+                // drift-steering law regulates the platform through the joint instead)
+                let default_reg = if limits.any() && c.law != "drift_steering" {
                     [0.25, 1.0]
                 } else {
                     [0.0, 0.0]
@@ -1380,7 +1465,11 @@ impl Scenario {
         {
             system = system.with_platform_velocity(v);
         }
-        if let Some(start) = self.controller.as_ref().and_then(|c| c.start.as_deref()) {
+        if let Some(Controller::Heading(hc)) = controller.as_mut() {
+            self.drift_model(path, &system, hc)?;
+        }
+        let start = self.controller.as_ref().and_then(|c| c.start.as_deref());
+        if let Some(start) = start.filter(|s| *s != "plan") {
             let note = self.steady_start(path, start, &mut system, controller.as_mut())?;
             notes.push(note);
         }
@@ -1433,6 +1522,30 @@ impl Scenario {
                 sc.bands.push(band);
             }
         }
+        let options = RunOptions {
+            duration: self.duration,
+            output_interval: self.output_interval,
+            tol: Tolerances {
+                rtol: self.rtol,
+                atol: self.atol,
+                ..Tolerances::default()
+            },
+            method: self
+                .method
+                .unwrap_or_else(|| crate::integrator::Method::default_for(self.rtol)),
+            transient,
+            budget: crate::sim::Budget {
+                max_steps: self
+                    .max_steps
+                    .map(|m| usize::try_from(m).unwrap_or(usize::MAX))
+                    .unwrap_or(crate::sim::DEFAULT_MAX_STEPS),
+                wall_limit: self.wall_limit,
+            },
+        };
+        if start == Some("plan") {
+            let note = self.planned_start(path, &mut system, controller.as_mut(), &options)?;
+            notes.push(note);
+        }
         let warnings = self.warnings(&system);
         Ok(Setup {
             notes,
@@ -1440,27 +1553,105 @@ impl Scenario {
             checks: self.checks,
             system,
             controller,
-            options: RunOptions {
-                duration: self.duration,
-                output_interval: self.output_interval,
-                tol: Tolerances {
-                    rtol: self.rtol,
-                    atol: self.atol,
-                    ..Tolerances::default()
-                },
-                method: self
-                    .method
-                    .unwrap_or_else(|| crate::integrator::Method::default_for(self.rtol)),
-                transient,
-                budget: crate::sim::Budget {
-                    max_steps: self
-                        .max_steps
-                        .map(|m| usize::try_from(m).unwrap_or(usize::MAX))
-                        .unwrap_or(crate::sim::DEFAULT_MAX_STEPS),
-                    wall_limit: self.wall_limit,
-                },
-            },
+            options,
         })
+    }
+
+    /// `law = "drift_steering"`: the steady turn's body-frame acceleration at `alpha_hold` and
+    /// its slope, from the generated kernels.
+    fn drift_model(
+        &self,
+        path: &str,
+        system: &System,
+        hc: &mut HeadingController,
+    ) -> Result<(), ScenarioError> {
+        let at_key = |key: &str, message: String| self.invalid_at(path, key, message);
+        let Law::DriftSteering {
+            alpha_hold,
+            turn_accel,
+            turn_slope,
+            ..
+        } = &mut hc.law
+        else {
+            return Ok(());
+        };
+        let omega = match hc.target {
+            Target::Ramp { rate, .. } if rate != 0.0 => rate,
+            _ => return Err(at_key(
+                "controller.target",
+                "law = \"drift_steering\" steers a steady turn: it needs a ramp target with a rate"
+                    .into(),
+            )),
+        };
+        let s = system.robot_state(0.0, &system.initial_state(), hc.robot);
+        let (a, m) =
+            crate::control::turn_acceleration_slope(system, hc.robot, &s, *alpha_hold, omega)
+                .map_err(|e| {
+                    at_key(
+                        "controller.alpha_hold",
+                        format!("no steady turn to steer at alpha_hold = {alpha_hold}: {e}"),
+                    )
+                })?;
+        *turn_accel = a;
+        *turn_slope = m;
+        Ok(())
+    }
+
+    /// `start = "plan"`: plan the spin-up from rest and the platform's start
+    /// ([`crate::dynamics::plan`]); progress on stderr, one line per iteration.
+    fn planned_start(
+        &self,
+        path: &str,
+        system: &mut System,
+        controller: Option<&mut Controller>,
+        options: &RunOptions,
+    ) -> Result<String, ScenarioError> {
+        let at_key = |key: &str, message: String| self.invalid_at(path, key, message);
+        let Some(Controller::Heading(hc)) = controller else {
+            return Err(at_key(
+                "controller.start",
+                "\"plan\" needs kind = \"heading\" on a driven platform with law = \"drift_steering\"".into(),
+            ));
+        };
+        let c = self
+            .controller
+            .as_ref()
+            .expect("a start needs a controller");
+        if c.plan_knots == 0 || c.plan_knots > 64 {
+            return Err(at_key(
+                "controller.plan_knots",
+                format!("must be between 1 and 64, got {}", c.plan_knots),
+            ));
+        }
+        let spec = crate::dynamics::plan::PlanSpec {
+            knots: c.plan_knots,
+            window: c.plan_window,
+            ..Default::default()
+        };
+        let plan = crate::dynamics::plan::plan_spin_up(system, hc, options, spec, |k, f| {
+            eprintln!("{path}: planning the spin-up, iteration {k}: squared excess over the margins {f:.3e}");
+        })
+        .map_err(|e| at_key("controller.start", e.to_string()))?;
+        let kept = if plan.excess == 0.0 {
+            "every margin kept along the planned run".to_string()
+        } else {
+            format!(
+                "the margins not all kept (squared excess {:.3e}): the limits will act",
+                plan.excess
+            )
+        };
+        Ok(format!(
+            "controller.start = \"plan\": spin-up planned over {} s ({} knots) in {} iterations ({} runs); the platform starts at [{:.6}, {:.6}] m; {kept} (speed {}, acceleration {}, workspace {} of the limits)",
+            spec.window,
+            spec.knots,
+            plan.iterations,
+            plan.runs,
+            plan.start[0],
+            plan.start[1],
+            crate::dynamics::plan::SPEED_MARGIN,
+            crate::dynamics::plan::ACCEL_MARGIN,
+            crate::dynamics::plan::WORKSPACE_MARGIN,
+        ))
     }
 
     /// Doubtful but legal values, one message each (with the key's line).
