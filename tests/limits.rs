@@ -32,6 +32,17 @@
 //!   steady turn: by `|d radius / d alpha| Delta` plus a drift `|d |a| / d alpha| Delta / w`
 //!   times the run's 40 s (asserted with a factor 2 over both, the derivatives by central
 //!   differences of `steady_turn`);
+//! - from rest (`scenarios/limits/circle_from_rest.toml`: the drift-steering law with
+//!   `start = "plan"`), the circle meets the same acceptance: robot and platform start at
+//!   rest, every limit holds from the samples, nothing saturates, and the heading RMS after
+//!   the transient is at most 1e-8 rad. The bound as above: the ramp's rise starts the target
+//!   at `theta_des = thetadot_des = 0`, which is the robot at rest, and the law's heading task is
+//!   exact while nothing saturates, so only the integrator's `rtol |theta|` <= 4e-9 remains.
+//!   The planned run kept its margins (0.9 of the speed limit, 0.8 of the workspace's
+//!   half-sizes), checked on the real run at its own tolerance with a relative slack of 1e-6
+//!   (the plan was simulated at rtol 1e-9);
+//! - a planned start that cannot be had is an error naming the key: no limits, another law,
+//!   a band that crosses 0;
 //! - a steady start that cannot be had is an error naming `controller.start` and saying why:
 //!   an unknown start, a target that is not a ramp, a straight joint, a turn faster than
 //!   `max_speed`, initial velocities it would overwrite;
@@ -47,6 +58,7 @@ use shoal::sim::run;
 
 const LIMITED: &str = "scenarios/limits/circle_limited.toml";
 const ROLLING: &str = "scenarios/limits/circle_rolling_start.toml";
+const FROM_REST: &str = "scenarios/limits/circle_from_rest.toml";
 
 /// Parse, set up and run a scenario's source.
 fn run_src(name: &str, src: &str) -> shoal::sim::RunResult {
@@ -356,4 +368,63 @@ fn the_platform_path_figure_draws_the_workspace() {
         "{summary}"
     );
     let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn the_circle_from_rest_with_a_planned_spin_up_meets_the_acceptance() {
+    let src = std::fs::read_to_string(FROM_REST).unwrap();
+    let setup = Scenario::parse(FROM_REST, &src)
+        .unwrap()
+        .setup(FROM_REST)
+        .unwrap();
+    let sys = &setup.system;
+    let y0 = sys.initial_state();
+    let s0 = sys.robot_state(0.0, &y0, 0);
+    assert_eq!([y0[2], y0[3]], [0.0, 0.0], "the platform starts at rest");
+    assert!(s0.u().iter().all(|&u| u == 0.0), "the robot starts at rest");
+    assert!(
+        setup.notes.iter().any(|n| n.contains("every margin kept")),
+        "{:?}",
+        setup.notes
+    );
+    let res = run(sys, setup.controller.clone(), &setup.options, |_| {}).unwrap();
+    assert!(res.stopped.is_none(), "{:?}", res.stopped);
+    assert_eq!(res.samples.last().unwrap().t, 40.0);
+    assert_within_limits(&res, 20.0, 5.0, 10.0);
+    let d = &res.diagnostics;
+    assert_eq!(d.saturated_seconds, Some(0.0));
+    let rms = d.heading_rms_error.unwrap();
+    assert!(rms <= 1e-8, "heading RMS {rms}");
+    let slack = 1.0 + 1e-6;
+    assert!(d.max_platform_speed <= 0.9 * 5.0 * slack, "{d:?}");
+    for k in 0..2 {
+        assert!(d.max_platform_offset[k] <= 0.8 * 10.0 * slack, "{d:?}");
+    }
+}
+
+#[test]
+fn a_planned_start_that_cannot_be_had_names_the_key() {
+    let src = std::fs::read_to_string(FROM_REST).unwrap();
+    let err = |s: &str| {
+        Scenario::parse(FROM_REST, s)
+            .unwrap()
+            .setup(FROM_REST)
+            .err()
+            .expect("an error")
+            .to_string()
+    };
+    let no_limits = src
+        .replace("max_acceleration = 20.0\n", "")
+        .replace("max_speed = 5.0\n", "")
+        .replace("workspace = [20.0, 20.0]\n", "");
+    assert_ne!(no_limits, src);
+    let e = err(&no_limits);
+    assert!(e.contains("controller.start") && e.contains("limits"), "{e}");
+    let other = src.replace("law = \"drift_steering\"", "law = \"task_priority\"");
+    assert_ne!(other, src);
+    let e = err(&other);
+    assert!(e.contains("controller.start") && e.contains("drift_steering"), "{e}");
+    let band = src.replace("alpha_hold = 1.9", "alpha_hold = 1.9\ndrift_band = [-2.0, 0.2]");
+    let e = err(&band);
+    assert!(e.contains("controller.drift_band"), "{e}");
 }
