@@ -405,13 +405,9 @@ fn the_circle_from_rest_with_a_planned_spin_up_meets_the_acceptance() {
 #[test]
 fn a_planned_start_that_cannot_be_had_names_the_key() {
     let src = std::fs::read_to_string(FROM_REST).unwrap();
-    let err = |s: &str| {
-        Scenario::parse(FROM_REST, s)
-            .unwrap()
-            .setup(FROM_REST)
-            .err()
-            .expect("an error")
-            .to_string()
+    let err = |s: &str| match Scenario::parse(FROM_REST, s).unwrap().setup(FROM_REST) {
+        Ok(_) => panic!("set up without an error"),
+        Err(e) => e.to_string(),
     };
     let no_limits = src
         .replace("max_acceleration = 20.0\n", "")
@@ -419,12 +415,21 @@ fn a_planned_start_that_cannot_be_had_names_the_key() {
         .replace("workspace = [20.0, 20.0]\n", "");
     assert_ne!(no_limits, src);
     let e = err(&no_limits);
-    assert!(e.contains("controller.start") && e.contains("limits"), "{e}");
+    assert!(
+        e.contains("controller.start") && e.contains("limits"),
+        "{e}"
+    );
     let other = src.replace("law = \"drift_steering\"", "law = \"task_priority\"");
     assert_ne!(other, src);
     let e = err(&other);
-    assert!(e.contains("controller.start") && e.contains("drift_steering"), "{e}");
-    let band = src.replace("alpha_hold = 1.9", "alpha_hold = 1.9\ndrift_band = [-2.0, 0.2]");
+    assert!(
+        e.contains("controller.start") && e.contains("drift_steering"),
+        "{e}"
+    );
+    let band = src.replace(
+        "alpha_hold = 1.9",
+        "alpha_hold = 1.9\ndrift_band = [-2.0, 0.2]",
+    );
     let e = err(&band);
     assert!(e.contains("controller.drift_band"), "{e}");
 }

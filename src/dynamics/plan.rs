@@ -2,7 +2,8 @@
 //!
 //! A robot at rest cannot hold a steady turn at once: the turn needs a forward speed and a
 //! platform that already circles, and the impulse that gives them leaves the platform drifting
-//! (measured: 5 to 9 m/s with the joint held and nothing planned). [`plan_spin_up`] chooses
+//! (measured: peak platform speeds of 6.7 to 18.7 m/s with the joint held and nothing planned,
+//! against circles of 1.7 to 4.2 m/s). [`plan_spin_up`] chooses
 //! what the law leaves free, the input along the null direction of `c` during the first
 //! `window` seconds ([`SpinUp`], which leaves the heading task exact) and the platform's
 //! start inside its workspace, so that the whole run keeps a margin inside every limit. It
@@ -22,8 +23,9 @@ pub const SPEED_MARGIN: f64 = 0.9;
 pub const ACCEL_MARGIN: f64 = 0.9;
 pub const WORKSPACE_MARGIN: f64 = 0.8;
 
-/// Step budget of one planning run (the planned circle from rest takes about 2,000 steps at
-/// rtol 1e-9 when it keeps its margins).
+/// Step budget of one planning run (the planned circle from rest, `circle_from_rest.toml`,
+/// takes 521 accepted DOP853 steps at rtol 1e-10; a candidate stiffened by the limits would
+/// take up to the scenario's own budget).
 pub const PLAN_MAX_STEPS: usize = 20_000;
 
 /// What to plan.
@@ -117,12 +119,14 @@ fn solve(mut m: Vec<Vec<f64>>, mut b: Vec<f64>) -> Vec<f64> {
             .expect("n > 0");
         m.swap(c, piv);
         b.swap(c, piv);
-        for i in c + 1..n {
-            let f = m[i][c] / m[c][c];
-            for k in c..n {
-                m[i][k] -= f * m[c][k];
+        let (top, rest) = m.split_at_mut(c + 1);
+        let pivot = &top[c];
+        for (i, row) in rest.iter_mut().enumerate() {
+            let f = row[c] / pivot[c];
+            for (x, p) in row[c..].iter_mut().zip(&pivot[c..]) {
+                *x -= f * p;
             }
-            b[i] -= f * b[c];
+            b[c + 1 + i] -= f * b[c];
         }
     }
     let mut d = vec![0.0; n];
@@ -157,7 +161,7 @@ pub fn plan_spin_up(
             duration: opts.duration,
         });
     }
-    let limits = ctrl.limits.clone();
+    let limits = ctrl.limits;
     let mut popts = *opts;
     popts.tol.rtol = opts.tol.rtol.max(1e-9);
     popts.tol.atol = opts.tol.atol.max(1e-11);

@@ -1598,7 +1598,7 @@ impl Scenario {
     }
 
     /// `start = "plan"`: plan the spin-up from rest and the platform's start
-    /// ([`crate::dynamics::plan`]); progress on stderr, one line per iteration.
+    /// ([`crate::dynamics::plan`]); progress on stderr (a terminal), one line per iteration.
     fn planned_start(
         &self,
         path: &str,
@@ -1628,8 +1628,12 @@ impl Scenario {
             window: c.plan_window,
             ..Default::default()
         };
+        // progress only where someone watches (not in sweeps' logs or tests)
+        let watched = std::io::IsTerminal::is_terminal(&std::io::stderr());
         let plan = crate::dynamics::plan::plan_spin_up(system, hc, options, spec, |k, f| {
-            eprintln!("{path}: planning the spin-up, iteration {k}: squared excess over the margins {f:.3e}");
+            if watched {
+                eprintln!("{path}: planning the spin-up, iteration {k}: squared excess over the margins {f:.3e}");
+            }
         })
         .map_err(|e| at_key("controller.start", e.to_string()))?;
         let kept = if plan.excess == 0.0 {
