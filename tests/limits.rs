@@ -42,7 +42,7 @@
 //!   half-sizes), checked on the real run at its own tolerance with a relative slack of 1e-6
 //!   (the plan was simulated at rtol 1e-9);
 //! - a planned start that cannot be had is an error naming the key: no limits, another law,
-//!   a band that crosses 0;
+//!   a window longer than the run, a band that crosses 0;
 //! - a steady start that cannot be had is an error naming `controller.start` and saying why:
 //!   an unknown start, a target that is not a ramp, a straight joint, a turn faster than
 //!   `max_speed`, initial velocities it would overwrite;
@@ -426,6 +426,13 @@ fn a_planned_start_that_cannot_be_had_names_the_key() {
         e.contains("controller.start") && e.contains("drift_steering"),
         "{e}"
     );
+    let window = src.replace(
+        "\nstart = \"plan\"",
+        "\nstart = \"plan\"\nplan_window = 60.0",
+    );
+    assert_ne!(window, src);
+    let e = err(&window);
+    assert!(e.contains("controller.plan_window"), "{e}");
     let band = src.replace(
         "alpha_hold = 1.9",
         "alpha_hold = 1.9\ndrift_band = [-2.0, 0.2]",

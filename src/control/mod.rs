@@ -112,13 +112,14 @@ pub enum Target {
 pub const GUIDING_MIN_RATE: f64 = 0.1;
 
 /// Below this desired turning rate [rad/s] [`Law::DriftSteering`] leaves the joint reference
-/// alone: the guiding centre lies `|a| / w^2` from the platform, more than 11 times the design
-/// circle's radius below 0.3 rad/s, and its estimate would only pin the reference at a band edge.
+/// alone: the guiding centre lies `|a| / w^2` from the platform, more than 11 times the radius
+/// of the circle at 1 rad/s below 0.3 rad/s, and its estimate would only pin the reference at a
+/// band edge (chosen in a probe, not tuned further).
 pub const DRIFT_MIN_RATE: f64 = 0.3;
 
 /// A planned input along the null direction of `c` during a spin-up from rest: piecewise linear
 /// in time on `[0, window]`, 0 at both ends and at the `knots.len()` interior knots equally
-/// spaced [m/s^2]. It leaves the heading task untouched; `crate::sim::plan` finds it.
+/// spaced [m/s^2]. It leaves the heading task untouched; `crate::dynamics::plan` finds it.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct SpinUp {
     /// Length of the spin-up [s].

@@ -359,7 +359,7 @@ pub struct ControllerSpec {
     /// `kind = "school"` it puts every robot on its own circle at that rate and turns the two
     /// active robots so that the momenta cancel (`control::lqr::steady_school`); `"plan"`
     /// (driven platform with limits, `law = "drift_steering"`) starts from the scenario's
-    /// state at rest and plans the spin-up and the platform's start (`sim::plan`); default the
+    /// state at rest and plans the spin-up and the platform's start (`dynamics::plan`); default the
     /// scenario's own initial state.
     pub start: Option<String>,
     /// Drift-steering law (`control::Law::DriftSteering`): joint offset per guiding-centre
@@ -874,7 +874,7 @@ impl Scenario {
         if start != "steady_turn" {
             return Err(at_key(
                 "controller.start",
-                format!("`{start}` is unknown (use \"steady_turn\", or leave it out to start from the scenario's state)"),
+                format!("`{start}` is unknown (use \"steady_turn\" or \"plan\", or leave it out to start from the scenario's state)"),
             ));
         }
         if let Some(Controller::School(sc)) = controller {
@@ -1635,7 +1635,13 @@ impl Scenario {
                 eprintln!("{path}: planning the spin-up, iteration {k}: squared excess over the margins {f:.3e}");
             }
         })
-        .map_err(|e| at_key("controller.start", e.to_string()))?;
+        .map_err(|e| {
+            let key = match e {
+                crate::dynamics::plan::PlanError::Window { .. } => "controller.plan_window",
+                _ => "controller.start",
+            };
+            at_key(key, e.to_string())
+        })?;
         let kept = if plan.excess == 0.0 {
             "every margin kept along the planned run".to_string()
         } else {
