@@ -109,6 +109,27 @@ fn assert_within_limits(res: &shoal::sim::RunResult, amax: f64, vmax: f64, half:
     assert!(d.max_platform_offset[0] <= half * slack && d.max_platform_offset[1] <= half * slack);
 }
 
+/// Run a circle under 20 m/s^2, 5 m/s and a 20 m square and check what both acceptance tests
+/// claim: it runs its 40 s, every limit holds from the samples, nothing saturates, and the
+/// heading RMS after the transient is at most 1e-8 rad (the bound derived in the header).
+fn run_clean_circle(setup: &shoal::scenario::Setup) -> shoal::sim::RunResult {
+    let res = run(
+        &setup.system,
+        setup.controller.clone(),
+        &setup.options,
+        |_| {},
+    )
+    .unwrap();
+    assert!(res.stopped.is_none(), "{:?}", res.stopped);
+    assert_eq!(res.samples.last().unwrap().t, 40.0);
+    assert_within_limits(&res, 20.0, 5.0, 10.0);
+    let d = &res.diagnostics;
+    assert_eq!(d.saturated_seconds, Some(0.0));
+    let rms = d.heading_rms_error.unwrap();
+    assert!(rms <= 1e-8, "heading RMS {rms}");
+    res
+}
+
 fn limited(duration: f64) -> String {
     std::fs::read_to_string(LIMITED)
         .unwrap()
@@ -163,14 +184,7 @@ fn the_circle_started_on_its_steady_turn_meets_the_acceptance() {
         "|V| = |a| / w at w = 1"
     );
     assert!(a < 20.0 && turn.radius < 10.0);
-    let res = run(sys, setup.controller.clone(), &setup.options, |_| {}).unwrap();
-    assert!(res.stopped.is_none(), "{:?}", res.stopped);
-    assert_eq!(res.samples.last().unwrap().t, 40.0);
-    assert_within_limits(&res, 20.0, 5.0, 10.0);
-    let d = &res.diagnostics;
-    assert_eq!(d.saturated_seconds, Some(0.0));
-    let rms = d.heading_rms_error.unwrap();
-    assert!(rms <= 1e-8, "heading RMS {rms}");
+    let res = run_clean_circle(&setup);
     let offset = |res: &shoal::sim::RunResult| {
         res.samples
             .iter()
@@ -387,14 +401,8 @@ fn the_circle_from_rest_with_a_planned_spin_up_meets_the_acceptance() {
         "{:?}",
         setup.notes
     );
-    let res = run(sys, setup.controller.clone(), &setup.options, |_| {}).unwrap();
-    assert!(res.stopped.is_none(), "{:?}", res.stopped);
-    assert_eq!(res.samples.last().unwrap().t, 40.0);
-    assert_within_limits(&res, 20.0, 5.0, 10.0);
+    let res = run_clean_circle(&setup);
     let d = &res.diagnostics;
-    assert_eq!(d.saturated_seconds, Some(0.0));
-    let rms = d.heading_rms_error.unwrap();
-    assert!(rms <= 1e-8, "heading RMS {rms}");
     let slack = 1.0 + 1e-6;
     assert!(d.max_platform_speed <= 0.9 * 5.0 * slack, "{d:?}");
     for k in 0..2 {

@@ -543,18 +543,8 @@ impl HeadingController {
             let gait_acc =
                 -gait_amplitude * gait_frequency * gait_frequency * (gait_frequency * t).cos();
             let alpha_ref = alpha_reference(sys, i, &s, v_ref, thd_d, alpha_max) + gait;
-            // alphaddot = g0 + g . a (generated coupling kernel, same dynamics as `heading`)
-            let cp = sys.coupling(&s, i, vel);
-            let g = cp.udot_da[c.joint_velocity];
-            let g0 = cp.udot0[c.joint_velocity];
-            let cn = c2.sqrt().max(1e-12);
-            let n = [-c_y / cn, c_x / cn];
-            let gn = g[0] * n[0] + g[1] * n[1];
             let want = gait_acc - d_alpha * (alphadot - gait_rate) - k_alpha * (alpha - alpha_ref);
-            let resid = want - (g0 + g[0] * a[0] + g[1] * a[1]);
-            let sgain = gn * resid / (gn * gn + self.epsilon);
-            a[0] += sgain * n[0];
-            a[1] += sgain * n[1];
+            self.joint_in_null(sys, &s, vel, [c_x, c_y], want, 0.0, &mut a);
         }
         if let Law::DriftSteering {
             alpha_hold,
@@ -593,20 +583,9 @@ impl HeadingController {
                 let delta = -drift_gain * (m[0] * e[0] + m[1] * e[1]) / mn;
                 alpha_ref += delta.clamp(drift_band[0], drift_band[1]);
             }
-            let cp = sys.coupling(&s, i, vel);
-            let g = cp.udot_da[c.joint_velocity];
-            let g0 = cp.udot0[c.joint_velocity];
-            let cn = c2.sqrt().max(1e-12);
-            let n = [-c_y / cn, c_x / cn];
-            let gn = g[0] * n[0] + g[1] * n[1];
             let want = -d_alpha * alphadot - k_alpha * (alpha - alpha_ref);
-            let resid = want - (g0 + g[0] * a[0] + g[1] * a[1]);
-            let mut sgain = gn * resid / (gn * gn + self.epsilon);
-            if let Some(sp) = &self.spin_up {
-                sgain += sp.at(t);
-            }
-            a[0] += sgain * n[0];
-            a[1] += sgain * n[1];
+            let extra = self.spin_up.as_ref().map_or(0.0, |sp| sp.at(t));
+            self.joint_in_null(sys, &s, vel, [c_x, c_y], want, extra, &mut a);
         }
         let cn = c2.sqrt();
         let null = (cn > 0.0).then(|| [-c_y / cn, c_x / cn]);
@@ -614,6 +593,33 @@ impl HeadingController {
         // does not meet thetaddot_cmd exactly; the limits keep what it does meet)
         let w = c_x * a[0] + c_y * a[1];
         (Command::aim(a, th_d, thd_d), Some(([c_x, c_y], w)), null)
+    }
+
+    /// The joint task along the null direction of `c = [c_x, c_y]`: adds to `a` the
+    /// multiple of the unit null direction that best gives `alphaddot = want` (damped by
+    /// `epsilon`; `alphaddot = g0 + g . a` from the generated coupling kernel, the same dynamics
+    /// as `heading`), plus `extra` [m/s^2] along it. The heading's `thetaddot` is untouched.
+    #[allow(clippy::too_many_arguments)]
+    fn joint_in_null(
+        &self,
+        sys: &System,
+        s: &RobotState,
+        vel: [f64; 2],
+        c: [f64; 2],
+        want: f64,
+        extra: f64,
+        a: &mut [f64; 2],
+    ) {
+        let jv = roles(sys, self.robot).joint_velocity;
+        let cp = sys.coupling(s, self.robot, vel);
+        let (g, g0) = (cp.udot_da[jv], cp.udot0[jv]);
+        let cn = (c[0] * c[0] + c[1] * c[1]).sqrt().max(1e-12);
+        let n = [-c[1] / cn, c[0] / cn];
+        let gn = g[0] * n[0] + g[1] * n[1];
+        let resid = want - (g0 + g[0] * a[0] + g[1] * a[1]);
+        let sgain = gn * resid / (gn * gn + self.epsilon) + extra;
+        a[0] += sgain * n[0];
+        a[1] += sgain * n[1];
     }
 
     /// The joint angle the pursuit law steers with (see [`Law::Pursuit`]). For targets other
