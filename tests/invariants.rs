@@ -11,6 +11,12 @@
 //!   laws take `thetadot` from it), to 1e-12 relative: two CSE'd forms of one expression of a
 //!   few dozen operations, each within some ulps.
 //! - the free platform's parallel right-hand side equals the serial one (to the order of sums).
+//! - every model's fused heading step (`runtime.control.step`: one kernel for a heading law on a
+//!   driven platform) gives what the separate kernels give: the heading's control-affine terms
+//!   and the turn rate's partials (one derivation, two CSE'd forms, each within some ulps) to
+//!   1e-12 relative, and the
+//!   rates `udot0 + udot_da a` (Gibbs-Appell) against the accelerations kernel (Lagrange) to
+//!   1e-10 relative, the two-route bound above.
 
 mod common;
 use common::*;
@@ -245,6 +251,96 @@ fn the_turn_kernel_gives_the_reconstructed_heading_rate() {
     assert!(
         checked >= 2,
         "two_link and two_link_offset have a turn kernel"
+    );
+}
+
+#[test]
+fn the_fused_heading_step_equals_the_separate_kernels() {
+    let mut r = rng(16);
+    let mut checked = 0;
+    let mut worst = [0.0f64; 3];
+    for model in shoal::model::all() {
+        let d = model.descriptor();
+        let (nq, nu) = (d.coordinates.len(), d.velocities.len());
+        let p: Vec<f64> = d.params.iter().map(|p| p.typical).collect();
+        let mut st = shoal::model::HeadingStep::default();
+        if !model.heading_step(&p, &vec![0.1; nq], &vec![0.1; nu], [0.0; 2], &mut st) {
+            continue;
+        }
+        for _ in 0..2000 {
+            let q: Vec<f64> = (0..nq).map(|_| r.gen_range(-2.0..2.0)).collect();
+            let u: Vec<f64> = (0..nu).map(|_| r.gen_range(-2.0..2.0)).collect();
+            let vel = [r.gen_range(-3.0..3.0), r.gen_range(-3.0..3.0)];
+            let a = [r.gen_range(-3.0..3.0), r.gen_range(-3.0..3.0)];
+            assert!(model.heading_step(&p, &q, &u, vel, &mut st));
+            let h = model
+                .heading_affine(&p, &q, &u)
+                .expect("a step has a heading kernel");
+            let sc = h.iter().fold(1.0f64, |m, x| m.max(x.abs()));
+            for (k, (g, w)) in st.heading.iter().zip(&h).enumerate() {
+                let e = rel(*g, *w, sc);
+                worst[0] = worst[0].max(e);
+                assert!(
+                    e < 1e-12,
+                    "{}: heading[{k}] step {g} vs kernel {w} at q {q:?} u {u:?}",
+                    d.name
+                );
+            }
+            let t = model.turn(&p, &q, &u).expect("a step has a turn kernel");
+            let (ts, tk) = (st.turn, t);
+            for (g, w, n) in [
+                (ts.rate, tk.rate, "rate"),
+                (ts.d_joint, tk.d_joint, "d_joint"),
+                (ts.d_joint_rate, tk.d_joint_rate, "d_joint_rate"),
+                (ts.d_speed, tk.d_speed, "d_speed"),
+            ] {
+                let e = rel(g, w, w.abs().max(1.0));
+                worst[1] = worst[1].max(e);
+                assert!(e < 1e-12, "{}: turn {n} step {g} vs kernel {w}", d.name);
+            }
+            let (mut qd, mut ud) = (vec![0.0; nq], vec![0.0; nu]);
+            let z = vec![0.0; nq.max(nu)];
+            let free = d
+                .modes
+                .iter()
+                .position(|m| m.coordinates.is_empty() && m.bordered.is_empty())
+                .expect("a model with a step has an all-free mode");
+            model.rates(
+                free,
+                &p,
+                &q,
+                &u,
+                &z[..nu],
+                &z[..nq],
+                vel,
+                a,
+                &mut qd,
+                &mut ud,
+            );
+            let sc = ud.iter().fold(1.0f64, |m, x| m.max(x.abs()));
+            for (k, w) in ud.iter().enumerate() {
+                let g = st.udot0[k] + st.udot_da[k][0] * a[0] + st.udot_da[k][1] * a[1];
+                let e = rel(g, *w, sc);
+                worst[2] = worst[2].max(e);
+                assert!(e < 1e-10, "{}: udot[{k}] step {g} vs rates {w}", d.name);
+            }
+            for (i, (g, w)) in st.qdot.iter().zip(&qd).enumerate() {
+                assert!(
+                    rel(*g, *w, w.abs().max(1.0)) < 1e-12,
+                    "{}: qdot[{i}] step {g} vs rates {w}",
+                    d.name
+                );
+            }
+        }
+        checked += 1;
+    }
+    eprintln!(
+        "largest relative differences: heading {:.1e}, turn {:.1e}, rates {:.1e}",
+        worst[0], worst[1], worst[2]
+    );
+    assert!(
+        checked >= 2,
+        "two_link and two_link_offset have a fused heading step"
     );
 }
 

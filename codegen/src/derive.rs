@@ -1089,6 +1089,39 @@ fn derive_points(
     Ok(ex)
 }
 
+/// The `Fused` kind of [`derive_kernel`]: each part derived as its own kernel (the heavy
+/// solves are cached per chart and route), then their inputs merged by name and their outputs
+/// renamed `<part>_<output>`. The form choice and CSE then run once over all of them.
+fn derive_fused(
+    model: &Model,
+    spec: &KernelSpec,
+    parts: &mut Parts,
+) -> Result<Vec<Atom>, DeriveError> {
+    let KernelKind::Fused { parts: ks } = &spec.kind else {
+        unreachable!("derive_fused is called for its own kind")
+    };
+    let mut ex = Vec::new();
+    for &k in ks {
+        let ir = derive_kernel(model, &model.kernels[k])?;
+        let name = ir.name.clone();
+        for a in ir.args {
+            if !parts.args.iter().any(|b| b.name == a.name) {
+                parts.args.push(a);
+            }
+        }
+        for ((o, d), e) in ir.outputs.into_iter().zip(ir.exprs) {
+            parts
+                .outputs
+                .push((format!("{name}_{o}"), format!("{d} (`{name}`)")));
+            ex.push(e);
+        }
+        for f in ir.formula {
+            parts.formula.push(format!("`{name}`: {f}"));
+        }
+    }
+    Ok(ex)
+}
+
 /// Derive one kernel: one function per kind, then `set`, `keep` and the inputs it uses.
 pub fn derive_kernel(model: &Model, spec: &KernelSpec) -> Result<KernelIr, DeriveError> {
     model::enter(&format!("shoal_model_{}", model.name));
@@ -1109,6 +1142,7 @@ pub fn derive_kernel(model: &Model, spec: &KernelSpec) -> Result<KernelIr, Deriv
         KernelKind::Partials { .. } => derive_partials(model, spec, &mut parts)?,
         KernelKind::Determinant { .. } => derive_determinant(model, spec, &mut parts)?,
         KernelKind::Points { .. } => derive_points(model, spec, &mut parts)?,
+        KernelKind::Fused { .. } => derive_fused(model, spec, &mut parts)?,
     };
     let Parts {
         mut args,
@@ -1136,11 +1170,11 @@ pub fn derive_kernel(model: &Model, spec: &KernelSpec) -> Result<KernelIr, Deriv
         .flat_map(|e| e.get_all_symbols(false))
         .map(|s| s.get_stripped_name().to_string())
         .collect();
-    args.extend(
-        input_args(model, spec)
-            .into_iter()
-            .filter(|a| used.contains(&a.name)),
-    );
+    let extra: Vec<Arg> = input_args(model, spec)
+        .into_iter()
+        .filter(|a| used.contains(&a.name) && !args.iter().any(|b| b.name == a.name))
+        .collect();
+    args.extend(extra);
     for (i, v) in &spec.set {
         formula.push(format!("with {} = {}", model.inputs[*i].name, v));
     }

@@ -1038,6 +1038,53 @@ pub fn emit_runtime(
         }
         None => (quote!(None), quote!(None)),
     };
+    // the fused heading step: the free mode's rates affine in the platform acceleration, the
+    // heading's control-affine terms and the turn rate's partials from one kernel call
+    let step_body = match (&rt.control, rt.platform) {
+        (Some(c), Some((_, acc))) if c.step.is_some() => {
+            let (fk, rk) = c.step.expect("matched");
+            let fk_ir = &kernels[fk];
+            let call = kernel_call(model, rt, fk_ir, true)?;
+            let (rn, hn, tn) = (
+                &kernels[rk].name,
+                &kernels[c.heading].name,
+                &kernels[c.turn].name,
+            );
+            let an: Vec<&str> = acc.iter().map(|&a| model.inputs[a].name.as_str()).collect();
+            let mut sets = Vec::new();
+            for (kk, u) in chart.velocities.iter().enumerate() {
+                let d = derivative_name(u);
+                let f0 = out_field(fk_ir, &format!("{rn}_{d}_0"))?;
+                let fx = out_field(fk_ir, &format!("{rn}_{d}_{}", an[0]))?;
+                let fy = out_field(fk_ir, &format!("{rn}_{d}_{}", an[1]))?;
+                sets.push(quote!(s.udot0[#kk] = o.#f0; s.udot_da[#kk] = [o.#fx, o.#fy];));
+            }
+            for (i, q) in model.coordinates.iter().enumerate() {
+                let f = out_field(fk_ir, &format!("{rn}_{}", velocity_name(q)))?;
+                sets.push(quote!(s.qdot[#i] = o.#f;));
+            }
+            let h = kernels[c.heading]
+                .outputs
+                .iter()
+                .map(|(n, _)| out_field(fk_ir, &format!("{hn}_{n}")))
+                .collect::<Result<Vec<_>, _>>()?;
+            let t = kernels[c.turn]
+                .outputs
+                .iter()
+                .map(|(n, _)| out_field(fk_ir, &format!("{tn}_{n}")))
+                .collect::<Result<Vec<_>, _>>()?;
+            let (h0, h1, h2) = (&h[0], &h[1], &h[2]);
+            let (t0, t1, t2, t3) = (&t[0], &t[1], &t[2], &t[3]);
+            quote! {
+                let o = #call;
+                #(#sets)*
+                s.heading = [o.#h0, o.#h1, o.#h2];
+                s.turn = crate::model::Turn { rate: o.#t0, d_joint: o.#t1, d_joint_rate: o.#t2, d_speed: o.#t3 };
+                true
+            }
+        }
+        _ => quote!(false),
+    };
     Ok(quote! {
         impl Params {
             /// Parameters from a slice in declaration order (the order of [`DESCRIPTOR`]`.params`).
@@ -1119,6 +1166,8 @@ pub fn emit_runtime(
             fn regularity(&self, p: &[f64], q: &[f64]) -> f64 { #reg_call.det }
             fn heading_affine(&self, p: &[f64], q: &[f64], u: &[f64]) -> Option<[f64; 3]> { #heading_body }
             fn turn(&self, p: &[f64], q: &[f64], u: &[f64]) -> Option<crate::model::Turn> { #turn_body }
+            #[inline]
+            fn heading_step(&self, p: &[f64], q: &[f64], u: &[f64], vel: [f64; 2], s: &mut crate::model::HeadingStep) -> bool { #step_body }
         }
     })
 }

@@ -45,6 +45,8 @@ const CASES: &[(&str, usize, &str)] = &[
         "`params` is reserved: generated kernels take their arguments",
     ),
     ("runtime_wrong_kernel", 31, "no kernel named `nonesuch`"),
+    ("fused_unknown_part", 33, "no kernel `later` above this one"),
+    ("fused_one_part", 30, "at least two kernels to fuse"),
     (
         "drawing_unknown_point",
         30,
@@ -71,6 +73,26 @@ fn bad_models_report_file_line_and_cause() {
             "{name}: expected {path}:{line}: in `{msg}`"
         );
         assert!(msg.contains(text), "{name}: expected `{text}` in `{msg}`");
+    }
+}
+
+/// `runtime.control.step` must name a fused kernel of the heading, the turn and one
+/// free-mode coupling kernel: two_link's own model file with the step pointed elsewhere.
+#[test]
+fn a_heading_step_that_is_not_the_fused_kernel_is_refused() {
+    std::env::set_var("SYMBOLICA_HIDE_BANNER", "1");
+    let path = "../model/two_link.toml";
+    let src = std::fs::read_to_string(path).expect("two_link's model file");
+    assert!(src.contains("step = \"heading_step\""));
+    for wrong in ["heading", "coupling_spring"] {
+        let bad = src.replace("step = \"heading_step\"", &format!("step = \"{wrong}\""));
+        let err = shoal_codegen::generate_str(path, &bad).expect_err("a wrong step kernel");
+        let msg = err.to_string();
+        assert!(
+            msg.contains("runtime.control.step")
+                && msg.contains(&format!("kernel `{wrong}` must be a `fused` kernel")),
+            "{msg}"
+        );
     }
 }
 

@@ -31,8 +31,8 @@ pub mod school;
 pub use limits::Limits;
 pub use school::{JointBand, SchoolController};
 
-use crate::model::{ControlInfo, Turn};
-use crate::system::{RobotState, System};
+use crate::model::{ControlInfo, HeadingStep, Turn};
+use crate::system::{RobotState, StepEval, System};
 
 /// A robot's pose as the controller sees it: reference point and heading.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -40,6 +40,25 @@ pub struct Pose {
     pub x: f64,
     pub y: f64,
     pub theta: f64,
+}
+
+/// The robot's chart accelerations affine in the platform acceleration, `udot0 + udot_da a`:
+/// from its fused step, or else from its coupling kernel.
+fn affine_rates<'a>(
+    sys: &System,
+    ev: &'a StepEval,
+    vel: [f64; 2],
+) -> std::borrow::Cow<'a, HeadingStep> {
+    if ev.fused {
+        return std::borrow::Cow::Borrowed(&ev.step);
+    }
+    let cp = sys.coupling(&ev.state, ev.robot, vel);
+    std::borrow::Cow::Owned(HeadingStep {
+        udot0: cp.udot0,
+        udot_da: cp.udot_da,
+        qdot: cp.qdot,
+        ..HeadingStep::default()
+    })
 }
 
 fn pose(sys: &System, i: usize, s: &RobotState) -> Pose {
@@ -383,7 +402,13 @@ impl HeadingController {
     /// The platform acceleration for robot [`HeadingController::robot`] of `sys` at state `y`,
     /// within the limits.
     pub fn command(&self, t: f64, sys: &System, y: &[f64]) -> Command {
-        let (mut cmd, primary, null) = self.wish(t, sys, y);
+        self.command_with(t, sys, y, &mut StepEval::default())
+    }
+
+    /// [`HeadingController::command`], leaving in `ev` the robot's state and fused step it
+    /// evaluated, which [`System::rhs_with_step`] reuses at the same `t` and `y`.
+    pub fn command_with(&self, t: f64, sys: &System, y: &[f64], ev: &mut StepEval) -> Command {
+        let (mut cmd, primary, null) = self.wish(t, sys, y, ev);
         let x = [y[0], y[1]];
         let v = sys.platform_velocity(y);
         if let Some([k, d]) = self.regulation {
@@ -434,10 +459,13 @@ impl HeadingController {
         t: f64,
         sys: &System,
         y: &[f64],
+        ev: &mut StepEval,
     ) -> (Command, Option<([f64; 2], f64)>, Option<[f64; 2]>) {
         let i = self.robot;
-        let s = sys.robot_state(t, y, i);
-        let ps = pose(sys, i, &s);
+        sys.step_eval_into(t, y, i, ev);
+        let ev = &*ev;
+        let s = &ev.state;
+        let ps = pose(sys, i, s);
         let vel = sys.platform_velocity(y);
         let rob = &sys.robots[i];
         let c = roles(sys, i);
@@ -445,16 +473,24 @@ impl HeadingController {
             .descriptor(i)
             .heading
             .expect("setup checked runtime.heading");
-        let [phi, c_x, c_y] = rob
-            .model
-            .heading_affine(&rob.params, s.q(), s.u())
-            .expect("setup checked the heading kernel");
+        // one fused kernel call where the model has one, else the heading and turn kernels
+        let [phi, c_x, c_y] = if ev.fused {
+            ev.step.heading
+        } else {
+            rob.model
+                .heading_affine(&rob.params, s.q(), s.u())
+                .expect("setup checked the heading kernel")
+        };
         // thetadot from the generated turn kernel (the reconstruction alone, ~30 operations),
         // or from the full rates where a model has no turn kernel
-        let turn = rob.model.turn(&rob.params, s.q(), s.u());
+        let turn = if ev.fused {
+            Some(ev.step.turn)
+        } else {
+            rob.model.turn(&rob.params, s.q(), s.u())
+        };
         let thetadot = match turn {
             Some(tr) => tr.rate,
-            None => sys.robot_rates_given(&s, i, vel, [0.0; 2]).0[h],
+            None => sys.robot_rates_given(s, i, vel, [0.0; 2]).0[h],
         };
         let (alpha, alphadot, speed) = (s.q()[c.joint], s.u()[c.joint_velocity], s.u()[c.speed]);
         let (th_d, thd_d, thdd_d) = self.desired(t, &ps);
@@ -464,7 +500,7 @@ impl HeadingController {
             d_alpha,
         } = self.law
         {
-            let cp = sys.coupling(&s, i, vel);
+            let cp = affine_rates(sys, ev, vel);
             // thetadot(alpha, alphadot, v) and its partial derivatives (generated turn kernel)
             let tr = turn.expect("setup checked the turn kernel");
             let cmd = thdd_d - self.d1 * (thetadot - thd_d) - self.d2 * (ps.theta - th_d);
@@ -498,8 +534,8 @@ impl HeadingController {
         } = self.law
         {
             let rate = thd_d + heading_gain * wrap(th_d - ps.theta);
-            let alpha_des = self.pursuit_alpha(sys, &s, alpha_min, alpha_max, rate, v_ref);
-            let cp = sys.coupling(&s, i, vel);
+            let alpha_des = self.pursuit_alpha(sys, s, alpha_min, alpha_max, rate, v_ref);
+            let cp = affine_rates(sys, ev, vel);
             let (j, v) = (c.joint_velocity, c.speed);
             // [alphaddot; vdot] = r0 + J a, solved for the two task accelerations.
             let joint = -d_alpha * alphadot - k_alpha * (alpha - alpha_des) - cp.udot0[j];
@@ -542,9 +578,9 @@ impl HeadingController {
             let gait_rate = -gait_amplitude * gait_frequency * (gait_frequency * t).sin();
             let gait_acc =
                 -gait_amplitude * gait_frequency * gait_frequency * (gait_frequency * t).cos();
-            let alpha_ref = alpha_reference(sys, i, &s, v_ref, thd_d, alpha_max) + gait;
+            let alpha_ref = alpha_reference(sys, i, s, v_ref, thd_d, alpha_max) + gait;
             let want = gait_acc - d_alpha * (alphadot - gait_rate) - k_alpha * (alpha - alpha_ref);
-            self.joint_in_null(sys, &s, vel, [c_x, c_y], want, 0.0, &mut a);
+            self.joint_in_null(sys, ev, vel, [c_x, c_y], want, 0.0, &mut a);
         }
         if let Law::DriftSteering {
             alpha_hold,
@@ -585,7 +621,7 @@ impl HeadingController {
             }
             let want = -d_alpha * alphadot - k_alpha * (alpha - alpha_ref);
             let extra = self.spin_up.as_ref().map_or(0.0, |sp| sp.at(t));
-            self.joint_in_null(sys, &s, vel, [c_x, c_y], want, extra, &mut a);
+            self.joint_in_null(sys, ev, vel, [c_x, c_y], want, extra, &mut a);
         }
         let cn = c2.sqrt();
         let null = (cn > 0.0).then(|| [-c_y / cn, c_x / cn]);
@@ -603,7 +639,7 @@ impl HeadingController {
     fn joint_in_null(
         &self,
         sys: &System,
-        s: &RobotState,
+        ev: &StepEval,
         vel: [f64; 2],
         c: [f64; 2],
         want: f64,
@@ -611,7 +647,7 @@ impl HeadingController {
         a: &mut [f64; 2],
     ) {
         let jv = roles(sys, self.robot).joint_velocity;
-        let cp = sys.coupling(s, self.robot, vel);
+        let cp = affine_rates(sys, ev, vel);
         let (g, g0) = (cp.udot_da[jv], cp.udot0[jv]);
         let cn = (c[0] * c[0] + c[1] * c[1]).sqrt().max(1e-12);
         let n = [-c[1] / cn, c[0] / cn];
@@ -734,6 +770,17 @@ impl Controller {
         match self {
             Controller::Heading(c) => c.command(t, sys, y),
             Controller::School(c) => c.command(t, sys, y),
+        }
+    }
+    /// [`Controller::command`], leaving in `ev` what [`System::rhs_with_step`] may reuse at
+    /// the same `t` and `y` (a heading law's robot; nothing for a school).
+    pub fn command_with(&self, t: f64, sys: &System, y: &[f64], ev: &mut StepEval) -> Command {
+        match self {
+            Controller::Heading(c) => c.command_with(t, sys, y, ev),
+            Controller::School(c) => {
+                ev.fused = false;
+                c.command(t, sys, y)
+            }
         }
     }
     /// The heading law and its supervisor (the passive robot's, for a school).

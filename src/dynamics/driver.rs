@@ -3,7 +3,7 @@
 
 use crate::control::{Command, Controller};
 use crate::dynamics::integrator::{IntegrationError, Integrator, Method, Stats, Tolerances};
-use crate::dynamics::system::{Platform, System};
+use crate::dynamics::system::{Platform, StepEval, System};
 
 /// Run settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -451,9 +451,14 @@ pub fn run_with(
         }
         let t_end = opts.duration;
         let ctrl = controller.as_ref();
+        // the controller's evaluation of its robot, reused by the right-hand side
+        let mut ev = StepEval::default();
         let mut rhs = |t: f64, y: &[f64], dy: &mut [f64]| -> Result<(), String> {
-            match ctrl.map(|c| c.command(t, sys, y)) {
-                Some(c) => sys.rhs_with(t, y, dy, c.accel, &c.joint[..n_inputs]),
+            match ctrl {
+                Some(c) => {
+                    let c = c.command_with(t, sys, y, &mut ev);
+                    sys.rhs_with_step(t, y, dy, c.accel, &c.joint[..n_inputs], Some(&ev))
+                }
                 None => sys.rhs(t, y, dy, [0.0; 2]),
             };
             Ok(())

@@ -6,7 +6,7 @@
 //! side calls only generated kernels (through [`Model`]) and a 2x2 solve; a free platform costs
 //! O(N) per evaluation. Prescribed coordinates hold their exact gait values.
 
-use crate::model::{Coupling, Descriptor, LaneOps, Model, LANES, MAX_Q, MAX_U};
+use crate::model::{Coupling, Descriptor, HeadingStep, LaneOps, Model, LANES, MAX_Q, MAX_U};
 
 /// Platform state entries.
 pub const PLATFORM_DOF: usize = 4;
@@ -371,6 +371,30 @@ pub enum Platform {
     Free { mass: f64 },
     /// Its acceleration is an input (the controller's).
     Driven,
+}
+
+/// One robot's state and its fused heading step, evaluated once per right-hand side
+/// ([`System::step_eval_into`]): the heading law reads it and [`System::rhs_with_step`] reuses
+/// its rates.
+#[derive(Debug, Clone)]
+pub struct StepEval {
+    /// The robot it belongs to.
+    pub robot: usize,
+    pub state: RobotState,
+    pub step: HeadingStep,
+    /// `step` came from the model's fused kernel (else only `state` is valid).
+    pub fused: bool,
+}
+
+impl Default for StepEval {
+    fn default() -> Self {
+        StepEval {
+            robot: 0,
+            state: RobotState::empty(),
+            step: HeadingStep::default(),
+            fused: false,
+        }
+    }
 }
 
 /// One robot's state read from the state vector, with prescribed coordinates at their gait
@@ -877,6 +901,27 @@ impl System {
         (qd, ud)
     }
 
+    /// Robot `i`'s state at `t`, `y` into `ev`, and its fused heading step where its model has
+    /// one, its joints are all free and the platform is driven (`ev.fused`). A heading law
+    /// reads it; [`System::rhs_with_step`] then reuses its rates instead of calling the
+    /// model's accelerations kernel again.
+    pub fn step_eval_into(&self, t: f64, y: &[f64], i: usize, ev: &mut StepEval) {
+        self.robot_state_into(t, y, i, &[], &mut ev.state);
+        ev.robot = i;
+        let r = &self.robots[i];
+        let mode = &r.model.descriptor().modes[r.mode];
+        ev.fused = self.platform == Platform::Driven
+            && mode.coordinates.is_empty()
+            && mode.bordered.is_empty()
+            && r.model.heading_step(
+                &r.params,
+                ev.state.q(),
+                ev.state.u(),
+                self.platform_velocity(y),
+                &mut ev.step,
+            );
+    }
+
     /// Coupling terms of robot `i` at platform velocity `vel`.
     pub fn coupling(&self, s: &RobotState, i: usize, vel: [f64; 2]) -> Coupling {
         let r = &self.robots[i];
@@ -901,10 +946,26 @@ impl System {
         control: [f64; 2],
         joint: &[f64],
     ) -> PlatformMotion {
+        self.rhs_with_step(t, y, dy, control, joint, None)
+    }
+
+    /// [`System::rhs_with`], reusing `step` (evaluated by [`System::step_eval_into`] at the
+    /// same `t` and `y`) for its robot where it is fused: that robot's rates are
+    /// `udot0 + udot_da a` and `qdot` from it, not another call of its accelerations kernel.
+    pub fn rhs_with_step(
+        &self,
+        t: f64,
+        y: &[f64],
+        dy: &mut [f64],
+        control: [f64; 2],
+        joint: &[f64],
+        step: Option<&StepEval>,
+    ) -> PlatformMotion {
         let vel = [y[2], y[3]];
         dy[0] = vel[0];
         dy[1] = vel[1];
-        let mut s = RobotState::empty();
+        // a robot's state, made only for a robot the step does not cover
+        let mut state: Option<RobotState> = None;
         let accel = match self.platform {
             Platform::Fixed | Platform::Driven => {
                 let (vel, acc) = if self.platform == Platform::Fixed {
@@ -915,9 +976,20 @@ impl System {
                     (vel, control)
                 };
                 for i in 0..self.robots.len() {
-                    self.robot_state_into(t, y, i, joint, &mut s);
-                    let r = &self.robots[i];
                     let o = self.offsets[i];
+                    if let Some(ev) = step.filter(|e| e.fused && e.robot == i) {
+                        let (nq, nu) = self.sizes[i];
+                        let (qd, ud) = dy[o..o + nq + nu].split_at_mut(nq);
+                        qd.copy_from_slice(&ev.step.qdot[..nq]);
+                        for ((d, u0), g) in ud.iter_mut().zip(&ev.step.udot0).zip(&ev.step.udot_da)
+                        {
+                            *d = u0 + g[0] * acc[0] + g[1] * acc[1];
+                        }
+                        continue;
+                    }
+                    let s = state.get_or_insert_with(RobotState::empty);
+                    self.robot_state_into(t, y, i, joint, s);
+                    let r = &self.robots[i];
                     let (nq, nu) = (s.nq, s.nu);
                     let (qd, ud) = dy[o..o + nq + nu].split_at_mut(nq);
                     // prescribed accelerations in place; the model writes the free ones

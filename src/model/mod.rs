@@ -237,6 +237,38 @@ pub struct Turn {
     pub d_speed: f64,
 }
 
+/// What one call of a model's fused heading-step kernel (`runtime.control.step`) gives for a
+/// robot whose joints are all free, on a driven platform: the rates affine in the platform
+/// acceleration `a` (`udot = udot0 + udot_da a`, `qdot`), the heading's control-affine terms
+/// and the turn rate's partials. A heading law needs the second and third, and the
+/// right-hand side, once the law has chosen `a`, the first: one evaluation of the shared terms
+/// (each angle's sine and cosine once) instead of four kernels.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HeadingStep {
+    /// Chart accelerations at `a = 0`.
+    pub udot0: [f64; MAX_U],
+    /// Chart accelerations per unit platform acceleration.
+    pub udot_da: [[f64; 2]; MAX_U],
+    /// Reconstructed coordinate velocities.
+    pub qdot: [f64; MAX_Q],
+    /// `[Phi, c_x, c_y]`, as [`Model::heading_affine`].
+    pub heading: [f64; 3],
+    /// As [`Model::turn`].
+    pub turn: Turn,
+}
+
+impl Default for HeadingStep {
+    fn default() -> Self {
+        HeadingStep {
+            udot0: [0.0; MAX_U],
+            udot_da: [[0.0; 2]; MAX_U],
+            qdot: [0.0; MAX_Q],
+            heading: [0.0; 3],
+            turn: Turn::default(),
+        }
+    }
+}
+
 /// A model the runtime can integrate, implemented by each generated module with a `[runtime]`.
 pub trait Model: Send + Sync + std::fmt::Debug {
     fn descriptor(&self) -> &'static Descriptor;
@@ -326,6 +358,19 @@ pub trait Model: Send + Sync + std::fmt::Debug {
     fn heading_affine(&self, p: &[f64], q: &[f64], u: &[f64]) -> Option<[f64; 3]>;
     /// Heading rate and its partials (see [`Turn`]).
     fn turn(&self, p: &[f64], q: &[f64], u: &[f64]) -> Option<Turn>;
+    /// The fused heading step (see [`HeadingStep`]) into `s`, for a robot whose joints are all
+    /// free; false if the model has none (every entry below the model's sizes is written).
+    fn heading_step(
+        &self,
+        p: &[f64],
+        q: &[f64],
+        u: &[f64],
+        vel: [f64; 2],
+        s: &mut HeadingStep,
+    ) -> bool {
+        let _ = (p, q, u, vel, s);
+        false
+    }
 }
 
 /// Every generated model with a `[runtime]` section.

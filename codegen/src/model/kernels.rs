@@ -20,6 +20,7 @@ const KIND_KEYS: &[(&str, &[&str])] = &[
     ("constraints", &[]),
     ("determinant", &["chart"]),
     ("partials", &["chart", "of", "wrt"]),
+    ("fused", &["of"]),
 ];
 
 /// `[[kernels]]`, in file order.
@@ -50,7 +51,7 @@ pub(super) fn load_kernels(
         };
         cx.check_name(&mut kernel_names)?;
         cx.check_keys()?;
-        let kind = cx.kind(scope)?;
+        let kind = cx.kind(scope, &kernels)?;
         let set = cx.set(scope)?;
         let kr = cx.kr;
         kernels.push(KernelSpec {
@@ -163,8 +164,9 @@ impl KernelCx<'_, '_> {
         Ok(())
     }
 
-    fn kind(&self, scope: &mut Scope) -> Result<KernelKind, ModelError> {
+    fn kind(&self, scope: &mut Scope, earlier: &[KernelSpec]) -> Result<KernelKind, ModelError> {
         match self.kr.kind.get_ref().as_str() {
+            "fused" => self.fused(earlier),
             "momentum" | "momentum_equation" => self.momentum(scope),
             "accelerations" | "coupling" => self.accelerations_or_coupling(scope),
             "control_affine" => self.control_affine(scope),
@@ -353,11 +355,14 @@ impl KernelCx<'_, '_> {
         }
         let momentum_of = self.input_list(scope, &self.kr.momentum_of, "momentum_of")?;
         let affine_in = self.input_list(scope, &self.kr.affine_in, "affine_in")?;
-        if momentum_of.is_empty() || affine_in.len() != momentum_of.len() {
+        // without `momentum_of`: only the accelerations, affine in `affine_in` (what a
+        // driven platform's heading law needs)
+        if affine_in.is_empty() || (!momentum_of.is_empty() && affine_in.len() != momentum_of.len())
+        {
             return Err(self.err(
                 self.at,
                 &self.key,
-                "`coupling` needs `momentum_of` and `affine_in` of equal, non-zero length",
+                "`coupling` needs a non-empty `affine_in`, and `momentum_of` (if given) of the same length",
             ));
         }
         Ok(KernelKind::Coupling {
@@ -485,6 +490,50 @@ impl KernelCx<'_, '_> {
             }
         }
         Ok(KernelKind::Partials { chart: c, of, wrt })
+    }
+
+    /// `kind = "fused"`, `of = [kernel names]`: kernels defined above it, none of them fused.
+    fn fused(&self, earlier: &[KernelSpec]) -> Result<KernelKind, ModelError> {
+        let mut parts = Vec::new();
+        for o in &self.kr.of {
+            let i = earlier
+                .iter()
+                .position(|k| &k.name == o.get_ref())
+                .ok_or_else(|| {
+                    self.err(
+                        o.span().start,
+                        &self.sub("of"),
+                        format!(
+                            "no kernel `{}` above this one (a fused kernel names kernels defined before it: {})",
+                            o.get_ref(),
+                            earlier.iter().map(|k| k.name.as_str()).collect::<Vec<_>>().join(", ")
+                        ),
+                    )
+                })?;
+            if matches!(earlier[i].kind, KernelKind::Fused { .. }) {
+                return Err(self.err(
+                    o.span().start,
+                    &self.sub("of"),
+                    format!("`{}` is itself fused; name its parts instead", o.get_ref()),
+                ));
+            }
+            if parts.contains(&i) {
+                return Err(self.err(
+                    o.span().start,
+                    &self.sub("of"),
+                    format!("`{}` is named twice", o.get_ref()),
+                ));
+            }
+            parts.push(i);
+        }
+        if parts.len() < 2 {
+            return Err(self.err(
+                self.at,
+                &self.key,
+                "`fused` needs `of`: at least two kernels to fuse",
+            ));
+        }
+        Ok(KernelKind::Fused { parts })
     }
 
     /// `set = { input = "expression" }`: inputs replaced by expressions in this kernel.

@@ -107,6 +107,7 @@ struct RawControl {
     turn: Spanned<String>,
     joint: Spanned<String>,
     speed: Spanned<String>,
+    step: Option<Spanned<String>>,
 }
 
 #[derive(Deserialize)]
@@ -280,6 +281,10 @@ pub enum KernelKind {
     Determinant { chart: usize },
     /// Points to draw, `(name, x, y)`, functions of the configuration.
     Points { points: Vec<(String, Atom, Atom)> },
+    /// Several earlier kernels as one function (`of`: their indices): the union of their
+    /// inputs, their outputs as `<kernel>_<output>`, one CSE over all, so shared terms (the
+    /// angles' sines and cosines, the solve's pivots) are computed once.
+    Fused { parts: Vec<usize> },
 }
 
 impl KernelKind {
@@ -296,6 +301,7 @@ impl KernelKind {
             KernelKind::Partials { .. } => "partials",
             KernelKind::Determinant { .. } => "determinant",
             KernelKind::Points { .. } => "points",
+            KernelKind::Fused { .. } => "fused",
         }
     }
 }
@@ -334,6 +340,10 @@ pub struct Control {
     pub joint_velocity: usize,
     /// The forward-speed chart velocity.
     pub speed: usize,
+    /// A `fused` kernel of `heading`, `turn` and `step_rates` (the free mode's accelerations
+    /// affine in the platform acceleration): one call gives a heading law and the driven
+    /// right-hand side everything they need of the robot: `(fused kernel, its rates part)`.
+    pub step: Option<(usize, usize)>,
 }
 
 /// The `[runtime]` section: how `shoal` integrates this model.

@@ -360,12 +360,44 @@ pub(super) fn load_runtime(
                     ))
                 }
             }
+            let step = match &cr.step {
+                None => None,
+                Some(sk) => {
+                    let fk = kernel(sk, "runtime.control.step")?;
+                    let need = format!(
+                        "a `fused` kernel of exactly `{}`, `{}` and a `coupling` kernel of the runtime chart with no prescribed velocities and affine_in = the platform acceleration",
+                        kernels[hk].name, kernels[tk].name
+                    );
+                    let rates = match &kernels[fk].kind {
+                        KernelKind::Fused { parts }
+                            if parts.len() == 3 && parts.contains(&hk) && parts.contains(&tk) =>
+                        {
+                            parts.iter().copied().find(|&p| p != hk && p != tk)
+                        }
+                        _ => None,
+                    };
+                    let ok = rates.filter(|&p| {
+                        matches!(&kernels[p].kind, KernelKind::Coupling {
+                            chart: c, prescribed, bordered, affine_in, ..
+                        } if *c == chart && prescribed.is_empty() && bordered.is_empty() && affine_in[..] == acc[..])
+                            && kernels[p].keep.is_empty()
+                            && kernels[p].set.is_empty()
+                    });
+                    match ok {
+                        Some(p) if kernels[fk].keep.is_empty() && kernels[fk].set.is_empty() => {
+                            Some((fk, p))
+                        }
+                        _ => return Err(wrong(sk, "runtime.control.step", &need)),
+                    }
+                }
+            };
             Some(Control {
                 heading: hk,
                 turn: tk,
                 joint,
                 joint_velocity: jv,
                 speed,
+                step,
             })
         }
     };
