@@ -46,7 +46,8 @@
 //!   that moves the platform by a part of the margin (measured: 8.13 m of 8 m planned, inside
 //!   the 10 m limit), which is what the margins are for;
 //! - a planned start that cannot be had is an error naming the key: no limits, another law,
-//!   a window longer than the run, a band that crosses 0;
+//!   a window longer than the run, a band that crosses 0, a platform velocity (the plan starts
+//!   from rest);
 //! - a steady start that cannot be had is an error naming `controller.start` and saying why:
 //!   an unknown start, a target that is not a ramp, a straight joint, a turn faster than
 //!   `max_speed`, initial velocities it would overwrite;
@@ -466,4 +467,14 @@ fn a_planned_start_that_cannot_be_had_names_the_key() {
     );
     let e = err(&band);
     assert!(e.contains("controller.drift_band"), "{e}");
+    let moving = src.replace(
+        "workspace = [20.0, 20.0]\n",
+        "workspace = [20.0, 20.0]\nvelocity = [1.0, 0.0]\n",
+    );
+    assert_ne!(moving, src);
+    let e = err(&moving);
+    assert!(
+        e.contains("platform.velocity") && e.contains("from rest"),
+        "{e}"
+    );
 }

@@ -1613,6 +1613,19 @@ impl Scenario {
                 "\"plan\" needs kind = \"heading\" on a driven platform with law = \"drift_steering\"".into(),
             ));
         };
+        // the plan starts from rest: a given platform velocity would be planned around silently
+        if let PlatformSpec::Driven {
+            velocity: Some(v), ..
+        } = self.platform
+        {
+            return Err(at_key(
+                "platform.velocity",
+                format!(
+                    "controller.start = \"plan\" plans a start from rest; remove platform.velocity (given [{}, {}])",
+                    v[0], v[1]
+                ),
+            ));
+        }
         let c = self
             .controller
             .as_ref()
