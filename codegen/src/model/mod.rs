@@ -340,9 +340,10 @@ pub struct Control {
     pub joint_velocity: usize,
     /// The forward-speed chart velocity.
     pub speed: usize,
-    /// A `fused` kernel of `heading`, `turn` and `step_rates` (the free mode's accelerations
-    /// affine in the platform acceleration): one call gives a heading law and the driven
-    /// right-hand side everything they need of the robot: `(fused kernel, its rates part)`.
+    /// A `fused` kernel of `heading`, `turn` and a `coupling` kernel of the free mode (its
+    /// accelerations affine in the platform acceleration): one call gives a heading law and the
+    /// driven right-hand side everything they need of the robot. `(fused kernel, that coupling
+    /// part)`.
     pub step: Option<(usize, usize)>,
 }
 
