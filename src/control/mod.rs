@@ -91,6 +91,51 @@ fn turn_at(sys: &System, i: usize, s: &RobotState, alpha: f64, v: f64) -> Turn {
         .expect("scenario setup checked that the model has a turn kernel")
 }
 
+/// [`turn_at`] for many joint angles of one robot (the bisections of the task-priority and
+/// pursuit laws): the robot's coordinates and chart velocities are copied once, with the joint
+/// at rest and speed `v`, and each call writes only the joint angle. The same kernel inputs,
+/// so the same results bit for bit.
+struct TurnProbe<'a> {
+    model: &'static dyn crate::model::Model,
+    params: &'a [f64],
+    q: [f64; crate::model::MAX_Q],
+    u: [f64; crate::model::MAX_U],
+    nq: usize,
+    nu: usize,
+    joint: usize,
+}
+
+impl<'a> TurnProbe<'a> {
+    fn new(sys: &'a System, i: usize, s: &RobotState, v: f64) -> Self {
+        let c = roles(sys, i);
+        let (nq, nu) = (s.q().len(), s.u().len());
+        let mut q = [0.0; crate::model::MAX_Q];
+        let mut u = [0.0; crate::model::MAX_U];
+        q[..nq].copy_from_slice(s.q());
+        u[..nu].copy_from_slice(s.u());
+        u[c.joint_velocity] = 0.0;
+        u[c.speed] = v;
+        let r = &sys.robots[i];
+        TurnProbe {
+            model: r.model,
+            params: &r.params,
+            q,
+            u,
+            nq,
+            nu,
+            joint: c.joint,
+        }
+    }
+
+    fn at(&self, alpha: f64) -> Turn {
+        let mut q = self.q;
+        q[self.joint] = alpha;
+        self.model
+            .turn(self.params, &q[..self.nq], &self.u[..self.nu])
+            .expect("scenario setup checked that the model has a turn kernel")
+    }
+}
+
 /// When the waypoint supervisor moves on to the next target.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Advance {
@@ -674,7 +719,8 @@ impl HeadingController {
         let side = if alpha_min < 0.0 { -1.0 } else { 1.0 };
         let (amin, amax) = (alpha_min.abs(), alpha_max.abs().max(alpha_min.abs()));
         // curvature of steady rolling, thetadot / v at joint rate 0 (generated turn kernel)
-        let kappa = |a: f64| turn_at(sys, self.robot, s, a, 1.0).rate;
+        let probe = TurnProbe::new(sys, self.robot, s, 1.0);
+        let kappa = |a: f64| probe.at(a).rate;
         let (kmin, kmax) = (kappa(amin), kappa(amax));
         let ps = pose(sys, self.robot, s);
         let speed = s.u()[roles(sys, self.robot).speed];
@@ -943,7 +989,8 @@ pub fn alpha_reference(
 ) -> f64 {
     let sign = if omega * v >= 0.0 { 1.0 } else { -1.0 };
     let (v, om) = (v.abs(), omega.abs());
-    let f = |a: f64| v * turn_at(sys, robot, s, a, 1.0).rate;
+    let probe = TurnProbe::new(sys, robot, s, 1.0);
+    let f = |a: f64| v * probe.at(a).rate;
     let mag = if f(alpha_max) <= om {
         alpha_max
     } else {
