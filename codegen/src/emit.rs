@@ -65,6 +65,7 @@ impl OpCount {
 }
 
 /// One kernel lowered to straight-line code.
+#[derive(Clone)]
 pub struct Lowered {
     pub body: TokenStream,
     pub ops: OpCount,
@@ -99,8 +100,40 @@ fn lit(v: f64) -> Result<TokenStream, EmitError> {
     Ok(if v < 0.0 { quote!((-#l)) } else { quote!(#l) })
 }
 
+/// Expressions and argument names of a lowered kernel: all that its lowering depends on.
+type LoweringKey = (Vec<Atom>, Vec<String>);
+
+thread_local! {
+    /// [`lower_kernel`]'s results for the model being generated.
+    static LOWERED: std::cell::RefCell<std::collections::HashMap<LoweringKey, Lowered>> =
+        Default::default();
+}
+
+/// Forget [`lower_kernel`]'s remembered results (the pipeline calls it before each model).
+pub fn clear_lowered() {
+    LOWERED.with(|m| m.borrow_mut().clear());
+}
+
 /// Lower a kernel's expressions through symbolica's evaluator to Rust statements.
+///
+/// Remembered per model, keyed by the expressions and the argument names (all the lowering
+/// reads): the form choice lowers each candidate to count its operations, and the emitter then
+/// lowers the chosen one again; candidates that coincide (a per-output choice that picked the
+/// same form for every output) are lowered once.
 pub fn lower_kernel(k: &KernelIr) -> Result<Lowered, EmitError> {
+    let key: LoweringKey = (
+        k.exprs.clone(),
+        k.args.iter().map(|a| a.name.clone()).collect(),
+    );
+    if let Some(l) = LOWERED.with(|m| m.borrow().get(&key).cloned()) {
+        return Ok(l);
+    }
+    let l = lower_kernel_uncached(k)?;
+    LOWERED.with(|m| m.borrow_mut().insert(key, l.clone()));
+    Ok(l)
+}
+
+fn lower_kernel_uncached(k: &KernelIr) -> Result<Lowered, EmitError> {
     let params: Vec<Atom> = k.args.iter().map(|a| var(&a.name)).collect();
     let ev = Atom::evaluator_multiple(&k.exprs, &params)
         .optimization_settings(OptimizationSettings::default().cores(1))
@@ -439,10 +472,19 @@ pub fn emit_model(
     let mut any_lanes = false;
 
     for (ki, k) in kernels.iter().enumerate() {
+        let t_lower = std::time::Instant::now();
         let low = lower_kernel(k).map_err(|e| EmitError::Kernel {
             kernel: k.name.clone(),
             error: Box::new(e),
         })?;
+        if crate::verbose() {
+            eprintln!(
+                "{rel_path}: kernel `{}` lowered (CSE, Horner) in {:.3} s: {} operations",
+                k.name,
+                t_lower.elapsed().as_secs_f64(),
+                low.ops.total()
+            );
+        }
         let base = camel(&k.name);
         let in_ty = format_ident!("{}In", base);
         let out_ty = format_ident!("{}Out", base);

@@ -79,6 +79,8 @@ pub fn generate_file(path: &Path, display_path: &str) -> Result<Generated, Codeg
 /// Generate from model text.
 pub fn generate_str(display_path: &str, src: &str) -> Result<Generated, CodegenError> {
     let start = std::time::Instant::now();
+    trig::clear_normal_forms();
+    emit::clear_lowered();
     let model = model::load_str(display_path, src)?;
     if verbose() {
         eprintln!(
@@ -191,11 +193,11 @@ fn choose_form(ir: derive::KernelIr, budget: usize) -> Result<derive::KernelIr, 
         ));
         return Ok(cand);
     }
-    let normal: Vec<_> = ir.exprs.iter().map(trig::normalize).collect();
-    let grouped: Vec<_> = ir
-        .exprs
+    let normal: Vec<_> = ir.exprs.iter().map(trig::normalize_memo).collect();
+    // the grouped form starts from the normal form: computed once, not twice
+    let grouped: Vec<_> = normal
         .iter()
-        .map(|e| trig::normalize_grouped(e, &is_param))
+        .map(|n| trig::group_normal_form(n, &is_param))
         .collect();
     let smaller = |alt: &[symbolica::atom::Atom]| -> Vec<symbolica::atom::Atom> {
         ir.exprs
@@ -260,7 +262,7 @@ fn budget() -> usize {
         .unwrap_or(DEFAULT_BUDGET)
 }
 
-fn verbose() -> bool {
+pub(crate) fn verbose() -> bool {
     std::env::var_os("SHOAL_CODEGEN_VERBOSE").is_some_and(|v| v != "0")
 }
 
