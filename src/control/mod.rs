@@ -741,17 +741,19 @@ impl HeadingController {
                 .max(kmin)
                 .min(kmax),
         };
-        // kappa is increasing on [0, amax]: invert by bisection (straight-line, 40 halvings).
-        let (mut lo, mut hi) = (amin, amax);
-        for _ in 0..40 {
-            let mid = 0.5 * (lo + hi);
-            if kappa(mid) < want {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
-        }
-        side * 0.5 * (lo + hi)
+        // kappa is increasing on [amin, amax]: invert it (safeguarded Newton on the turn
+        // kernel's d_joint; the ends where want is clamped to kmin or kmax)
+        let a = if want <= kmin {
+            amin
+        } else if want >= kmax {
+            amax
+        } else {
+            invert_increasing(amin, amax, want, |a| {
+                let t = probe.at(a);
+                (t.rate, t.d_joint)
+            })
+        };
+        side * a
     }
 
     /// Supervisor update after an accepted step. Returns true when the target changed.
@@ -990,27 +992,95 @@ pub fn alpha_reference(
     let sign = if omega * v >= 0.0 { 1.0 } else { -1.0 };
     let (v, om) = (v.abs(), omega.abs());
     let probe = TurnProbe::new(sys, robot, s, 1.0);
-    let f = |a: f64| v * probe.at(a).rate;
-    let mag = if f(alpha_max) <= om {
+    let f = |a: f64| {
+        let t = probe.at(a);
+        (v * t.rate, v * t.d_joint)
+    };
+    // the turn rate vanishes at alpha = 0 (a straight robot does not turn)
+    let mag = if f(alpha_max).0 <= om {
         alpha_max
+    } else if om <= 0.0 {
+        0.0
     } else {
-        let (mut lo, mut hi) = (0.0f64, alpha_max);
-        for _ in 0..64 {
-            let mid = 0.5 * (lo + hi);
-            if f(mid) < om {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
-        }
-        0.5 * (lo + hi)
+        invert_increasing(0.0, alpha_max, om, f)
     };
     sign * mag.min(alpha_max)
+}
+
+/// The `a` in `[lo, hi]` with `g(a) = want`, for `g` increasing there with
+/// `g(lo) < want < g(hi)`; `g` returns its value and its derivative (the turn kernel's
+/// `d_joint`). Safeguarded Newton: a step that would leave the bracket, or a derivative that
+/// is not positive, is replaced by halving the bracket, so it never does worse than the
+/// bisection it replaced (one halving per call), and it converges quadratically near the root,
+/// in a handful of calls instead of 40 to 64. Stops when a step or the bracket is within a few
+/// units in the last place, or after 64 calls.
+fn invert_increasing(mut lo: f64, mut hi: f64, want: f64, g: impl Fn(f64) -> (f64, f64)) -> f64 {
+    let mut x = 0.5 * (lo + hi);
+    for _ in 0..64 {
+        let (gx, dg) = g(x);
+        if gx == want {
+            return x;
+        }
+        if gx < want {
+            lo = x;
+        } else {
+            hi = x;
+        }
+        let newton = x - (gx - want) / dg;
+        let next = if dg > 0.0 && newton > lo && newton < hi {
+            newton
+        } else {
+            0.5 * (lo + hi)
+        };
+        let tol = 4.0 * f64::EPSILON * next.abs().max(f64::MIN_POSITIVE);
+        if (next - x).abs() <= tol || hi - lo <= tol {
+            return next;
+        }
+        x = next;
+    }
+    x
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `invert_increasing` finds the root of an increasing function to within a few units in
+    /// the last place: it stops once a Newton step is below 4 ulps of the iterate, and near a
+    /// simple root the error after a step is of the order of the step squared, so the result is
+    /// within 8 ulps of the exact root (here known in closed form). With the exact derivative it
+    /// takes a handful of calls; with a useless derivative (zero) it falls back to halving the
+    /// bracket, still converging, within its 64 calls.
+    #[test]
+    fn the_safeguarded_newton_inverse_is_exact_to_a_few_ulps_and_needs_few_calls() {
+        let calls = std::cell::Cell::new(0usize);
+        // g(a) = a^3 + a on [0, 2]; roots of a^3 + a = w for w = r^3 + r
+        for r in [1e-3, 0.1, 0.5, 1.0, 1.3, 1.999] {
+            let want = r * r * r + r;
+            calls.set(0);
+            let a = invert_increasing(0.0, 2.0, want, |a| {
+                calls.set(calls.get() + 1);
+                (a * a * a + a, 3.0 * a * a + 1.0)
+            });
+            assert!(
+                (a - r).abs() <= 8.0 * f64::EPSILON * r,
+                "root {r}: got {a}, error {:e}",
+                a - r
+            );
+            assert!(calls.get() <= 10, "root {r}: {} calls", calls.get());
+            calls.set(0);
+            let b = invert_increasing(0.0, 2.0, want, |a| {
+                calls.set(calls.get() + 1);
+                (a * a * a + a, 0.0)
+            });
+            // bisection alone: the bracket halves each call; the stop is within 4 ulps of it
+            assert!(
+                (b - r).abs() <= 8.0 * f64::EPSILON * r.max(1.0),
+                "root {r} by halving: {b}"
+            );
+            assert!(calls.get() <= 64);
+        }
+    }
 
     #[test]
     fn a_ramp_with_a_rise_starts_at_rest_and_integrates_to_its_heading() {
