@@ -473,20 +473,10 @@ impl Dop853 {
             self.cont[2][i] = bspl;
             self.cont[3][i] = dy - h * self.k[12][i] - bspl;
         }
-        // this step's k1 is no longer needed except in D's index 0 terms: keep it in cont[4..]
-        // partial sums, computed now from the stages that are already there (0..=12)
-        for (r, row) in D.iter().enumerate() {
-            let c = &mut self.cont[4 + r];
-            c.fill(0.0);
-            for &(j, d) in row.iter().filter(|(j, _)| *j <= 12) {
-                for (o, k) in c.iter_mut().zip(&self.k[j]) {
-                    *o += d * k;
-                }
-            }
-        }
-        // keep k1 of this step for the dense-output stages (index 0 of rows 13..=15) in k[15]'s
-        // slot until they are computed: k[15] is written last by `prepare_dense`, which reads
-        // this copy first
+        // The higher-order coefficients (cont[4..]) need this step's stages 0..=12 and the
+        // three dense-output stages: `prepare_dense` computes them all, only for a step that
+        // holds an output sample (the stages stay in place until the next step starts).
+        // Keep this step's k1 in k[12]'s slot, swapped back by `prepare_dense`.
         let (a, b) = self.k.split_at_mut(12);
         std::mem::swap(&mut a[0], &mut b[0]);
         // now k[0] = f(t_new, y_new) and k[12] = the step's k1; swap back in prepare_dense
@@ -514,6 +504,14 @@ impl Dop853 {
         if result.is_ok() {
             for (r, row) in D.iter().enumerate() {
                 let c = &mut self.cont[4 + r];
+                // the stages of the step itself first, then the dense-output ones (the order
+                // the sums were always taken in)
+                c.fill(0.0);
+                for &(j, d) in row.iter().filter(|(j, _)| *j <= 12) {
+                    for (o, k) in c.iter_mut().zip(&self.k[j]) {
+                        *o += d * k;
+                    }
+                }
                 for &(j, d) in row.iter().filter(|(j, _)| *j > 12) {
                     for (o, k) in c.iter_mut().zip(&self.k[j]) {
                         *o += d * k;

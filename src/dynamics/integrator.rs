@@ -126,7 +126,6 @@ pub struct Dopri5 {
     ytmp: Vec<f64>,
     ynew: Vec<f64>,
     err: Vec<f64>,
-    cont: [Vec<f64>; 5],
     t_prev: f64,
     h_prev: f64,
     pub stats: Stats,
@@ -202,7 +201,6 @@ impl Dopri5 {
             ytmp: z(),
             ynew: z(),
             err: z(),
-            cont: [z(), z(), z(), z(), z()],
             t_prev: t0,
             h_prev: 0.0,
             stats: Stats::default(),
@@ -359,28 +357,16 @@ impl Dopri5 {
                 });
             }
             if err <= 1.0 {
-                // dense output coefficients
-                for i in 0..n {
-                    let dy = self.ynew[i] - self.y[i];
-                    let bspl = h * self.k[0][i] - dy;
-                    self.cont[0][i] = self.y[i];
-                    self.cont[1][i] = dy;
-                    self.cont[2][i] = bspl;
-                    self.cont[3][i] = dy - h * self.k[6][i] - bspl;
-                    self.cont[4][i] = h
-                        * (D1 * self.k[0][i]
-                            + D3 * self.k[2][i]
-                            + D4 * self.k[3][i]
-                            + D5 * self.k[4][i]
-                            + D6 * self.k[5][i]
-                            + D7 * self.k[6][i]);
-                }
+                // the dense output is formed from the step's stages when it is asked for
+                // (`dense`): they stay in place until the next step, with k1 and k7 swapped
+                // (k[0] = k7 = f at the new point, first same as last; k[6] = the step's k1)
+                // and the step's start in `ynew`
                 self.t_prev = t;
                 self.h_prev = h;
                 self.t = if last { t_end } else { t + h };
                 std::mem::swap(&mut self.y, &mut self.ynew);
                 let (a, b) = self.k.split_at_mut(6);
-                a[0].copy_from_slice(&b[0]);
+                std::mem::swap(&mut a[0], &mut b[0]);
                 self.stats.steps += 1;
                 let fac = (0.9 * err.max(1e-10).powf(-0.2)).clamp(0.2, 5.0);
                 self.h = h * fac;
@@ -405,12 +391,24 @@ impl Dopri5 {
             out.copy_from_slice(&self.y);
             return;
         }
-        let s = (t - self.t_prev) / self.h_prev;
+        let h = self.h_prev;
+        let s = (t - self.t_prev) / h;
         let s1 = 1.0 - s;
+        // the step's stages, as `step` left them: k1 in k[6], k7 in k[0], its start in `ynew`
+        let (k1, k7) = (&self.k[6], &self.k[0]);
         for (i, o) in out.iter_mut().enumerate() {
-            *o = self.cont[0][i]
-                + s * (self.cont[1][i]
-                    + s1 * (self.cont[2][i] + s * (self.cont[3][i] + s1 * self.cont[4][i])));
+            let y0 = self.ynew[i];
+            let dy = self.y[i] - y0;
+            let bspl = h * k1[i] - dy;
+            let c3 = dy - h * k7[i] - bspl;
+            let c4 = h
+                * (D1 * k1[i]
+                    + D3 * self.k[2][i]
+                    + D4 * self.k[3][i]
+                    + D5 * self.k[4][i]
+                    + D6 * self.k[5][i]
+                    + D7 * k7[i]);
+            *o = y0 + s * (dy + s1 * (bspl + s * (c3 + s1 * c4)));
         }
     }
 
