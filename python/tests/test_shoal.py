@@ -289,18 +289,27 @@ def test_ctrl_c_interrupts_a_run():
     # would take ~100x the short one; interrupted after 0.2 s it must return within a tenth of
     # that. The long run is never run to its end, so the test stays short on a fast machine and
     # is not fooled by a slow one.
-    short = _long_scenario(1000.0)
-    t = time.perf_counter()
-    assert shoal.run(short).complete
-    t_short = time.perf_counter() - t
-    sc = _long_scenario(100_000.0)
-    timer = threading.Timer(0.2, lambda: os.kill(os.getpid(), signal.SIGINT))
-    t0 = time.perf_counter()
-    timer.start()
-    with pytest.raises(KeyboardInterrupt):
-        shoal.run(sc)
-    elapsed = time.perf_counter() - t0
-    timer.cancel()
+    #
+    # A process started with SIGINT ignored (a background job of a non-interactive shell, as
+    # some CI runners start their steps) inherits that, and Python then installs no handler of
+    # its own: the SIGINT below would be dropped and the long run would go to its end. So the
+    # test installs Python's default handler for its duration, as an interactive session has.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        short = _long_scenario(1000.0)
+        t = time.perf_counter()
+        assert shoal.run(short).complete
+        t_short = time.perf_counter() - t
+        sc = _long_scenario(100_000.0)
+        timer = threading.Timer(0.2, lambda: os.kill(os.getpid(), signal.SIGINT))
+        t0 = time.perf_counter()
+        timer.start()
+        with pytest.raises(KeyboardInterrupt):
+            shoal.run(sc)
+        elapsed = time.perf_counter() - t0
+        timer.cancel()
+    finally:
+        signal.signal(signal.SIGINT, previous)
     assert elapsed < 10.0 * t_short, (elapsed, t_short)
 
 
