@@ -504,15 +504,10 @@ impl Dop853 {
         if result.is_ok() {
             for (r, row) in D.iter().enumerate() {
                 let c = &mut self.cont[4 + r];
-                // the stages of the step itself first, then the dense-output ones (the order
-                // the sums were always taken in)
+                // each row lists its stages in ascending order: the step's own (0..=12), then
+                // the dense-output ones, the order the sums were always taken in
                 c.fill(0.0);
-                for &(j, d) in row.iter().filter(|(j, _)| *j <= 12) {
-                    for (o, k) in c.iter_mut().zip(&self.k[j]) {
-                        *o += d * k;
-                    }
-                }
-                for &(j, d) in row.iter().filter(|(j, _)| *j > 12) {
+                for &(j, d) in row {
                     for (o, k) in c.iter_mut().zip(&self.k[j]) {
                         *o += d * k;
                     }
