@@ -108,6 +108,7 @@ fn symmetric_robot_scissors_without_rolling() {
         },
         transient: 0.0,
         budget: Default::default(),
+        control_period: None,
     };
     let res = run(&sys, None, &opts, |_| {}).unwrap();
     let p = &tl::Params::from_slice(sys.params(0));

@@ -55,6 +55,15 @@
 //!   `platform.workspace`;
 //! - the CLI's `platform_path` figure draws the workspace, and `summary.json`'s notes say what
 //!   the steady start set;
+//! - a digital controller (`controller.period`, a zero-order hold): the command is computed
+//!   at `k * period` and held in between, so every sample inside one period carries the same
+//!   command, bit for bit. The limits hold from the samples as above (bound: the limit with the
+//!   same 1e-9 slack): under a hold the barriers are written for the period's end (see
+//!   `control::limits`: the speed exactly, the workspace with its wall moved in by
+//!   `b dt / (2 gamma)`), and samples five times denser than the period check inside periods
+//!   too. The circle from rest (`circle_limited.toml`), which without a hold stops at its step
+//!   budget near t = 16 s, runs its 40 s under a 10 ms hold;
+//! - a bad period is an error naming `controller.period`;
 //! - without limits nothing changes (the paper regression and heading-law tests cover the
 //!   unlimited laws).
 
@@ -477,4 +486,74 @@ fn a_planned_start_that_cannot_be_had_names_the_key() {
         e.contains("platform.velocity") && e.contains("from rest"),
         "{e}"
     );
+}
+
+/// `circle_limited.toml` under a hold of `period` seconds, sampled every `interval` seconds.
+fn held(duration: f64, period: f64, interval: f64) -> String {
+    limited(duration)
+        .replace(
+            "output_interval = 0.01",
+            &format!("output_interval = {interval}"),
+        )
+        .replace(
+            "transient = 0.0",
+            &format!("transient = 0.0\nperiod = {period}"),
+        )
+}
+
+#[test]
+fn a_held_command_is_constant_over_each_period() {
+    let res = run_src("held.toml", &held(2.0, 0.05, 0.01));
+    assert!(res.stopped.is_none());
+    assert_eq!(res.samples.len(), 201);
+    let cmds: Vec<_> = res.samples.iter().map(|s| s.command.unwrap()).collect();
+    for (k, c) in cmds.iter().enumerate() {
+        // sample k lies in period k / 5 (sample 5 j is the period's first)
+        let first = &cmds[k - k % 5];
+        assert_eq!(c.accel, first.accel, "sample {k}");
+        assert_eq!(c.saturated, first.saturated, "sample {k}");
+    }
+    // the command does change from period to period (this is a controlled run)
+    let changes = (5..cmds.len())
+        .step_by(5)
+        .filter(|&k| cmds[k].accel != cmds[k - 5].accel)
+        .count();
+    assert_eq!(changes, 40, "{changes} of 40 periods changed the command");
+}
+
+#[test]
+fn the_limits_hold_under_a_held_command() {
+    // five samples per period: inside periods too
+    let res = run_src("held.toml", &held(4.0, 0.01, 0.002));
+    assert!(res.stopped.is_none());
+    assert_within_limits(&res, 20.0, 5.0, 10.0);
+    assert!(res.diagnostics.saturated_seconds.unwrap() > 0.0);
+    // the whole 40 s (stopped at its step budget near t = 16 s without a hold)
+    let src = std::fs::read_to_string(LIMITED)
+        .unwrap()
+        .replace("transient = 15.0", "transient = 15.0\nperiod = 0.01");
+    let res = run_src(LIMITED, &src);
+    assert!(res.stopped.is_none(), "{:?}", res.stopped);
+    assert_eq!(res.samples.last().unwrap().t, 40.0);
+    assert_within_limits(&res, 20.0, 5.0, 10.0);
+    assert!(res.diagnostics.saturated_seconds.unwrap() > 1.0);
+}
+
+#[test]
+fn a_bad_period_names_the_key() {
+    for (period, why) in [
+        ("0.0", "must be a positive number of seconds"),
+        ("-0.01", "must be a positive number of seconds"),
+        ("1e-9", "control periods"),
+    ] {
+        let src = held(1.0, 0.01, 0.01).replace("period = 0.01", &format!("period = {period}"));
+        let e = Scenario::parse("bad.toml", &src)
+            .and_then(|sc| sc.setup("bad.toml").map(|_| ()))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("controller.period") && e.contains(why),
+            "{period}: {e}"
+        );
+    }
 }

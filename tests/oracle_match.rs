@@ -43,6 +43,7 @@ fn opts() -> RunOptions {
         },
         transient: 0.0,
         budget: Default::default(),
+        control_period: None,
     }
 }
 

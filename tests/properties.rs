@@ -140,6 +140,7 @@ proptest! {
             method: shoal::integrator::Method::default_for(1e-11),
             transient: 0.0,
             budget: Default::default(),
+            control_period: None,
         };
         let res = match run(&sys, None, &opts, |_| {}) {
             Ok(r) => r,

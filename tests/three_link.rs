@@ -68,6 +68,7 @@ fn opts(duration: f64) -> RunOptions {
         },
         transient: 0.0,
         budget: Default::default(),
+        control_period: None,
     }
 }
 

@@ -14,6 +14,25 @@
 //!   at once stays inside the acceleration disk, and braking also lowers the speed: the three
 //!   kinds of constraint are compatible on the boundary of the admissible states.
 //!
+//! Under a zero-order hold of period `dt` (`controller.period`), a command held from the
+//! state `V` gives `|V + a dt|^2 = |V|^2 + 2 dt V . a + dt^2 |a|^2`, so the speed at the
+//! period's end stays within `v_max` if `V . a <= (v_max^2 - |V|^2) / (2 dt) - dt |a|^2 / 2`
+//! (the speed is a convex function of the time within a period, so its end bounds it). With
+//! `|a| <= max_acceleration` and `k dt <= 1` this follows from
+//! `V . a <= k (v_max^2 - |V|^2) / 2 - dt max_acceleration^2 / 2`, which the barrier then uses:
+//! the speed settles `dt max_acceleration^2 / (2 k v_max)` below `v_max` (0.025 m/s for
+//! 20 m/s^2, 5 m/s and 10 ms) and never crosses it at a period's end, hence never.
+//!
+//! The workspace barrier under a hold: a command `a >= 0` towards the wall, held for `dt`
+//! from distance `d` and speed `s >= 0`, leaves
+//! `h(dt) = h - s dt (1 + a / b) - a dt^2 / 2 - a^2 dt^2 / (2 b)` (while the platform still
+//! moves towards the wall). With `a^2 <= max_acceleration a`, `h(dt) >= (1 - gamma dt) h` holds
+//! if `a <= (gamma h - s) / (s / b + dt (1 + max_acceleration / b) / 2)`, which stays finite at
+//! `s = 0` (where the continuous barrier allows anything). For a gentle braking command
+//! (`-b < a < 0`) the dropped term `a^2 dt^2 / (2 b) <= b dt^2 / 2` per period would let `h`
+//! settle `b dt / (2 gamma)` below 0, so the wall is moved in by that much (0.03 m for
+//! 20 m/s^2 and 10 ms). A platform moving away (`s < 0`) is treated as at rest.
+//!
 //! A law names its primary task as one linear equation `g . a = w` (the heading's, for the
 //! heading laws). If the line meets the admissible set, the command is the point of the line
 //! closest to `a_des` (the primary task stays exact, the secondary tasks give way); otherwise
@@ -34,6 +53,10 @@ pub struct Limits {
     /// Width and depth of the platform [m], centred on its origin: every drawn point of every
     /// robot must stay on it (the driver stops a run when one leaves it).
     pub size: Option<[f64; 2]>,
+    /// The controller's period [s] when its command is held between periods (zero-order
+    /// hold): the speed barrier then keeps the speed at the period's end, not only its rate at
+    /// the start (see [`Limits::half_planes`]).
+    pub period: Option<f64>,
 }
 
 /// Braking deceleration used by the workspace barrier, as a fraction of `max_acceleration`.
@@ -65,7 +88,13 @@ impl Limits {
             };
             let v2 = v[0] * v[0] + v[1] * v[1];
             if v2 > 0.0 {
-                hp.push((v, 0.5 * k * (vmax * vmax - v2)));
+                let h = vmax * vmax - v2;
+                let bound = match (self.period, self.max_acceleration) {
+                    // held commands: the speed at the period's end (module docs)
+                    (Some(dt), Some(a)) => (0.5 * k * h).min(0.5 * h / dt) - 0.5 * dt * a * a,
+                    _ => 0.5 * k * h,
+                };
+                hp.push((v, bound));
             }
         }
         if let (Some(half), Some(amax)) = (self.half_workspace, self.max_acceleration) {
@@ -75,13 +104,24 @@ impl Limits {
                     // distance to the wall on this side, speed towards it
                     let d = half[axis] - side * (x[axis] - self.centre[axis]);
                     let s = side * v[axis];
-                    if s <= 0.0 {
-                        continue;
-                    }
-                    let h = d - s * s / (2.0 * b);
                     let mut g = [0.0; 2];
                     g[axis] = side;
-                    hp.push((g, b * (GAMMA * h - s) / s));
+                    match self.period {
+                        // held commands: the barrier at the period's end (module docs)
+                        Some(dt) => {
+                            let s = s.max(0.0);
+                            let h = d - s * s / (2.0 * b) - 0.5 * b * dt / GAMMA;
+                            let den = s / b + 0.5 * dt * (1.0 + amax / b);
+                            hp.push((g, (GAMMA * h - s) / den));
+                        }
+                        None => {
+                            if s <= 0.0 {
+                                continue;
+                            }
+                            let h = d - s * s / (2.0 * b);
+                            hp.push((g, b * (GAMMA * h - s) / s));
+                        }
+                    }
                 }
             }
         }
@@ -354,6 +394,7 @@ mod tests {
             half_workspace: Some([10.0, 10.0]),
             centre: [0.0, 0.0],
             size: None,
+            period: None,
         };
         let g = [1.0, 2.0];
         let r = l.apply([30.0, 0.0], Some((g, 10.0)), [0.0, 0.0], [1.0, 0.0]);

@@ -19,6 +19,10 @@ pub struct RunOptions {
     pub transient: f64,
     /// Limits on the work of one run.
     pub budget: Budget,
+    /// A digital controller's period [s]: the command is computed at `k * period` and held
+    /// until the next (zero-order hold), as a real platform's controller does. `None`: the
+    /// command follows the state continuously.
+    pub control_period: Option<f64>,
 }
 
 /// Limits on the work of one run. A run that reaches one stops early: the rows up to that time
@@ -341,6 +345,16 @@ pub fn run_with(
         }
     };
 
+    // zero-order hold: the command in force, from `held.0` on, and the one before it (for
+    // samples inside the step that reached `held.0`)
+    let period = opts.control_period;
+    let mut held: Option<(f64, Command)> = None;
+    let mut held_before: Option<Command> = None;
+    let mut hold_k = 0usize;
+    if let (Some(_), Some(c)) = (period, controller.as_ref()) {
+        held = Some((0.0, c.command(0.0, sys, &y0)));
+    }
+
     loop {
         // emit every sample that the last accepted step covers
         while next_out <= n_out {
@@ -355,7 +369,23 @@ pub fn run_with(
             }
             let mut y = buf.clone();
             sys.apply_prescribed(t_out, &mut y);
-            let command = controller.as_ref().map(|c| c.command(t_out, sys, &y));
+            let command = controller.as_ref().map(|c| {
+                let mut cmd = c.command(t_out, sys, &y);
+                // under a hold, the command in force at t_out (the target is t_out's)
+                let h = match (&held, &held_before) {
+                    (Some((t0, _)), Some(before)) if t_out < *t0 - 1e-12 => Some(before),
+                    (Some((_, h)), _) => Some(h),
+                    _ => None,
+                };
+                if let Some(h) = h {
+                    cmd.accel = h.accel;
+                    cmd.joint = h.joint;
+                    cmd.demand = h.demand;
+                    cmd.saturated = h.saturated;
+                    cmd.authority = h.authority;
+                }
+                cmd
+            });
             // diagnostics at the sample
             if free {
                 let p = sys.momentum(t_out, &y);
@@ -449,12 +479,21 @@ pub fn run_with(
         if integ.t() >= opts.duration || next_out > n_out {
             break;
         }
-        let t_end = opts.duration;
+        // under a hold, steps end at the next period's start
+        let t_end = match period {
+            Some(p) => ((hold_k + 1) as f64 * p).min(opts.duration),
+            None => opts.duration,
+        };
         let ctrl = controller.as_ref();
+        let hold_cmd = held.as_ref().map(|h| h.1);
         // the controller's evaluation of its robot, reused by the right-hand side
         let mut ev = StepEval::default();
         let mut rhs = |t: f64, y: &[f64], dy: &mut [f64]| -> Result<(), String> {
             match ctrl {
+                Some(_) if hold_cmd.is_some() => {
+                    let c = hold_cmd.expect("checked");
+                    sys.rhs_with_step(t, y, dy, c.accel, &c.joint[..n_inputs], None)
+                }
                 Some(c) => {
                     let c = c.command_with(t, sys, y, &mut ev);
                     sys.rhs_with_step(t, y, dy, c.accel, &c.joint[..n_inputs], Some(&ev))
@@ -527,6 +566,19 @@ pub fn run_with(
         }
         if let Some(c) = controller.as_mut() {
             if c.after_step(integ.t(), sys, integ.y()) {
+                integ.reset_derivative();
+            }
+        }
+        if let (Some(_), Some(c)) = (period, controller.as_ref()) {
+            if integ.t() >= t_end - 1e-12 * t_end.max(1.0) {
+                // the next period: a new command, held from here on (at the end time too, so
+                // that a sample there carries the command of its own instant)
+                hold_k += 1;
+                let t0 = integ.t();
+                let mut y = integ.y().to_vec();
+                sys.apply_prescribed(integ.t(), &mut y);
+                held_before = held.take().map(|h| h.1);
+                held = Some((t0, c.command(integ.t(), sys, &y)));
                 integ.reset_derivative();
             }
         }

@@ -316,6 +316,9 @@ pub struct ControllerSpec {
     /// platform has limits, else off.
     pub platform_stiffness: Option<f64>,
     pub platform_damping: Option<f64>,
+    /// A digital controller's period [s]: the command is computed every `period` seconds and
+    /// held in between (zero-order hold). Default: none, the command follows the state.
+    pub period: Option<f64>,
     /// School controller (`kind = "school"`): index of the passive robot it steers (default:
     /// the only robot with neither a prescribed nor an actuated joint).
     pub passive: Option<usize>,
@@ -1052,6 +1055,7 @@ impl Scenario {
             half_workspace: workspace.map(|[w, h]| [0.5 * w, 0.5 * h]),
             centre: [0.0, 0.0],
             size,
+            period: None,
         })
     }
 
@@ -1161,6 +1165,7 @@ impl Scenario {
             robots.push(self.robot(path, i, &mut notes, &mut bands)?);
         }
         let mut transient = 0.0;
+        let mut control_period = None;
         let mut controller = match &self.controller {
             None => None,
             Some(c) => {
@@ -1380,6 +1385,26 @@ impl Scenario {
                     }
                 };
                 transient = c.transient;
+                if let Some(p) = c.period {
+                    if !(p > 0.0 && p.is_finite()) {
+                        return Err(at_key(
+                            "controller.period",
+                            format!("must be a positive number of seconds, got {p}"),
+                        ));
+                    }
+                    if self.duration / p > crate::sim::MAX_ROWS as f64 {
+                        return Err(at_key(
+                            "controller.period",
+                            format!(
+                                "{p} s gives {:.3e} control periods over duration = {} s; at most {} (raise period)",
+                                self.duration / p,
+                                self.duration,
+                                crate::sim::MAX_ROWS
+                            ),
+                        ));
+                    }
+                    control_period = Some(p);
+                }
                 // with limits, the platform is regulated unless the file says otherwise (the
                 // drift-steering law regulates the platform through the joint instead)
                 let default_reg = if limits.any() && c.law != "drift_steering" {
@@ -1448,6 +1473,10 @@ impl Scenario {
                         lqr: None, // designed around the initial state, below
                     }))
                 } else {
+                    let limits = crate::control::Limits {
+                        period: control_period,
+                        ..limits
+                    };
                     Some(Controller::Heading(outer.with_limits(limits, regulation)))
                 }
             }
@@ -1541,6 +1570,7 @@ impl Scenario {
                     .unwrap_or(crate::sim::DEFAULT_MAX_STEPS),
                 wall_limit: self.wall_limit,
             },
+            control_period,
         };
         if start == Some("plan") {
             let note = self.planned_start(path, &mut system, controller.as_mut(), &options)?;
