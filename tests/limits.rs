@@ -62,7 +62,8 @@
 //!   `control::limits`: the speed exactly, the workspace with its wall moved in by
 //!   `b dt / (2 gamma)`), and samples five times denser than the period check inside periods
 //!   too. The circle from rest (`circle_limited.toml`), which without a hold stops at its step
-//!   budget near t = 16 s, runs its 40 s under a 10 ms hold;
+//!   budget near t = 16 s, runs its 40 s under a 10 ms hold, and so does the undulation
+//!   (`undulation_limited.toml`, saturated most of the run), both within every limit;
 //! - a bad period is an error naming `controller.period`;
 //! - without limits nothing changes (the paper regression and heading-law tests cover the
 //!   unlimited laws).
@@ -533,6 +534,12 @@ fn the_limits_hold_under_a_held_command() {
         .unwrap()
         .replace("transient = 15.0", "transient = 15.0\nperiod = 0.01");
     let res = run_src(LIMITED, &src);
+    assert!(res.stopped.is_none(), "{:?}", res.stopped);
+    assert_eq!(res.samples.last().unwrap().t, 40.0);
+    assert_within_limits(&res, 20.0, 5.0, 10.0);
+    assert!(res.diagnostics.saturated_seconds.unwrap() > 1.0);
+    let f = "scenarios/limits/undulation_limited.toml";
+    let res = run_src(f, &std::fs::read_to_string(f).unwrap());
     assert!(res.stopped.is_none(), "{:?}", res.stopped);
     assert_eq!(res.samples.last().unwrap().t, 40.0);
     assert_within_limits(&res, 20.0, 5.0, 10.0);
