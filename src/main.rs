@@ -225,9 +225,16 @@ fn run_prepared(
         ));
     }
     if figures {
-        let targets = match setup.controller.as_ref().map(|c| &c.heading().target) {
-            Some(shoal::control::Target::Waypoints { points, .. }) => points.clone(),
-            _ => Vec::new(),
+        let targets = match setup.controller.as_ref() {
+            Some(shoal::control::Controller::School(shoal::control::SchoolController {
+                circle: Some(cw),
+                ..
+            })) => cw.points.clone(),
+            Some(c) => match &c.heading().target {
+                shoal::control::Target::Waypoints { points, .. } => points.clone(),
+                _ => Vec::new(),
+            },
+            None => Vec::new(),
         };
         let tmp = out.join(format!(".figures-tmp-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&tmp);

@@ -40,6 +40,14 @@
 //!   remains). `C` is measured (1.5) and asserted with a margin: `C = 10`, floor `e0^3`,
 //!   checked at every sample after 10 s. The joints stay in their bands, the box never
 //!   clamps, the platform stays within 0.1 m/s of rest (measured 0.017), momentum to 1e-9.
+//! * **Waypoints** (`circle_waypoints.toml`, `law = "lqr"` with `circle_waypoints`). The law
+//!   modulates the passive heading's reference at the turn's frequency, which moves the centre
+//!   of the passive robot's circle (`control::school`, "Circle waypoints"). Claimed: every
+//!   point is reached, in order (increasing times); checked from the samples, the sample
+//!   nearest each reported time has the tail wheel within `circle_tolerance` of the point, up
+//!   to the distance it rolls in half an output interval (`|v| dt / 2`); the joint box never
+//!   clamps; momentum to 1e-9; the joints in their bands. Bad keys name the key. This is a measured capability, not a derived bound: the lag of the loop at
+//!   the turn's frequency is measured (it sets `circle_phase`), not derived.
 //! * **Not reachable.** Where the joint has no authority over the passive heading (one active
 //!   robot, `h = c . b = 0`), and where a sustained demand pins the joints at their bands
 //!   (theta_des = t), the run stops with a report (`stopped.limit`), every sample finite,
@@ -414,4 +422,89 @@ fn a_start_off_the_design_leaves_a_second_order_heading_error() {
         "errors {e1:e} and {e2:e}: ratio {ratio}"
     );
     assert!(e1 < delta / 10.0, "error {e1:e} at delta = {delta}");
+}
+
+#[test]
+fn circle_waypoints_steer_the_passive_robot_through_every_point_in_order() {
+    let (setup, res) = run_file("circle_waypoints");
+    check_clean_run("circle_waypoints", &setup, &res);
+    let Some(Controller::School(sc)) = &setup.controller else {
+        panic!("a school controller")
+    };
+    let cw = sc.circle.as_ref().expect("circle waypoints");
+    let sys = &setup.system;
+    let [ix, iy] = res.positions[0];
+    let d = sys.descriptor(0);
+    let speed = sys.offset(0) + d.coordinates.len() + d.control.unwrap().speed;
+    let dt = setup.options.output_interval;
+    let reached = res
+        .diagnostics
+        .waypoints_reached
+        .as_ref()
+        .expect("reported");
+    assert_eq!(reached.len(), cw.points.len());
+    let mut last = 0.0;
+    for (k, p) in cw.points.iter().enumerate() {
+        let tr = reached[k].unwrap_or_else(|| panic!("point {k} {p:?} not reached"));
+        assert!(
+            tr > last,
+            "point {k} reached at {tr} s, not after the one before ({last} s)"
+        );
+        // the sample nearest the reported time: at most dt / 2 from it, so at most
+        // |v| dt / 2 further from the point than the tail wheel was then
+        let s = res
+            .samples
+            .iter()
+            .min_by(|a, b| (a.t - tr).abs().total_cmp(&(b.t - tr).abs()))
+            .unwrap();
+        assert!((s.t - tr).abs() <= dt / 2.0 + 1e-9);
+        let dist = (s.y[ix] - p[0]).hypot(s.y[iy] - p[1]);
+        let slack = s.y[speed].abs() * dt / 2.0;
+        assert!(
+            dist <= cw.tolerance + slack,
+            "point {k} {p:?}: the tail wheel at {} s is {dist} m from it (tolerance {} + {slack})",
+            s.t,
+            cw.tolerance
+        );
+        last = tr;
+    }
+}
+
+#[test]
+fn circle_waypoints_that_cannot_be_had_name_the_key() {
+    let path = format!(
+        "{}/scenarios/mixed/circle_waypoints.toml",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let base = std::fs::read_to_string(&path).unwrap();
+    for (from, to, why) in [
+        (
+            "circle_gain = 0.03",
+            "circle_gain = 0.0",
+            "controller.circle_gain",
+        ),
+        (
+            "circle_gain = 0.03",
+            "circle_tolerance = -1.0",
+            "controller.circle_tolerance",
+        ),
+        (
+            "circle_waypoints = [[4.0, 2.0], [4.0, 7.0], [-2.0, 8.0]]",
+            "circle_waypoints = []",
+            "controller.circle_waypoints",
+        ),
+        (
+            "law = \"lqr\"",
+            "law = \"task_priority\"",
+            "needs law = \"lqr\"",
+        ),
+    ] {
+        let src = base.replace(from, to);
+        assert_ne!(src, base, "{from}");
+        let e = Scenario::parse(&path, &src)
+            .and_then(|sc| sc.setup(&path).map(|_| ()))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(why), "{from} -> {to}: {e}");
+    }
 }

@@ -424,6 +424,13 @@ impl TurnLqr {
 
     /// The joint accelerations `w = -K (z - z*)` at `t`, state `y` (before the joints' box).
     pub fn command(&self, t: f64, y: &[f64], w: &mut [f64]) {
+        self.command_steered(t, y, None, w)
+    }
+
+    /// [`TurnLqr::command`] with the heading at state index `steer.0` referred to
+    /// `omega t + delta + steer.1` instead: a small modulation of one robot's heading
+    /// reference (the circle waypoints of [`crate::control::school`]).
+    pub fn command_steered(&self, t: f64, y: &[f64], steer: Option<(usize, f64)>, w: &mut [f64]) {
         let psi = self.omega * t + self.delta;
         let dz = DVector::from_iterator(
             self.idx.len(),
@@ -431,7 +438,13 @@ impl TurnLqr {
                 .iter()
                 .zip(&self.heading)
                 .zip(&self.z_star)
-                .map(|((&k, &h), zs)| if h { y[k] - psi } else { y[k] } - zs),
+                .map(|((&k, &h), zs)| {
+                    let extra = match steer {
+                        Some((ks, phi)) if ks == k => phi,
+                        _ => 0.0,
+                    };
+                    (if h { y[k] - psi - extra } else { y[k] }) - zs
+                }),
         );
         let u = -(&self.gain * dz);
         for (wj, uj) in w.iter_mut().zip(u.iter()) {

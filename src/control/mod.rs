@@ -842,7 +842,7 @@ impl Controller {
     pub fn after_step(&mut self, t: f64, sys: &System, y: &[f64]) -> bool {
         match self {
             Controller::Heading(c) => c.after_step(t, sys, y),
-            Controller::School(c) => c.outer.after_step(t, sys, y),
+            Controller::School(c) => c.after_step(t, sys, y),
         }
     }
     /// The platform's limits (driven platform only).

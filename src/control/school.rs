@@ -34,6 +34,20 @@
 //! keeps `r = rate_max - alphadot >= 0` by comparison with `r' = -k_r r`. So the bands and the
 //! rate bound hold for the exact trajectory; the integrator adds only its own error.
 //!
+//! **Circle waypoints** (`law = "lqr"`, `circle_waypoints`). On the steady turn the passive
+//! robot's reference point rolls on a circle of radius `R = |v / omega|` about
+//! `C = x + (v / omega) i e^{i theta}` (complex notation). With the heading `theta = omega t +
+//! phi`, `C' = -(v / omega) phi' e^{i theta}` (at constant `v`): a heading modulation at the
+//! turn's own frequency moves the centre. `phi = -(k / omega) sin(theta - delta - beta)` gives
+//! `phi' = -k cos(theta - delta - beta)` and, averaged over a turn, `C' = (v k / (2 omega))
+//! e^{i (delta + beta)}`: for `beta = 0` the centre drifts along the bearing `delta`. The law
+//! refers the passive heading of the LQR to `omega t + phi`, with `delta` the bearing from `C`
+//! to the nearest point at distance `R` from the current waypoint, so that the robot's circle
+//! comes to pass through the waypoint. The closed loop tracks the modulation with a lag; the
+//! drift measured with `beta = 0` runs 90 degrees to the left of the bearing, so `beta`
+//! defaults to `-pi/2` (`circle_phase`). A waypoint is reached when the reference point comes
+//! within `circle_tolerance` of it; after the last one `phi = 0`.
+//!
 //! **Not reachable.** `|h|` is the joints' authority: heading acceleration per unit joint
 //! acceleration. Where it falls below `authority_min` (one active robot placed where
 //! `c . b = 0`, for instance), or where the box has kept the heading task from being met for
@@ -87,6 +101,22 @@ pub struct SchoolController {
     /// `law = "lqr"`: the steady turn the run starts on, held by state feedback
     /// ([`TurnLqr`]); the joints' box still applies. Designed at setup.
     pub lqr: Option<Box<TurnLqr>>,
+    /// `law = "lqr"`: points the passive robot's circle is steered through, in order (module
+    /// docs); their progress is kept in `outer.waypoint` and `outer.reached`.
+    pub circle: Option<CircleWaypoints>,
+}
+
+/// Circle waypoints of the lqr law (see the module docs).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CircleWaypoints {
+    /// Points on the platform [m].
+    pub points: Vec<[f64; 2]>,
+    /// Modulation gain `k` [rad/s]: the heading reference moves by at most `k / omega`.
+    pub gain: f64,
+    /// Phase `beta` added to the bearing [rad].
+    pub phase: f64,
+    /// A point is reached when the passive robot's reference point is this close [m].
+    pub tolerance: f64,
 }
 
 /// A free platform's acceleration as an affine function of the joint inputs.
@@ -298,7 +328,8 @@ impl SchoolController {
         let saturated = if let Some(lqr) = &self.lqr {
             // the steady turn's state feedback, clamped to the box
             let mut w = [0.0; MAX_INPUTS];
-            lqr.command(t, y, &mut w[..n]);
+            let steer = self.circle_steer(sys, ip, &s, lqr.omega);
+            lqr.command_steered(t, y, steer, &mut w[..n]);
             wref[..n].copy_from_slice(&w[..n]);
             let mut clamped = false;
             for j in 0..n {
@@ -319,6 +350,57 @@ impl SchoolController {
         cmd.saturated = saturated;
         cmd.authority = hh.sqrt();
         cmd
+    }
+
+    /// The passive heading's reference offset `phi` towards the current circle waypoint, with
+    /// the heading's state index (module docs); `None` without waypoints or after the last.
+    fn circle_steer(
+        &self,
+        sys: &System,
+        ip: usize,
+        s: &crate::system::RobotState,
+        omega: f64,
+    ) -> Option<(usize, f64)> {
+        let cw = self.circle.as_ref()?;
+        let p = *cw.points.get(self.outer.waypoint)?;
+        let d = sys.descriptor(ip);
+        let roles = d.control.expect("setup checked [runtime.control]");
+        let hc = d.heading.expect("setup checked runtime.heading");
+        let pose = super::pose(sys, ip, s);
+        let v = s.u()[roles.speed];
+        let (x, yy, th) = (pose.x, pose.y, pose.theta);
+        let r = (v / omega).abs();
+        let c = [x - v / omega * th.sin(), yy + v / omega * th.cos()];
+        // the nearest centre whose circle passes through p
+        let (ex, ey) = (c[0] - p[0], c[1] - p[1]);
+        let e = ex.hypot(ey);
+        let target = if e > 0.0 {
+            [p[0] + r * ex / e, p[1] + r * ey / e]
+        } else {
+            [p[0] + r, p[1]]
+        };
+        let bearing = (target[1] - c[1]).atan2(target[0] - c[0]);
+        let phi = -(cw.gain / omega) * (th - bearing - cw.phase).sin();
+        Some((sys.offset(ip) + hc, phi))
+    }
+
+    /// Circle waypoints: marks the current one reached when the passive robot's reference
+    /// point is within the tolerance, and moves on. True when the target changed.
+    pub fn after_step(&mut self, t: f64, sys: &System, y: &[f64]) -> bool {
+        let Some(cw) = &self.circle else {
+            return self.outer.after_step(t, sys, y);
+        };
+        let Some(p) = cw.points.get(self.outer.waypoint) else {
+            return false;
+        };
+        let ip = self.outer.robot;
+        let pose = super::pose(sys, ip, &sys.robot_state(t, y, ip));
+        if (pose.x - p[0]).hypot(pose.y - p[1]) < cw.tolerance {
+            self.outer.reached[self.outer.waypoint] = Some(t);
+            self.outer.waypoint += 1;
+            return true;
+        }
+        false
     }
 
     /// Why the target is not reachable at this command, if it is not; `saturated_for` is how

@@ -349,6 +349,16 @@ pub struct ControllerSpec {
     /// active joints; with two active joints there is no room for both).
     #[serde(default)]
     pub hold_passive_joint: bool,
+    /// School controller, `law = "lqr"`: points on the platform the passive robot's circle is
+    /// steered through, in order [m] (see `control::school`), with the modulation gain [rad/s],
+    /// its phase [rad] and the distance that counts as reached [m].
+    pub circle_waypoints: Option<Vec<[f64; 2]>>,
+    #[serde(default = "default_circle_gain")]
+    pub circle_gain: f64,
+    #[serde(default = "default_circle_phase")]
+    pub circle_phase: f64,
+    #[serde(default = "default_circle_tolerance")]
+    pub circle_tolerance: f64,
     /// School controller, `law = "lqr"`: weight of the passive heading's error against the
     /// other reduced states (weight 1 each), and of the joint accelerations (see
     /// `control::lqr`).
@@ -451,6 +461,18 @@ fn default_gait_frequency() -> f64 {
 fn default_law() -> String {
     "paper".into()
 }
+fn default_circle_gain() -> f64 {
+    0.03
+}
+
+fn default_circle_phase() -> f64 {
+    -std::f64::consts::FRAC_PI_2
+}
+
+fn default_circle_tolerance() -> f64 {
+    0.1
+}
+
 fn default_transient() -> f64 {
     15.0
 }
@@ -1470,7 +1492,8 @@ impl Scenario {
                         authority_min: c.authority_min,
                         max_saturated: c.max_saturated,
                         hold_passive_joint: c.hold_passive_joint,
-                        lqr: None, // designed around the initial state, below
+                        lqr: None,    // designed around the initial state, below
+                        circle: None, // with the lqr law, below
                     }))
                 } else {
                     let limits = crate::control::Limits {
@@ -1537,7 +1560,51 @@ impl Scenario {
                     -lqr.slowest
                 ));
                 sc.lqr = Some(Box::new(lqr));
+                if let Some(points) = &c.circle_waypoints {
+                    if points.is_empty() || points.iter().flatten().any(|v| !v.is_finite()) {
+                        return Err(at_key(
+                            "controller.circle_waypoints",
+                            format!("must be a non-empty list of finite [x, y] points [m], got {points:?}"),
+                        ));
+                    }
+                    for (key, v) in [
+                        ("controller.circle_gain", c.circle_gain),
+                        ("controller.circle_tolerance", c.circle_tolerance),
+                    ] {
+                        if !(v > 0.0 && v.is_finite()) {
+                            return Err(at_key(key, format!("must be positive, got {v}")));
+                        }
+                    }
+                    if !c.circle_phase.is_finite() {
+                        return Err(at_key(
+                            "controller.circle_phase",
+                            format!("must be finite, got {}", c.circle_phase),
+                        ));
+                    }
+                    sc.outer.waypoint = 0;
+                    sc.outer.reached = vec![None; points.len()];
+                    sc.circle = Some(crate::control::school::CircleWaypoints {
+                        points: points.clone(),
+                        gain: c.circle_gain,
+                        phase: c.circle_phase,
+                        tolerance: c.circle_tolerance,
+                    });
+                }
+            } else if c.circle_waypoints.is_some() {
+                return Err(at_key(
+                    "controller.circle_waypoints",
+                    "steers the circle of a steady turn: it needs law = \"lqr\"".into(),
+                ));
             }
+        } else if let Some(c) = self
+            .controller
+            .as_ref()
+            .filter(|c| c.circle_waypoints.is_some())
+        {
+            return Err(at_key(
+                "controller.circle_waypoints",
+                format!("steers a mixed school's steady turn: it needs kind = \"school\" with law = \"lqr\" (kind = {:?})", c.kind),
+            ));
         }
         if let Some(Controller::School(sc)) = controller.as_mut() {
             for (j, &(ri, _)) in system.inputs().iter().enumerate() {
