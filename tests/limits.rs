@@ -64,6 +64,14 @@
 //!   too. The circle from rest (`circle_limited.toml`), which without a hold stops at its step
 //!   budget near t = 16 s, runs its 40 s under a 10 ms hold, and so does the undulation
 //!   (`undulation_limited.toml`, saturated most of the run), both within every limit;
+//! - the circle from rest (`circle_from_rest.toml`, planned) under a 10 ms hold still meets the
+//!   acceptance: every limit from the samples, nothing saturated, heading RMS after the
+//!   transient at most the 1e-3 rad. This bound is the issue's, not derived: the
+//!   held command is off by at most `max |a'| dt`, which the heading loop (`d1 = d2 = 4`, a
+//!   double pole at -2, whose impulse response `t e^{-2t}` integrates to 1/4) turns into a
+//!   heading error of at most `max |c| max |a'| dt / 4`; the test does not bound `|c|` and
+//!   `|a'|` along the run, so it asserts the bound, with 4.9e-4 rad measured (and 9.6e-5
+//!   at 2 ms, 4.4e-5 at 1 ms: first order in the period, as that estimate says);
 //! - a bad period is an error naming `controller.period`;
 //! - without limits nothing changes (the paper regression and heading-law tests cover the
 //!   unlimited laws).
@@ -563,4 +571,19 @@ fn a_bad_period_names_the_key() {
             "{period}: {e}"
         );
     }
+}
+
+#[test]
+fn the_circle_from_rest_meets_the_acceptance_under_a_10_ms_hold() {
+    let src = std::fs::read_to_string(FROM_REST)
+        .unwrap()
+        .replace("transient = 15.0", "transient = 15.0\nperiod = 0.01");
+    let res = run_src(FROM_REST, &src);
+    assert!(res.stopped.is_none(), "{:?}", res.stopped);
+    assert_eq!(res.samples.last().unwrap().t, 40.0);
+    assert_within_limits(&res, 20.0, 5.0, 10.0);
+    let d = &res.diagnostics;
+    assert_eq!(d.saturated_seconds, Some(0.0));
+    let rms = d.heading_rms_error.unwrap();
+    assert!(rms <= 1e-3, "heading RMS {rms}");
 }
