@@ -23,6 +23,11 @@
 //!   task-priority law meets `thetaddot = thetaddot_des - d1 e' - d2 e` exactly, so the error
 //!   obeys a stable linear ODE from zero data and what remains is the integrator's error,
 //!   `rtol |theta|` <= 1e-10 x 40 rad = 4e-9 at most;
+//! - a two-task law too (`heading_by_speed`, both directions of the command spent on its joint
+//!   and heading tasks, none left for regulation): `circle_by_speed_rolling_start.toml` holds
+//!   the joint where the steady turn is cheapest (1.9 rad) and starts on that turn, and meets
+//!   the same acceptance with the same bound (its heading task is exact too, up to the 1e-12
+//!   damping of its 2x2 solve, and it starts on the target);
 //! - the steady turn is an equilibrium of the generated dynamics: at its acceleration the
 //!   coupling kernel gives `alphaddot = vdot = 0` (to 1e-12 of the terms' size). Along the run
 //!   the joint leaves `alpha0` only by the offset the regularized joint task leaves: at steady
@@ -586,4 +591,14 @@ fn the_circle_from_rest_meets_the_acceptance_under_a_10_ms_hold() {
     assert_eq!(d.saturated_seconds, Some(0.0));
     let rms = d.heading_rms_error.unwrap();
     assert!(rms <= 1e-3, "heading RMS {rms}");
+}
+
+#[test]
+fn a_two_task_law_started_on_its_cheapest_steady_turn_meets_the_acceptance() {
+    let f = "scenarios/limits/circle_by_speed_rolling_start.toml";
+    let setup = Scenario::parse(f, &std::fs::read_to_string(f).unwrap())
+        .unwrap()
+        .setup(f)
+        .unwrap();
+    run_clean_circle(&setup);
 }
