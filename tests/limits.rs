@@ -81,6 +81,8 @@
 //! - without limits nothing changes (the paper regression and heading-law tests cover the
 //!   unlimited laws).
 
+mod common;
+
 use shoal::scenario::Scenario;
 use shoal::sim::run;
 
@@ -287,10 +289,7 @@ fn a_steady_start_that_cannot_be_had_names_why() {
     ] {
         let src = base.replace(from, to);
         assert_ne!(src, base, "{from}");
-        let e = Scenario::parse("bad.toml", &src)
-            .and_then(|sc| sc.setup("bad.toml").map(|_| ()))
-            .unwrap_err()
-            .to_string();
+        let e = common::setup_error("bad.toml", &src);
         assert!(
             e.contains("controller.start") && e.contains(why),
             "{from} -> {to}: {e}"
@@ -366,10 +365,7 @@ fn bad_limits_name_the_key() {
         ),
     ] {
         let src = base.replace(from, to);
-        let e = Scenario::parse("bad.toml", &src)
-            .and_then(|sc| sc.setup("bad.toml").map(|_| ()))
-            .unwrap_err()
-            .to_string();
+        let e = common::setup_error("bad.toml", &src);
         assert!(e.contains(key) && e.contains(why), "{from} -> {to}: {e}");
     }
 }
@@ -567,10 +563,7 @@ fn a_bad_period_names_the_key() {
         ("1e-9", "control periods"),
     ] {
         let src = held(1.0, 0.01, 0.01).replace("period = 0.01", &format!("period = {period}"));
-        let e = Scenario::parse("bad.toml", &src)
-            .and_then(|sc| sc.setup("bad.toml").map(|_| ()))
-            .unwrap_err()
-            .to_string();
+        let e = common::setup_error("bad.toml", &src);
         assert!(
             e.contains("controller.period") && e.contains(why),
             "{period}: {e}"

@@ -53,6 +53,8 @@
 //!   (theta_des = t), the run stops with a report (`stopped.limit`), every sample finite,
 //!   instead of diverging.
 
+mod common;
+
 use shoal::control::Controller;
 use shoal::scenario::Scenario;
 use shoal::sim::{run, RunResult};
@@ -501,10 +503,7 @@ fn circle_waypoints_that_cannot_be_had_name_the_key() {
     ] {
         let src = base.replace(from, to);
         assert_ne!(src, base, "{from}");
-        let e = Scenario::parse(&path, &src)
-            .and_then(|sc| sc.setup(&path).map(|_| ()))
-            .unwrap_err()
-            .to_string();
+        let e = common::setup_error(&path, &src);
         assert!(e.contains(why), "{from} -> {to}: {e}");
     }
 }

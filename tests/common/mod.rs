@@ -134,3 +134,11 @@ pub fn paper_fields(p: &tl::Params, th: f64, a: f64) -> ([f64; 4], [f64; 4]) {
 pub fn rel(a: f64, b: f64, scale: f64) -> f64 {
     (a - b).abs() / scale.max(1e-300)
 }
+
+/// The error a scenario's source gives when it is parsed and set up as `path` (it must give one).
+pub fn setup_error(path: &str, src: &str) -> String {
+    shoal::scenario::Scenario::parse(path, src)
+        .and_then(|sc| sc.setup(path).map(|_| ()))
+        .unwrap_err()
+        .to_string()
+}
