@@ -21,6 +21,18 @@
 //!   integrated state differs from the exact one by the integrator's error (above, with
 //!   |alpha| <= 1: below 1e-8), so we allow 1e-8 rad and rad/s, in every scenario (a joint the
 //!   second task holds at its band's edge was measured 5.6e-17 rad outside it).
+//! * **Joint limits under a hold** (`controller.period`, `control::joint_box`). A held joint
+//!   acceleration `w` makes the motion within a period a known quadratic, so the claim is
+//!   checked in closed form, with no integrator: from every state of a grid over the safe set
+//!   (band, rate bound and both `psi = s' + p s >= 0`), every command in the box (its two ends
+//!   and its middle) keeps the joint in its band and below its rate bound at every instant of
+//!   the period (the quadratic's end points and its vertex), and ends the period in the safe
+//!   set again, so the next period starts where the claim applies. The box is never empty
+//!   there (`rate_gain >= barrier / 2`). The bound is round-off: 1e-12 on values of order 1.
+//!   The same grid shows that the claim needs the hold's form of the box: the continuous box
+//!   applied to a held command breaks the rate bound at `dt = 0.2 s` (gains 4 and 8). And a
+//!   mixed school under a hold of 0.2 s, pressed against its bands for 20 s, stays inside them
+//!   up to the integrator's slack (`JOINT_SLACK`, as above).
 //! * **Gaits rectify.** Without a controller, periodic joint gaits about a bent angle turn the
 //!   passive robot steadily (`gait_turn.toml`: measured -2.30 rad in 20 s), the same gaits about
 //!   0 hardly at all (1.4 mrad). A regression test of that measured effect, with margins of 2x
@@ -55,7 +67,7 @@
 
 mod common;
 
-use shoal::control::Controller;
+use shoal::control::{joint_box, Controller, JointBand};
 use shoal::scenario::Scenario;
 use shoal::sim::{run, RunResult};
 
@@ -506,4 +518,138 @@ fn circle_waypoints_that_cannot_be_had_name_the_key() {
         let e = common::setup_error(&path, &src);
         assert!(e.contains(why), "{from} -> {to}: {e}");
     }
+}
+
+/// The joint's worst excursion outside its band and rate bound over one held period, in closed
+/// form: `alpha(tau) = al + ad tau + w tau^2 / 2` at both ends and at its vertex.
+fn held_excursion(jb: &JointBand, al: f64, ad: f64, w: f64, dt: f64) -> f64 {
+    let at = |tau: f64| al + ad * tau + 0.5 * w * tau * tau;
+    let mut taus = vec![0.0, dt];
+    if w != 0.0 && -ad / w > 0.0 && -ad / w < dt {
+        taus.push(-ad / w);
+    }
+    let band = taus
+        .iter()
+        .map(|&tau| (jb.band[0] - at(tau)).max(at(tau) - jb.band[1]))
+        .fold(f64::NEG_INFINITY, f64::max);
+    // the rate is linear in tau: its ends bound it
+    let rate = ad.abs().max((ad + w * dt).abs()) - jb.rate_max;
+    band.max(rate)
+}
+
+/// How far `(al, ad)` lies outside the safe set of gain `p` (band, rate, both `psi >= 0`).
+fn outside_safe_set(jb: &JointBand, p: f64, al: f64, ad: f64) -> f64 {
+    let [lo, hi] = jb.band;
+    (lo - al)
+        .max(al - hi)
+        .max(ad.abs() - jb.rate_max)
+        .max(ad - p * (hi - al))
+        .max(-ad - p * (al - lo))
+}
+
+/// The grid of states in the safe set of gain `p` the hold claims are checked on.
+fn safe_states(jb: &JointBand, p: f64) -> Vec<(f64, f64)> {
+    let n = 41;
+    let mut out = Vec::new();
+    for i in 0..n {
+        for k in 0..n {
+            let al = jb.band[0] + (jb.band[1] - jb.band[0]) * i as f64 / (n - 1) as f64;
+            let ad = jb.rate_max * (2.0 * k as f64 / (n - 1) as f64 - 1.0);
+            if outside_safe_set(jb, p, al, ad) <= 0.0 {
+                out.push((al, ad));
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn under_a_hold_the_joint_box_keeps_every_instant_inside_the_limits() {
+    let jb = JointBand {
+        band: [0.2, 1.0],
+        rate_max: 2.0,
+    };
+    for (p, kr) in [(4.0, 8.0), (10.0, 5.0), (2.0, 30.0)] {
+        for dt in [0.001, 0.01, 0.05, 0.1, 0.2, 0.25, 0.5, 1.0] {
+            let pe = f64::min(p, 1.0 / dt);
+            let states = safe_states(&jb, pe);
+            assert!(states.len() > 300, "{} states", states.len());
+            for &(al, ad) in &states {
+                let [lo, hi] = joint_box(&jb, p, kr, Some(dt), al, ad);
+                assert!(lo <= hi, "p {p} kr {kr} dt {dt}: empty box at {al}, {ad}");
+                for w in [lo, hi, 0.5 * (lo + hi)] {
+                    let e = held_excursion(&jb, al, ad, w, dt);
+                    assert!(
+                        e < 1e-12,
+                        "p {p} kr {kr} dt {dt}: from ({al}, {ad}) w = {w} leaves the limits by {e:e}"
+                    );
+                    let (al1, ad1) = (al + ad * dt + 0.5 * w * dt * dt, ad + w * dt);
+                    let o = outside_safe_set(&jb, pe, al1, ad1);
+                    assert!(
+                        o < 1e-12,
+                        "p {p} kr {kr} dt {dt}: from ({al}, {ad}) w = {w} ends {o:e} outside the safe set"
+                    );
+                }
+            }
+        }
+    }
+    // the hold's form is needed: the continuous box, its command held for 0.2 s, breaks a limit
+    let worst = safe_states(&jb, 4.0)
+        .iter()
+        .map(|&(al, ad)| {
+            let [lo, hi] = joint_box(&jb, 4.0, 8.0, None, al, ad);
+            [lo, hi]
+                .iter()
+                .map(|&w| held_excursion(&jb, al, ad, w, 0.2))
+                .fold(f64::NEG_INFINITY, f64::max)
+        })
+        .fold(f64::NEG_INFINITY, f64::max);
+    assert!(
+        worst > 0.1,
+        "the continuous box under a 0.2 s hold: {worst:e}"
+    );
+    // without a period the box is the continuous one
+    let c = joint_box(&jb, 4.0, 8.0, None, 0.6, 0.3);
+    assert_eq!(c, [16.0 * (0.2 - 0.6) - 8.0 * 0.3, 16.0 * 0.4 - 8.0 * 0.3]);
+}
+
+#[test]
+fn a_school_held_at_a_long_period_stays_in_its_bands_when_pressed() {
+    let (setup, res) = run_edited("circle", |s| {
+        s.replace(
+            "kind = \"school\"",
+            "kind = \"school\"\nmax_saturated = 20.0\nperiod = 0.2",
+        )
+        .replace("output_interval = 0.05", "output_interval = 0.01")
+    });
+    let st = res
+        .stopped
+        .as_ref()
+        .expect("theta_des = t is not reachable");
+    assert_eq!(st.limit, "joint_limits", "{}", st.message);
+    // the joints did reach their bands' edges, and stayed inside
+    let v = joint_violation(&setup, &res);
+    assert!(v > -1e-3, "a joint came within 1e-3 of its limit: {v:e}");
+    assert!(v < JOINT_SLACK, "a joint left its limits by {v:e}");
+    let p = res.diagnostics.max_momentum_error.expect("free platform");
+    assert!(p < 1e-9, "momentum error {p:e}");
+}
+
+#[test]
+fn a_rate_gain_below_half_the_barrier_names_the_key() {
+    let path = format!(
+        "{}/scenarios/mixed/symmetric.toml",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let base = std::fs::read_to_string(&path).unwrap();
+    let src = base.replace(
+        "kind = \"school\"",
+        "kind = \"school\"\nbarrier = 4.0\nrate_gain = 1.5",
+    );
+    assert_ne!(src, base);
+    let e = common::setup_error(&path, &src);
+    assert!(
+        e.contains("controller.rate_gain") && e.contains("barrier / 2"),
+        "{e}"
+    );
 }

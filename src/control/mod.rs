@@ -29,7 +29,7 @@ pub mod lqr;
 pub mod school;
 
 pub use limits::Limits;
-pub use school::{JointBand, SchoolController};
+pub use school::{joint_box, JointBand, SchoolController};
 
 use crate::model::{ControlInfo, HeadingStep, Turn};
 use crate::system::{RobotState, StepEval, System};

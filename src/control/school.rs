@@ -34,6 +34,29 @@
 //! keeps `r = rate_max - alphadot >= 0` by comparison with `r' = -k_r r`. So the bands and the
 //! rate bound hold for the exact trajectory; the integrator adds only its own error.
 //!
+//! **Under a zero-order hold** of period `dt` (`controller.period`) the joint acceleration `w`
+//! is constant over each period, so the state within it is known exactly:
+//! `s(tau) = s + s' tau - w tau^2 / 2`, `s'(tau) = s' - w tau`. With `psi = s' + p s`,
+//! `psi(tau) - (1 - p tau) psi = tau (X - w (1 + p tau / 2))`, where
+//! `X = p^2 (alpha_hi - alpha) - 2 p alphadot` is the continuous bound. That is `>= 0` for every
+//! `tau` in `(0, dt]` iff `w <= X / (1 + p dt / 2)` when `X >= 0` (the worst `tau` is the
+//! period's end) and `w <= X` when `X < 0` (its start). So `psi >= (1 - p tau) psi(0) >= 0`
+//! throughout the period when `p dt <= 1`, hence `s' >= -p s` and `s >= 0`; and `psi` is
+//! still `>= 0` at the next period's start. The rate bound is linear in `tau`:
+//! `r(tau) = r - w tau >= (1 - k_r tau) r >= 0` from `w <= k_r r`, when `k_r dt <= 1`. So under
+//! a hold the box divides a positive angle bound by `1 + p dt / 2` and uses the gains
+//! `min(p, 1/dt)` and `min(k_r, 1/dt)`; then the bands and the rate bound hold at every instant,
+//! not only at the samples (`joint_box`; `tests/mixed.rs` checks it in closed form). Without
+//! these, held commands break them for long periods (with `p = 4`, `k_r = 8`, measured on the
+//! closed-form motion: the rate bound within one period from `dt = 0.18 s`, the band over
+//! repeated periods of `0.2 s`).
+//!
+//! The box is never empty inside the safe set (`psi >= 0` on both sides, `|alphadot| <=
+//! rate_max`) when `k_r >= p / 2`: the two angle bounds differ by `p^2 (alpha_hi - alpha_lo)`
+//! and the stretch is at most 3/2; where the upper angle bound is negative, `alphadot > p s / 2`
+//! and `psi >= 0` give it `>= -p alphadot >= -k_r (rate_max + alphadot)`; and mirrored. The
+//! scenario requires `rate_gain >= barrier / 2` (then the capped gains satisfy it too).
+//!
 //! **Circle waypoints** (`law = "lqr"`, `circle_waypoints`). On the steady turn the passive
 //! robot's reference point rolls on a circle of radius `R = |v / omega|` about
 //! `C = x + (v / omega) i e^{i theta}` (complex notation). With the heading `theta = omega t +
@@ -79,6 +102,9 @@ pub struct SchoolController {
     /// Barrier gain `p` of the angle bands [1/s] and `k_r` of the rate bound [1/s].
     pub barrier: f64,
     pub rate_gain: f64,
+    /// The controller's period [s] under a zero-order hold (`controller.period`): the box is
+    /// then written for the held command (module docs, [`joint_box`]).
+    pub period: Option<f64>,
     /// Centring of each joint in its band, `w_c = -k (alpha - mid) - d alphadot` [1/s^2, 1/s].
     pub centre_stiffness: f64,
     pub centre_damping: f64,
@@ -226,6 +252,42 @@ fn primary_lambda(h: &[f64], r: &[f64], lo: &[f64], hi: &[f64], target: f64) -> 
     (last, false)
 }
 
+/// The box `[lo, hi]` of one active joint's acceleration at `alpha`, `alphadot`: the barrier
+/// functions of its band (gain `barrier`) and of its rate bound (gain `rate_gain`), written for
+/// a command held over `period` when there is one (module docs, "Joint limits" and "Under a
+/// zero-order hold"). Where the two sides conflict (a state outside the barriers' safe set),
+/// the box is their midpoint.
+pub fn joint_box(
+    jb: &JointBand,
+    barrier: f64,
+    rate_gain: f64,
+    period: Option<f64>,
+    alpha: f64,
+    alphadot: f64,
+) -> [f64; 2] {
+    let JointBand { band, rate_max } = *jb;
+    let (p, kr, stretch) = match period {
+        Some(dt) => {
+            let p = barrier.min(1.0 / dt);
+            (p, rate_gain.min(1.0 / dt), 1.0 + 0.5 * p * dt)
+        }
+        None => (barrier, rate_gain, 1.0),
+    };
+    // the angle bounds, a positive (negative) one shrunk for a held command
+    let x_up = p * p * (band[1] - alpha) - 2.0 * p * alphadot;
+    let x_dn = p * p * (band[0] - alpha) - 2.0 * p * alphadot;
+    let x_up = if x_up >= 0.0 { x_up / stretch } else { x_up };
+    let x_dn = if x_dn <= 0.0 { x_dn / stretch } else { x_dn };
+    let up = x_up.min(kr * (rate_max - alphadot));
+    let dn = x_dn.max(-kr * (rate_max + alphadot));
+    if dn <= up {
+        [dn, up]
+    } else {
+        let m = 0.5 * (dn + up);
+        [m, m]
+    }
+}
+
 impl SchoolController {
     /// The joint accelerations at `t`, state `y` (in [`Command::joint`]), with the platform
     /// acceleration they give (`accel`), the outer law's wish (`demand`), the authority and
@@ -265,7 +327,6 @@ impl SchoolController {
         let mut h = [0.0; MAX_INPUTS];
         let mut g2 = [0.0; MAX_INPUTS];
         let (mut lo, mut hi, mut wc) = ([0.0; MAX_INPUTS], [0.0; MAX_INPUTS], [0.0; MAX_INPUTS]);
-        let p = self.barrier;
         for (j, &(ri, k)) in sys.inputs().iter().enumerate() {
             h[j] = cx * pa.b[j][0] + cy * pa.b[j][1];
             g2[j] = g[0] * pa.b[j][0] + g[1] * pa.b[j][1];
@@ -275,18 +336,9 @@ impl SchoolController {
                 y[o + sys.input_coordinate(j)],
                 y[o + dj.coordinates.len() + k],
             );
-            let JointBand { band, rate_max } = self.bands[j];
-            let up = (p * p * (band[1] - al) - 2.0 * p * ad).min(self.rate_gain * (rate_max - ad));
-            let dn = (p * p * (band[0] - al) - 2.0 * p * ad).max(-self.rate_gain * (rate_max + ad));
-            let (l, u) = if dn <= up {
-                (dn, up)
-            } else {
-                let m = 0.5 * (dn + up);
-                (m, m)
-            };
-            lo[j] = l;
-            hi[j] = u;
-            let mid = 0.5 * (band[0] + band[1]);
+            let jb = self.bands[j];
+            [lo[j], hi[j]] = joint_box(&jb, self.barrier, self.rate_gain, self.period, al, ad);
+            let mid = 0.5 * (jb.band[0] + jb.band[1]);
             wc[j] = -self.centre_stiffness * (al - mid) - self.centre_damping * ad;
         }
         let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();

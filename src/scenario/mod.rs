@@ -1469,6 +1469,16 @@ impl Scenario {
                             return Err(at_key(key, format!("must be positive, got {v}")));
                         }
                     }
+                    if c.rate_gain < 0.5 * c.barrier {
+                        return Err(at_key(
+                            "controller.rate_gain",
+                            format!(
+                                "must be at least controller.barrier / 2 = {} (so that the joints' box is never empty inside its safe set), got {}",
+                                0.5 * c.barrier,
+                                c.rate_gain
+                            ),
+                        ));
+                    }
                     for (key, v) in [
                         ("controller.centre_stiffness", c.centre_stiffness),
                         ("controller.centre_damping", c.centre_damping),
@@ -1482,6 +1492,7 @@ impl Scenario {
                         bands: Vec::new(), // in the system's input order, below
                         barrier: c.barrier,
                         rate_gain: c.rate_gain,
+                        period: control_period,
                         centre_stiffness: c.centre_stiffness,
                         centre_damping: c.centre_damping,
                         mu: c.mu,
