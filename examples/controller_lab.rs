@@ -33,11 +33,7 @@ fn main() {
         let n = [-c_y / cn, c_x / cn];
         let gn = g[0] * n[0] + g[1] * n[1];
         let gc = (g[0] * c_x + g[1] * c_y) / cn;
-        let pose = Pose {
-            x: st.q()[d.position[0]],
-            y: st.q()[d.position[1]],
-            theta: st.q()[h],
-        };
+        let pose = Pose::of(sys, 0, &st);
         let (_, thd, _) = ctrl.desired(s.t, &pose);
         let aref = match ctrl.law {
             Law::TaskPriority {

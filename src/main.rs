@@ -229,6 +229,10 @@ fn run_prepared(
             Some(shoal::control::Controller::School(shoal::control::SchoolController {
                 circle: Some(cw),
                 ..
+            }))
+            | Some(shoal::control::Controller::Heading(shoal::control::HeadingController {
+                circle: Some(cw),
+                ..
             })) => cw.points.clone(),
             Some(c) => match &c.heading().target {
                 shoal::control::Target::Waypoints { points, .. } => points.clone(),

@@ -78,6 +78,13 @@
 //!   `|a'|` along the run, so it asserts the bound, with 4.9e-4 rad measured (and 9.6e-5
 //!   at 2 ms, 4.4e-5 at 1 ms: first order in the period, as that estimate says);
 //! - a bad period is an error naming `controller.period`;
+//! - waypoints within the limits (`circle_waypoints_limited.toml`: the drift-steering law's
+//!   steady turn, its circle steered through the points by a heading modulation, see
+//!   `control::school`): every point is reached in order, the reference point within
+//!   `circle_tolerance` (+ `|v| dt / 2`) of it at the sample nearest the reported time, every
+//!   limit holds from the samples (as above) and the command never saturates over the 600 s.
+//!   A measured capability, not a derived bound: the centre's drift speed is measured. A
+//!   modulation of a target that is not a ramp is an error naming `controller.circle_waypoints`;
 //! - without limits nothing changes (the paper regression and heading-law tests cover the
 //!   unlimited laws).
 
@@ -90,9 +97,16 @@ const LIMITED: &str = "scenarios/limits/circle_limited.toml";
 const ROLLING: &str = "scenarios/limits/circle_rolling_start.toml";
 const FROM_REST: &str = "scenarios/limits/circle_from_rest.toml";
 
-/// Parse, set up and run a scenario's source.
-fn run_src(name: &str, src: &str) -> shoal::sim::RunResult {
-    let setup = Scenario::parse(name, src).unwrap().setup(name).unwrap();
+/// Parse and set up a scenario file.
+fn setup_file(f: &str) -> shoal::scenario::Setup {
+    Scenario::parse(f, &std::fs::read_to_string(f).unwrap())
+        .unwrap()
+        .setup(f)
+        .unwrap()
+}
+
+/// Run a set-up scenario to its end (or its stop).
+fn run_setup(setup: &shoal::scenario::Setup) -> shoal::sim::RunResult {
     run(
         &setup.system,
         setup.controller.clone(),
@@ -100,6 +114,11 @@ fn run_src(name: &str, src: &str) -> shoal::sim::RunResult {
         |_| {},
     )
     .unwrap()
+}
+
+/// Parse, set up and run a scenario's source.
+fn run_src(name: &str, src: &str) -> shoal::sim::RunResult {
+    run_setup(&Scenario::parse(name, src).unwrap().setup(name).unwrap())
 }
 
 /// Every limit from the samples: applied `|u| <= amax`, sampled `|V| <= vmax`, the centre
@@ -589,9 +608,62 @@ fn the_circle_from_rest_meets_the_acceptance_under_a_10_ms_hold() {
 #[test]
 fn a_two_task_law_started_on_its_cheapest_steady_turn_meets_the_acceptance() {
     let f = "scenarios/limits/circle_by_speed_rolling_start.toml";
-    let setup = Scenario::parse(f, &std::fs::read_to_string(f).unwrap())
-        .unwrap()
-        .setup(f)
-        .unwrap();
+    let setup = setup_file(f);
     run_clean_circle(&setup);
+}
+
+#[test]
+fn waypoints_are_reached_within_the_limits_by_steering_the_turns_circle() {
+    let f = "scenarios/limits/circle_waypoints_limited.toml";
+    let setup = setup_file(f);
+    let res = run_setup(&setup);
+    assert!(res.stopped.is_none(), "{:?}", res.stopped);
+    assert_eq!(res.samples.last().unwrap().t, 600.0);
+    assert_within_limits(&res, 20.0, 5.0, 10.0);
+    assert_eq!(res.diagnostics.saturated_seconds, Some(0.0));
+    let Some(shoal::control::Controller::Heading(hc)) = &setup.controller else {
+        panic!("a heading controller")
+    };
+    let cw = hc.circle.as_ref().expect("circle waypoints");
+    common::assert_points_reached(&setup, &res, &cw.points, cw.tolerance);
+}
+
+#[test]
+fn circle_waypoints_need_a_ramp_target() {
+    let f = "scenarios/limits/circle_waypoints_limited.toml";
+    let base = std::fs::read_to_string(f).unwrap();
+    let ramp = "target = { kind = \"ramp\", rate = 1.0, offset = 0.0 }";
+    for (edits, why) in [
+        (
+            vec![
+                (
+                    ramp,
+                    "target = { kind = \"sinusoid\", amplitude = 0.5, frequency = 1.0 }",
+                ),
+                ("law = \"drift_steering\"", "law = \"task_priority\""),
+                ("start = \"steady_turn\"\n", ""),
+            ],
+            "controller.circle_waypoints",
+        ),
+        (
+            vec![(
+                ramp,
+                "target = { kind = \"ramp\", rate = 0.0, offset = 0.0 }",
+            )],
+            "rate",
+        ),
+        (
+            vec![("circle_gain = 0.1", "circle_gain = -0.1")],
+            "controller.circle_gain",
+        ),
+    ] {
+        let mut src = base.clone();
+        for (from, to) in &edits {
+            let next = src.replace(from, to);
+            assert_ne!(next, src, "{from}");
+            src = next;
+        }
+        let e = common::setup_error(f, &src);
+        assert!(e.contains(why), "{edits:?}: {e}");
+    }
 }

@@ -195,6 +195,13 @@ fn the_joints_stay_in_their_bands_when_the_demand_presses_them_there() {
             "kind = \"school\"\nmax_saturated = 20.0",
         )
     });
+    check_pressed_run(&setup, &res);
+}
+
+/// A run pressed against the joints' bands (theta_des = t with `max_saturated = 20`): it stops
+/// at `joint_limits` after 20 s of saturation, its joints reached their bands' edges and stayed
+/// inside, and momentum is conserved.
+fn check_pressed_run(setup: &shoal::scenario::Setup, res: &RunResult) {
     let st = res
         .stopped
         .as_ref()
@@ -205,8 +212,7 @@ fn the_joints_stay_in_their_bands_when_the_demand_presses_them_there() {
         "held for 20 s of saturation first: stopped at {}",
         st.t
     );
-    // the joints did reach their bands' edges, and stayed inside
-    let v = joint_violation(&setup, &res);
+    let v = joint_violation(setup, res);
     assert!(v > -1e-3, "a joint came within 1e-3 of its limit: {v:e}");
     assert!(v < JOINT_SLACK, "a joint left its limits by {v:e}");
     let p = res.diagnostics.max_momentum_error.expect("free platform");
@@ -446,42 +452,7 @@ fn circle_waypoints_steer_the_passive_robot_through_every_point_in_order() {
         panic!("a school controller")
     };
     let cw = sc.circle.as_ref().expect("circle waypoints");
-    let sys = &setup.system;
-    let [ix, iy] = res.positions[0];
-    let d = sys.descriptor(0);
-    let speed = sys.offset(0) + d.coordinates.len() + d.control.unwrap().speed;
-    let dt = setup.options.output_interval;
-    let reached = res
-        .diagnostics
-        .waypoints_reached
-        .as_ref()
-        .expect("reported");
-    assert_eq!(reached.len(), cw.points.len());
-    let mut last = 0.0;
-    for (k, p) in cw.points.iter().enumerate() {
-        let tr = reached[k].unwrap_or_else(|| panic!("point {k} {p:?} not reached"));
-        assert!(
-            tr > last,
-            "point {k} reached at {tr} s, not after the one before ({last} s)"
-        );
-        // the sample nearest the reported time: at most dt / 2 from it, so at most
-        // |v| dt / 2 further from the point than the tail wheel was then
-        let s = res
-            .samples
-            .iter()
-            .min_by(|a, b| (a.t - tr).abs().total_cmp(&(b.t - tr).abs()))
-            .unwrap();
-        assert!((s.t - tr).abs() <= dt / 2.0 + 1e-9);
-        let dist = (s.y[ix] - p[0]).hypot(s.y[iy] - p[1]);
-        let slack = s.y[speed].abs() * dt / 2.0;
-        assert!(
-            dist <= cw.tolerance + slack,
-            "point {k} {p:?}: the tail wheel at {} s is {dist} m from it (tolerance {} + {slack})",
-            s.t,
-            cw.tolerance
-        );
-        last = tr;
-    }
+    common::assert_points_reached(&setup, &res, &cw.points, cw.tolerance);
 }
 
 #[test]
@@ -622,17 +593,7 @@ fn a_school_held_at_a_long_period_stays_in_its_bands_when_pressed() {
         )
         .replace("output_interval = 0.05", "output_interval = 0.01")
     });
-    let st = res
-        .stopped
-        .as_ref()
-        .expect("theta_des = t is not reachable");
-    assert_eq!(st.limit, "joint_limits", "{}", st.message);
-    // the joints did reach their bands' edges, and stayed inside
-    let v = joint_violation(&setup, &res);
-    assert!(v > -1e-3, "a joint came within 1e-3 of its limit: {v:e}");
-    assert!(v < JOINT_SLACK, "a joint left its limits by {v:e}");
-    let p = res.diagnostics.max_momentum_error.expect("free platform");
-    assert!(p < 1e-9, "momentum error {p:e}");
+    check_pressed_run(&setup, &res);
 }
 
 #[test]

@@ -29,7 +29,7 @@ pub mod lqr;
 pub mod school;
 
 pub use limits::Limits;
-pub use school::{joint_box, JointBand, SchoolController};
+pub use school::{joint_box, CircleWaypoints, JointBand, SchoolController};
 
 use crate::model::{ControlInfo, HeadingStep, Turn};
 use crate::system::{RobotState, StepEval, System};
@@ -40,6 +40,8 @@ pub struct Pose {
     pub x: f64,
     pub y: f64,
     pub theta: f64,
+    /// Forward speed [m/s] (0 for a model without `[runtime.control]`).
+    pub speed: f64,
 }
 
 /// The robot's chart accelerations affine in the platform acceleration, `udot0 + udot_da a`:
@@ -61,6 +63,13 @@ fn affine_rates<'a>(
     })
 }
 
+impl Pose {
+    /// Robot `i`'s pose in state `s`, from its model's `[runtime]` roles.
+    pub fn of(sys: &System, i: usize, s: &RobotState) -> Pose {
+        pose(sys, i, s)
+    }
+}
+
 fn pose(sys: &System, i: usize, s: &RobotState) -> Pose {
     let d = sys.descriptor(i);
     let q = s.q();
@@ -68,6 +77,7 @@ fn pose(sys: &System, i: usize, s: &RobotState) -> Pose {
         x: q[d.position[0]],
         y: q[d.position[1]],
         theta: d.heading.map(|h| q[h]).unwrap_or(0.0),
+        speed: d.control.map(|c| s.u()[c.speed]).unwrap_or(0.0),
     }
 }
 
@@ -336,6 +346,10 @@ pub struct HeadingController {
     pub robot: usize,
     /// A planned spin-up from rest ([`Law::DriftSteering`]; `None` otherwise).
     pub spin_up: Option<SpinUp>,
+    /// Points the robot's circle is steered through, in order, by modulating a ramp target
+    /// (`controller.circle_waypoints`; see [`HeadingController::desired`]). Their progress is
+    /// kept in `waypoint` and `reached`.
+    pub circle: Option<CircleWaypoints>,
 }
 
 /// The controller's command at one instant.
@@ -391,7 +405,13 @@ impl HeadingController {
             regulation: None,
             robot: 0,
             spin_up: None,
+            circle: None,
         }
+    }
+
+    /// The current circle waypoint, if any is left.
+    fn circle_point(&self) -> Option<[f64; 2]> {
+        self.circle.as_ref()?.points.get(self.waypoint).copied()
     }
 
     /// The same controller within a platform's `limits`, regulating the platform with gains
@@ -405,15 +425,37 @@ impl HeadingController {
     /// `(theta_des, thetadot_des, thetaddot_des)` at time `t` for the robot at pose `s`.
     pub fn desired(&self, t: f64, s: &Pose) -> (f64, f64, f64) {
         match &self.target {
-            Target::Ramp { rate, offset, rise } if *rise > 0.0 => {
-                let e = (-t / rise).exp();
-                (
-                    offset + rate * (t - rise * (1.0 - e)),
-                    rate * (1.0 - e),
-                    rate * e / rise,
-                )
+            Target::Ramp { rate, offset, rise } => {
+                let base = if *rise > 0.0 {
+                    let e = (-t / rise).exp();
+                    (
+                        offset + rate * (t - rise * (1.0 - e)),
+                        rate * (1.0 - e),
+                        rate * e / rise,
+                    )
+                } else {
+                    (offset + rate * t, *rate, 0.0)
+                };
+                match self.circle.as_ref().zip(self.circle_point()) {
+                    // circle waypoints (school module docs): phi = -(k s / w) sin(psi - delta
+                    // - beta) on the nominal heading psi (the ramp), with s = sign(v / w) so
+                    // that the circle's centre drifts at |v / w| k / 2 along delta + beta;
+                    // its derivatives are fed forward (delta is taken as constant)
+                    Some((cw, p)) if *rate != 0.0 => {
+                        let w = *rate;
+                        let delta = cw.bearing(p, s, w);
+                        let ks = cw.gain / w * (s.speed / w).signum();
+                        let arg = base.0 - delta - cw.phase;
+                        let (sn, cs) = arg.sin_cos();
+                        (
+                            base.0 - ks * sn,
+                            base.1 - ks * cs * base.1,
+                            base.2 + ks * (sn * base.1 * base.1 - cs * base.2),
+                        )
+                    }
+                    _ => base,
+                }
             }
-            Target::Ramp { rate, offset, .. } => (offset + rate * t, *rate, 0.0),
             Target::Sinusoid {
                 amplitude,
                 frequency,
@@ -758,6 +800,18 @@ impl HeadingController {
 
     /// Supervisor update after an accepted step. Returns true when the target changed.
     pub fn after_step(&mut self, t: f64, sys: &System, y: &[f64]) -> bool {
+        if let Some(cw) = &self.circle {
+            let Some(p) = self.circle_point() else {
+                return false;
+            };
+            let s = pose(sys, self.robot, &sys.robot_state(t, y, self.robot));
+            if (s.x - p[0]).hypot(s.y - p[1]) < cw.tolerance {
+                self.reached[self.waypoint] = Some(t);
+                self.waypoint += 1;
+                return true;
+            }
+            return false;
+        }
         let Target::Waypoints {
             points,
             advance,
@@ -1099,6 +1153,7 @@ mod tests {
             x: 0.0,
             y: 0.0,
             theta: 0.0,
+            speed: 0.0,
         };
         let (th0, thd0, thdd0) = c.desired(0.0, &p);
         assert_eq!((th0, thd0), (0.5, 0.0));

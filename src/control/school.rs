@@ -71,6 +71,14 @@
 //! defaults to `-pi/2` (`circle_phase`). A waypoint is reached when the reference point comes
 //! within `circle_tolerance` of it; after the last one `phi = 0`.
 //!
+//! On a driven platform (`kind = "heading"` with a ramp target, `HeadingController::circle`)
+//! the same modulation is put on the nominal heading `psi` of the ramp, with its derivatives
+//! fed forward, so `circle_phase` defaults to 0 there. The heading laws follow it partly
+//! through the forward speed, which does not move a circle of constant curvature, so the
+//! centre's drift is slower than `v k / (2 omega)`: measured ~0.015 m/s at `k = 0.1` on the
+//! drift-steering law's turn (against 0.044), roughly along the bearing
+//! (`scenarios/limits/circle_waypoints_limited.toml`).
+//!
 //! **Not reachable.** `|h|` is the joints' authority: heading acceleration per unit joint
 //! acceleration. Where it falls below `authority_min` (one active robot placed where
 //! `c . b = 0`, for instance), or where the box has kept the heading task from being met for
@@ -132,7 +140,8 @@ pub struct SchoolController {
     pub circle: Option<CircleWaypoints>,
 }
 
-/// Circle waypoints of the lqr law (see the module docs).
+/// Circle waypoints: of the lqr law here (see the module docs), and of a driven platform's
+/// ramp target ([`crate::control::HeadingController::circle`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct CircleWaypoints {
     /// Points on the platform [m].
@@ -143,6 +152,25 @@ pub struct CircleWaypoints {
     pub phase: f64,
     /// A point is reached when the passive robot's reference point is this close [m].
     pub tolerance: f64,
+}
+
+impl CircleWaypoints {
+    /// The bearing `delta` from the centre of the circle the robot at `pose` rolls on at the
+    /// turning rate `omega`, `C = x + (v / omega) i e^{i theta}`, to the nearest centre whose
+    /// circle passes through `p` (module docs).
+    pub fn bearing(&self, p: [f64; 2], pose: &super::Pose, omega: f64) -> f64 {
+        let (v, th) = (pose.speed, pose.theta);
+        let r = (v / omega).abs();
+        let c = [pose.x - v / omega * th.sin(), pose.y + v / omega * th.cos()];
+        let (ex, ey) = (c[0] - p[0], c[1] - p[1]);
+        let e = ex.hypot(ey);
+        let target = if e > 0.0 {
+            [p[0] + r * ex / e, p[1] + r * ey / e]
+        } else {
+            [p[0] + r, p[1]]
+        };
+        (target[1] - c[1]).atan2(target[0] - c[0])
+    }
 }
 
 /// A free platform's acceleration as an affine function of the joint inputs.
@@ -416,23 +444,10 @@ impl SchoolController {
         let cw = self.circle.as_ref()?;
         let p = *cw.points.get(self.outer.waypoint)?;
         let d = sys.descriptor(ip);
-        let roles = d.control.expect("setup checked [runtime.control]");
         let hc = d.heading.expect("setup checked runtime.heading");
         let pose = super::pose(sys, ip, s);
-        let v = s.u()[roles.speed];
-        let (x, yy, th) = (pose.x, pose.y, pose.theta);
-        let r = (v / omega).abs();
-        let c = [x - v / omega * th.sin(), yy + v / omega * th.cos()];
-        // the nearest centre whose circle passes through p
-        let (ex, ey) = (c[0] - p[0], c[1] - p[1]);
-        let e = ex.hypot(ey);
-        let target = if e > 0.0 {
-            [p[0] + r * ex / e, p[1] + r * ey / e]
-        } else {
-            [p[0] + r, p[1]]
-        };
-        let bearing = (target[1] - c[1]).atan2(target[0] - c[0]);
-        let phi = -(cw.gain / omega) * (th - bearing - cw.phase).sin();
+        let bearing = cw.bearing(p, &pose, omega);
+        let phi = -(cw.gain / omega) * (pose.theta - bearing - cw.phase).sin();
         Some((sys.offset(ip) + hc, phi))
     }
 

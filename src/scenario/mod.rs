@@ -349,14 +349,14 @@ pub struct ControllerSpec {
     /// active joints; with two active joints there is no room for both).
     #[serde(default)]
     pub hold_passive_joint: bool,
-    /// School controller, `law = "lqr"`: points on the platform the passive robot's circle is
-    /// steered through, in order [m] (see `control::school`), with the modulation gain [rad/s],
-    /// its phase [rad] and the distance that counts as reached [m].
+    /// School controller with `law = "lqr"`, or heading controller with a ramp target: points
+    /// on the platform the (passive) robot's circle is steered through, in order [m] (see
+    /// `control::school`), with the modulation gain [rad/s], its phase [rad] (default -pi/2 for
+    /// the school's lqr loop, 0 for a heading law) and the distance that counts as reached [m].
     pub circle_waypoints: Option<Vec<[f64; 2]>>,
     #[serde(default = "default_circle_gain")]
     pub circle_gain: f64,
-    #[serde(default = "default_circle_phase")]
-    pub circle_phase: f64,
+    pub circle_phase: Option<f64>,
     #[serde(default = "default_circle_tolerance")]
     pub circle_tolerance: f64,
     /// School controller, `law = "lqr"`: weight of the passive heading's error against the
@@ -465,8 +465,14 @@ fn default_circle_gain() -> f64 {
     0.03
 }
 
-fn default_circle_phase() -> f64 {
-    -std::f64::consts::FRAC_PI_2
+/// The school's lqr loop lags the modulation by about a quarter turn (measured); a heading
+/// law tracks it with its derivatives fed forward, so it needs no phase.
+fn default_circle_phase(school: bool) -> f64 {
+    if school {
+        -std::f64::consts::FRAC_PI_2
+    } else {
+        0.0
+    }
 }
 
 fn default_circle_tolerance() -> f64 {
@@ -1571,35 +1577,11 @@ impl Scenario {
                     -lqr.slowest
                 ));
                 sc.lqr = Some(Box::new(lqr));
-                if let Some(points) = &c.circle_waypoints {
-                    if points.is_empty() || points.iter().flatten().any(|v| !v.is_finite()) {
-                        return Err(at_key(
-                            "controller.circle_waypoints",
-                            format!("must be a non-empty list of finite [x, y] points [m], got {points:?}"),
-                        ));
-                    }
-                    for (key, v) in [
-                        ("controller.circle_gain", c.circle_gain),
-                        ("controller.circle_tolerance", c.circle_tolerance),
-                    ] {
-                        if !(v > 0.0 && v.is_finite()) {
-                            return Err(at_key(key, format!("must be positive, got {v}")));
-                        }
-                    }
-                    if !c.circle_phase.is_finite() {
-                        return Err(at_key(
-                            "controller.circle_phase",
-                            format!("must be finite, got {}", c.circle_phase),
-                        ));
-                    }
+                if c.circle_waypoints.is_some() {
+                    let cw = self.circle_waypoints(path, c)?;
                     sc.outer.waypoint = 0;
-                    sc.outer.reached = vec![None; points.len()];
-                    sc.circle = Some(crate::control::school::CircleWaypoints {
-                        points: points.clone(),
-                        gain: c.circle_gain,
-                        phase: c.circle_phase,
-                        tolerance: c.circle_tolerance,
-                    });
+                    sc.outer.reached = vec![None; cw.points.len()];
+                    sc.circle = Some(cw);
                 }
             } else if c.circle_waypoints.is_some() {
                 return Err(at_key(
@@ -1607,6 +1589,26 @@ impl Scenario {
                     "steers the circle of a steady turn: it needs law = \"lqr\"".into(),
                 ));
             }
+        } else if let (Some(Controller::Heading(hc)), Some(c)) = (
+            controller.as_mut(),
+            self.controller
+                .as_ref()
+                .filter(|c| c.circle_waypoints.is_some()),
+        ) {
+            // a driven platform: the ramp target is modulated to steer the robot's circle
+            match hc.target {
+                Target::Ramp { rate, .. } if rate != 0.0 && rate.is_finite() => {}
+                _ => {
+                    return Err(at_key(
+                        "controller.circle_waypoints",
+                        "steers the circle of a steady turn: it needs target = { kind = \"ramp\", rate = ... } with a non-zero rate".into(),
+                    ))
+                }
+            }
+            let cw = self.circle_waypoints(path, c)?;
+            hc.waypoint = 0;
+            hc.reached = vec![None; cw.points.len()];
+            hc.circle = Some(cw);
         } else if let Some(c) = self
             .controller
             .as_ref()
@@ -1614,7 +1616,7 @@ impl Scenario {
         {
             return Err(at_key(
                 "controller.circle_waypoints",
-                format!("steers a mixed school's steady turn: it needs kind = \"school\" with law = \"lqr\" (kind = {:?})", c.kind),
+                format!("steers the circle of a steady turn: it needs kind = \"school\" with law = \"lqr\", or kind = \"heading\" with a ramp target (kind = {:?})", c.kind),
             ));
         }
         if let Some(Controller::School(sc)) = controller.as_mut() {
@@ -1662,6 +1664,46 @@ impl Scenario {
             system,
             controller,
             options,
+        })
+    }
+
+    /// `controller.circle_waypoints` with `circle_gain`, `circle_phase`, `circle_tolerance`,
+    /// validated.
+    fn circle_waypoints(
+        &self,
+        path: &str,
+        c: &ControllerSpec,
+    ) -> Result<crate::control::CircleWaypoints, ScenarioError> {
+        let at_key = |key: &str, message: String| self.invalid_at(path, key, message);
+        let points = c.circle_waypoints.clone().unwrap_or_default();
+        if points.is_empty() || points.iter().flatten().any(|v| !v.is_finite()) {
+            return Err(at_key(
+                "controller.circle_waypoints",
+                format!("must be a non-empty list of finite [x, y] points [m], got {points:?}"),
+            ));
+        }
+        for (key, v) in [
+            ("controller.circle_gain", c.circle_gain),
+            ("controller.circle_tolerance", c.circle_tolerance),
+        ] {
+            if !(v > 0.0 && v.is_finite()) {
+                return Err(at_key(key, format!("must be positive, got {v}")));
+            }
+        }
+        let phase = c
+            .circle_phase
+            .unwrap_or_else(|| default_circle_phase(c.kind == "school"));
+        if !phase.is_finite() {
+            return Err(at_key(
+                "controller.circle_phase",
+                format!("must be finite, got {phase}"),
+            ));
+        }
+        Ok(crate::control::CircleWaypoints {
+            points,
+            gain: c.circle_gain,
+            phase,
+            tolerance: c.circle_tolerance,
         })
     }
 

@@ -142,3 +142,48 @@ pub fn setup_error(path: &str, src: &str) -> String {
         .unwrap_err()
         .to_string()
 }
+
+/// Every one of `points` is reported reached, in order (increasing times), and at the sample
+/// nearest each reported time robot 0's reference point is within `tolerance` of it, up to the
+/// distance it rolls in half an output interval (`|v| dt / 2`: that sample is at most `dt / 2`
+/// from the reported time).
+pub fn assert_points_reached(
+    setup: &shoal::scenario::Setup,
+    res: &shoal::sim::RunResult,
+    points: &[[f64; 2]],
+    tolerance: f64,
+) {
+    let sys = &setup.system;
+    let [ix, iy] = res.positions[0];
+    let d = sys.descriptor(0);
+    let speed = sys.offset(0) + d.coordinates.len() + d.control.unwrap().speed;
+    let dt = setup.options.output_interval;
+    let reached = res
+        .diagnostics
+        .waypoints_reached
+        .as_ref()
+        .expect("reported");
+    assert_eq!(reached.len(), points.len());
+    let mut last = 0.0;
+    for (k, p) in points.iter().enumerate() {
+        let tr = reached[k].unwrap_or_else(|| panic!("point {k} {p:?} not reached"));
+        assert!(
+            tr > last,
+            "point {k} reached at {tr} s, not after the one before ({last} s)"
+        );
+        let s = res
+            .samples
+            .iter()
+            .min_by(|a, b| (a.t - tr).abs().total_cmp(&(b.t - tr).abs()))
+            .unwrap();
+        assert!((s.t - tr).abs() <= dt / 2.0 + 1e-9);
+        let dist = (s.y[ix] - p[0]).hypot(s.y[iy] - p[1]);
+        let slack = s.y[speed].abs() * dt / 2.0;
+        assert!(
+            dist <= tolerance + slack,
+            "point {k} {p:?}: the reference point at {} s is {dist} m from it (tolerance {tolerance} + {slack})",
+            s.t
+        );
+        last = tr;
+    }
+}
