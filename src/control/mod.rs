@@ -350,6 +350,9 @@ pub struct HeadingController {
     /// (`controller.circle_waypoints`; see [`HeadingController::desired`]). Their progress is
     /// kept in `waypoint` and `reached`.
     pub circle: Option<CircleWaypoints>,
+    /// When the last circle waypoint was reached [s], and the bearing [rad] and amplitude the
+    /// modulation had then: its wave fades out from there (see [`HeadingController::desired`]).
+    pub circle_switch: Option<(f64, (f64, f64))>,
 }
 
 /// The controller's command at one instant.
@@ -406,6 +409,7 @@ impl HeadingController {
             robot: 0,
             spin_up: None,
             circle: None,
+            circle_switch: None,
         }
     }
 
@@ -436,22 +440,48 @@ impl HeadingController {
                 } else {
                     (offset + rate * t, *rate, 0.0)
                 };
-                match self.circle.as_ref().zip(self.circle_point()) {
-                    // circle waypoints (school module docs): phi = -(k s / w) sin(psi - delta
-                    // - beta) on the nominal heading psi (the ramp), with s = sign(v / w) so
-                    // that the circle's centre drifts at |v / w| k / 2 along delta + beta;
-                    // its derivatives are fed forward (delta is taken as constant)
-                    Some((cw, p)) if *rate != 0.0 => {
+                match self.circle.as_ref() {
+                    // circle waypoints (school module docs): phi = -(k s / w) amp sin(psi -
+                    // delta - beta) on the nominal heading psi (the ramp), with s = sign(v / w)
+                    // so that the circle's centre drifts at |v / w| k amp / 2 along delta +
+                    // beta; its derivatives are fed forward (delta and amp taken as constant)
+                    Some(cw)
+                        if *rate != 0.0
+                            && (self.circle_point().is_some() || self.circle_switch.is_some()) =>
+                    {
                         let w = *rate;
-                        let delta = cw.bearing(p, s, w);
                         let ks = cw.gain / w * (s.speed / w).signum();
-                        let arg = base.0 - delta - cw.phase;
-                        let (sn, cs) = arg.sin_cos();
-                        (
-                            base.0 - ks * sn,
-                            base.1 - ks * cs * base.1,
-                            base.2 + ks * (sn * base.1 * base.1 - cs * base.2),
-                        )
+                        // amp sin(psi - delta - beta) and its first two time derivatives (at
+                        // constant delta and amp)
+                        let wave = |(delta, amp): (f64, f64)| {
+                            let (sn, cs) = (base.0 - delta - cw.phase).sin_cos();
+                            [
+                                amp * sn,
+                                amp * cs * base.1,
+                                amp * (-sn * base.1 * base.1 + cs * base.2),
+                            ]
+                        };
+                        let mut m = match self.circle_point() {
+                            Some(p) => wave(cw.steer(p, s, w)),
+                            None => [0.0; 3],
+                        };
+                        // after a point is reached, the wave towards the one before fades out
+                        // over a turn, with the weight (1 + x) e^-x, x = (t - t_s) / tau: the
+                        // reference and its rate stay continuous
+                        if let Some((ts, old)) = self.circle_switch {
+                            let tau = std::f64::consts::TAU / w.abs();
+                            let x = (t - ts) / tau;
+                            let e = (-x).exp();
+                            let ew = [(1.0 + x) * e, -x * e / tau, (x - 1.0) * e / (tau * tau)];
+                            let b = wave(old);
+                            let d = [b[0] - m[0], b[1] - m[1], b[2] - m[2]];
+                            m = [
+                                m[0] + ew[0] * d[0],
+                                m[1] + ew[1] * d[0] + ew[0] * d[1],
+                                m[2] + ew[2] * d[0] + 2.0 * ew[1] * d[1] + ew[0] * d[2],
+                            ];
+                        }
+                        (base.0 - ks * m[0], base.1 - ks * m[1], base.2 - ks * m[2])
                     }
                     _ => base,
                 }
@@ -806,6 +836,9 @@ impl HeadingController {
             };
             let s = pose(sys, self.robot, &sys.robot_state(t, y, self.robot));
             if (s.x - p[0]).hypot(s.y - p[1]) < cw.tolerance {
+                if let Target::Ramp { rate, .. } = self.target {
+                    self.circle_switch = Some((t, cw.steer(p, &s, rate)));
+                }
                 self.reached[self.waypoint] = Some(t);
                 self.waypoint += 1;
                 return true;

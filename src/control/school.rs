@@ -65,8 +65,9 @@
 //! `phi' = -k cos(theta - delta - beta)` and, averaged over a turn, `C' = (v k / (2 omega))
 //! e^{i (delta + beta)}`: for `beta = 0` the centre drifts along the bearing `delta`. The law
 //! refers the passive heading of the LQR to `omega t + phi`, with `delta` the bearing from `C`
-//! to the nearest point at distance `R` from the current waypoint, so that the robot's circle
-//! comes to pass through the waypoint. The closed loop tracks the modulation with a lag; the
+//! to the current waypoint and `k` scaled by `tanh((|C - p| - R) / circle_tolerance)`, so that
+//! the robot's circle comes to pass through the waypoint (the scale changes sign, smoothly,
+//! where it does). The closed loop tracks the modulation with a lag; the
 //! drift measured with `beta = 0` runs 90 degrees to the left of the bearing, so `beta`
 //! defaults to `-pi/2` (`circle_phase`). A waypoint is reached when the reference point comes
 //! within `circle_tolerance` of it; after the last one `phi = 0`.
@@ -75,7 +76,7 @@
 //! the same modulation is put on the nominal heading `psi` of the ramp, with its derivatives
 //! fed forward, so `circle_phase` defaults to 0 there. The heading laws follow it partly
 //! through the forward speed, which does not move a circle of constant curvature, so the
-//! centre's drift is slower than `v k / (2 omega)`: measured ~0.015 m/s at `k = 0.1` on the
+//! centre's drift is slower than `v k / (2 omega)`: measured 0.011-0.014 m/s at `k = 0.1` on the
 //! drift-steering law's turn (against 0.044), roughly along the bearing
 //! (`scenarios/limits/circle_waypoints_limited.toml`).
 //!
@@ -155,21 +156,19 @@ pub struct CircleWaypoints {
 }
 
 impl CircleWaypoints {
-    /// The bearing `delta` from the centre of the circle the robot at `pose` rolls on at the
-    /// turning rate `omega`, `C = x + (v / omega) i e^{i theta}`, to the nearest centre whose
-    /// circle passes through `p` (module docs).
-    pub fn bearing(&self, p: [f64; 2], pose: &super::Pose, omega: f64) -> f64 {
+    /// Where to move the circle the robot at `pose` rolls on at the turning rate `omega`,
+    /// centred at `C = x + (v / omega) i e^{i theta}` with radius `R = |v / omega|`: the bearing
+    /// `delta` from `C` to `p` and the amplitude `tanh((|C - p| - R) / circle_tolerance)` of
+    /// the modulation (module docs). The amplitude changes sign, smoothly, where the circle
+    /// passes through `p`, so the centre settles where it does (the bearing from `C` to the
+    /// nearest centre whose circle passes through `p` would flip by pi there).
+    pub fn steer(&self, p: [f64; 2], pose: &super::Pose, omega: f64) -> (f64, f64) {
         let (v, th) = (pose.speed, pose.theta);
         let r = (v / omega).abs();
         let c = [pose.x - v / omega * th.sin(), pose.y + v / omega * th.cos()];
-        let (ex, ey) = (c[0] - p[0], c[1] - p[1]);
-        let e = ex.hypot(ey);
-        let target = if e > 0.0 {
-            [p[0] + r * ex / e, p[1] + r * ey / e]
-        } else {
-            [p[0] + r, p[1]]
-        };
-        (target[1] - c[1]).atan2(target[0] - c[0])
+        let (dx, dy) = (p[0] - c[0], p[1] - c[1]);
+        let amplitude = ((dx.hypot(dy) - r) / self.tolerance).tanh();
+        (dy.atan2(dx), amplitude)
     }
 }
 
@@ -446,8 +445,8 @@ impl SchoolController {
         let d = sys.descriptor(ip);
         let hc = d.heading.expect("setup checked runtime.heading");
         let pose = super::pose(sys, ip, s);
-        let bearing = cw.bearing(p, &pose, omega);
-        let phi = -(cw.gain / omega) * (pose.theta - bearing - cw.phase).sin();
+        let (bearing, amp) = cw.steer(p, &pose, omega);
+        let phi = -(cw.gain * amp / omega) * (pose.theta - bearing - cw.phase).sin();
         Some((sys.offset(ip) + hc, phi))
     }
 
