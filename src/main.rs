@@ -69,8 +69,8 @@ enum Cmd {
         /// 1,000,000 points in all). Defaults to the file's [sweep] section.
         #[arg(long = "param")]
         params: Vec<String>,
-        /// `r<i>_displacement`, `platform_displacement`, `heading_rms_error` or
-        /// `max_momentum_error`. Defaults to the file's [sweep] section.
+        /// `r<i>_displacement`, `platform_displacement`, `heading_rms_error`,
+        /// `max_momentum_error` or `last_waypoint_time`. Defaults to the file's [sweep] section.
         #[arg(long)]
         metric: Option<String>,
         #[arg(long, required = true)]

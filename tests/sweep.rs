@@ -13,7 +13,10 @@
 //!   `sweep.csv`, SVG and PNG, byte for byte, as one unsharded run, for any N (the shards are
 //!   independent runs of the same points, and numbers are written shortest-round-trip);
 //!   re-running a shard is idempotent; a missing, unfinished, cut-off or foreign part is named
-//!   by the merge, which exits 1; shards honour SLURM_CPUS_PER_TASK and reject a bad one.
+//!   by the merge, which exits 1; shards honour SLURM_CPUS_PER_TASK and reject a bad one;
+//! - `last_waypoint_time` is the time the run reports for its last waypoint (the same as the
+//!   standalone scenario's), a point that misses one says how many it reached, and a scenario
+//!   without waypoints stops the sweep before it runs.
 
 use shoal::scenario::Scenario;
 use shoal::sim::run;
@@ -368,4 +371,44 @@ fn bad_shards_and_thread_counts_are_refused() {
         !dir.exists(),
         "nothing is written before the inputs are checked"
     );
+}
+
+#[test]
+fn last_waypoint_time_is_the_reported_time_or_says_how_many() {
+    let f = Path::new("scenarios/sweeps/circle_waypoints_limits.toml");
+    let at = |duration: &str| {
+        let sw = Sweep::load(
+            f,
+            &[
+                "controller.circle_gain=0.1:0.1:1".into(),
+                "platform.workspace=20:20:1".into(),
+                format!("duration={duration}:{duration}:1"),
+            ],
+            Some("last_waypoint_time"),
+        )
+        .unwrap();
+        sw.run_points(&[0], || {}).remove(0).metric
+    };
+    // the standalone scenario (the same file but for its [sweep] section and 900 s)
+    let sc = Scenario::load(Path::new("scenarios/limits/circle_waypoints_limited.toml")).unwrap();
+    let setup = sc.setup("limited").unwrap();
+    let res = run(
+        &setup.system,
+        setup.controller.clone(),
+        &setup.options,
+        |_| {},
+    )
+    .unwrap();
+    let last = res.diagnostics.waypoints_reached.as_ref().unwrap()[2].unwrap();
+    assert_eq!(at("600"), Ok(last));
+    // in 300 s only the first two points are reached
+    assert_eq!(at("300"), Err("2 of 3 waypoints reached".to_string()));
+    let e = Sweep::load(
+        Path::new(FILE),
+        &["robots.1.heading=0:0:1".into()],
+        Some("last_waypoint_time"),
+    )
+    .unwrap_err();
+    assert!(matches!(e, SweepError::MetricDoesNotApply { .. }), "{e}");
+    assert!(e.to_string().contains("needs waypoints"), "{e}");
 }

@@ -123,6 +123,9 @@ pub enum Metric {
     HeadingRms,
     /// `max_momentum_error` [kg m/s] (free platform).
     MaxMomentumError,
+    /// `last_waypoint_time`: when the last waypoint was reached [s] (a point that does not
+    /// reach every waypoint has no value, and says how many it reached).
+    LastWaypointTime,
 }
 
 impl Metric {
@@ -131,6 +134,7 @@ impl Metric {
             "platform_displacement" => Metric::PlatformDisplacement,
             "heading_rms_error" => Metric::HeadingRms,
             "max_momentum_error" => Metric::MaxMomentumError,
+            "last_waypoint_time" => Metric::LastWaypointTime,
             _ => s
                 .strip_prefix('r')
                 .and_then(|r| r.strip_suffix("_displacement"))
@@ -147,6 +151,7 @@ impl Metric {
             Metric::PlatformDisplacement => "platform_displacement".into(),
             Metric::HeadingRms => "heading_rms_error".into(),
             Metric::MaxMomentumError => "max_momentum_error".into(),
+            Metric::LastWaypointTime => "last_waypoint_time".into(),
         }
     }
 
@@ -155,6 +160,7 @@ impl Metric {
             Metric::Displacement(_) | Metric::PlatformDisplacement => "m",
             Metric::HeadingRms => "rad",
             Metric::MaxMomentumError => "kg m/s",
+            Metric::LastWaypointTime => "s",
         }
     }
 
@@ -181,6 +187,21 @@ impl Metric {
                 .diagnostics
                 .max_momentum_error
                 .ok_or_else(|| "max_momentum_error: the platform is not free".into()),
+            Metric::LastWaypointTime => {
+                let reached = res
+                    .diagnostics
+                    .waypoints_reached
+                    .as_ref()
+                    .ok_or("last_waypoint_time: the scenario has no waypoints")?;
+                match reached.last() {
+                    Some(Some(t)) => Ok(*t),
+                    _ => Err(format!(
+                        "{} of {} waypoints reached",
+                        reached.iter().flatten().count(),
+                        reached.len()
+                    )),
+                }
+            }
         }
     }
 }
@@ -413,6 +434,14 @@ impl Sweep {
         let why = match sweep.metric {
             Metric::HeadingRms if sc0.controller.is_none() => {
                 Some("heading_rms_error needs a [controller]; the scenario has none".to_string())
+            }
+            Metric::LastWaypointTime
+                if !sc0.controller.as_ref().is_some_and(|c| {
+                    c.circle_waypoints.is_some()
+                        || matches!(c.target, crate::scenario::TargetSpec::Waypoints { .. })
+                }) =>
+            {
+                Some("last_waypoint_time needs waypoints: controller.target with kind = \"waypoints\", or controller.circle_waypoints".to_string())
             }
             Metric::MaxMomentumError
                 if !matches!(sc0.platform, crate::scenario::PlatformSpec::Free { .. }) =>
