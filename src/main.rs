@@ -226,14 +226,10 @@ fn run_prepared(
     }
     if figures {
         let targets = match setup.controller.as_ref() {
-            Some(shoal::control::Controller::School(shoal::control::SchoolController {
-                circle: Some(cw),
-                ..
-            }))
-            | Some(shoal::control::Controller::Heading(shoal::control::HeadingController {
-                circle: Some(cw),
-                ..
-            })) => cw.points.clone(),
+            Some(c) if c.circle_waypoints().is_some() => c
+                .circle_waypoints()
+                .map(|cw| cw.points.clone())
+                .unwrap_or_default(),
             Some(c) => match &c.heading().target {
                 shoal::control::Target::Waypoints { points, .. } => points.clone(),
                 _ => Vec::new(),

@@ -82,7 +82,9 @@
 //!   steady turn, its circle steered through the points by a heading modulation, see
 //!   `control::school`): every point is reached in order, the reference point within
 //!   `circle_tolerance` (+ `|v| dt / 2`) of it at the sample nearest the reported time, every
-//!   limit holds from the samples (as above) and the command never saturates over the 600 s.
+//!   limit holds from the samples (as above) and the command never saturates over the 600 s;
+//!   the same from rest (`circle_waypoints_from_rest.toml`: the planned spin-up, the steering
+//!   faded in from `circle_start`);
 //!   A measured capability, not a derived bound: the centre's drift speed is measured. A
 //!   modulation of a target that is not a ramp is an error naming `controller.circle_waypoints`;
 //! - without limits nothing changes (the paper regression and heading-law tests cover the
@@ -614,7 +616,18 @@ fn a_two_task_law_started_on_its_cheapest_steady_turn_meets_the_acceptance() {
 
 #[test]
 fn waypoints_are_reached_within_the_limits_by_steering_the_turns_circle() {
-    let f = "scenarios/limits/circle_waypoints_limited.toml";
+    check_circle_waypoints("scenarios/limits/circle_waypoints_limited.toml");
+}
+
+/// The same from rest: the planned spin-up, then the steering from `circle_start`.
+#[test]
+fn waypoints_are_reached_within_the_limits_from_rest() {
+    check_circle_waypoints("scenarios/limits/circle_waypoints_from_rest.toml");
+}
+
+/// A circle-waypoints file under 20 m/s^2, 5 m/s and 20 m x 20 m: runs its 600 s within every
+/// limit (from the samples), never saturated, and reaches every point in order.
+fn check_circle_waypoints(f: &str) {
     let setup = setup_file(f);
     let res = run_setup(&setup);
     assert!(res.stopped.is_none(), "{:?}", res.stopped);
@@ -653,8 +666,15 @@ fn circle_waypoints_need_a_ramp_target() {
             "rate",
         ),
         (
-            vec![("circle_gain = 0.1", "circle_gain = -0.1")],
+            vec![("circle_gain = 0.1\n", "circle_gain = -0.1\n")],
             "controller.circle_gain",
+        ),
+        (
+            vec![(
+                "circle_gain = 0.1\n",
+                "circle_gain = 0.1\ncircle_start = 600.0\n",
+            )],
+            "controller.circle_start",
         ),
     ] {
         let mut src = base.clone();

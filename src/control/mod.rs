@@ -481,6 +481,13 @@ impl HeadingController {
                                 m[2] + ew[2] * d[0] + 2.0 * ew[1] * d[1] + ew[0] * d[2],
                             ];
                         }
+                        // the steering's fade-in (circle_start)
+                        let f = cw.fade(t, w);
+                        let m = [
+                            f[0] * m[0],
+                            f[0] * m[1] + f[1] * m[0],
+                            f[0] * m[2] + 2.0 * f[1] * m[1] + f[2] * m[0],
+                        ];
                         (base.0 - ks * m[0], base.1 - ks * m[1], base.2 - ks * m[2])
                     }
                     _ => base,
@@ -930,6 +937,13 @@ impl Controller {
         match self {
             Controller::Heading(c) => c.after_step(t, sys, y),
             Controller::School(c) => c.after_step(t, sys, y),
+        }
+    }
+    /// The points the robot's circle is steered through (`controller.circle_waypoints`), if any.
+    pub fn circle_waypoints(&self) -> Option<&CircleWaypoints> {
+        match self {
+            Controller::Heading(c) => c.circle.as_ref(),
+            Controller::School(c) => c.circle.as_deref(),
         }
     }
     /// The platform's limits (driven platform only).

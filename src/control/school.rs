@@ -138,7 +138,7 @@ pub struct SchoolController {
     pub lqr: Option<Box<TurnLqr>>,
     /// `law = "lqr"`: points the passive robot's circle is steered through, in order (module
     /// docs); their progress is kept in `outer.waypoint` and `outer.reached`.
-    pub circle: Option<CircleWaypoints>,
+    pub circle: Option<Box<CircleWaypoints>>,
 }
 
 /// Circle waypoints: of the lqr law here (see the module docs), and of a driven platform's
@@ -153,9 +153,32 @@ pub struct CircleWaypoints {
     pub phase: f64,
     /// A point is reached when the passive robot's reference point is this close [m].
     pub tolerance: f64,
+    /// When the steering starts [s] (`circle_start`): from then the modulation fades in over a
+    /// turn; `None` steers from the start.
+    pub start: Option<f64>,
 }
 
 impl CircleWaypoints {
+    /// The modulation's weight at time `t` for the turning rate `omega`, with its first two
+    /// time derivatives: 1 without a start; from `start` on `1 - (1 + x) e^-x`, `x = (t -
+    /// start) / tau`, `tau` one turn, so the reference and its rate stay continuous; 0 before.
+    pub fn fade(&self, t: f64, omega: f64) -> [f64; 3] {
+        match self.start {
+            None => [1.0, 0.0, 0.0],
+            Some(t0) if t < t0 => [0.0; 3],
+            Some(t0) => {
+                let tau = std::f64::consts::TAU / omega.abs();
+                let x = (t - t0) / tau;
+                let e = (-x).exp();
+                [
+                    1.0 - (1.0 + x) * e,
+                    x * e / tau,
+                    -(x - 1.0) * e / (tau * tau),
+                ]
+            }
+        }
+    }
+
     /// Where to move the circle the robot at `pose` rolls on at the turning rate `omega`,
     /// centred at `C = x + (v / omega) i e^{i theta}` with radius `R = |v / omega|`: the bearing
     /// `delta` from `C` to `p` and the amplitude `tanh((|C - p| - R) / circle_tolerance)` of
@@ -407,7 +430,7 @@ impl SchoolController {
         let saturated = if let Some(lqr) = &self.lqr {
             // the steady turn's state feedback, clamped to the box
             let mut w = [0.0; MAX_INPUTS];
-            let steer = self.circle_steer(sys, ip, &s, lqr.omega);
+            let steer = self.circle_steer(t, sys, ip, &s, lqr.omega);
             lqr.command_steered(t, y, steer, &mut w[..n]);
             wref[..n].copy_from_slice(&w[..n]);
             let mut clamped = false;
@@ -435,6 +458,7 @@ impl SchoolController {
     /// the heading's state index (module docs); `None` without waypoints or after the last.
     fn circle_steer(
         &self,
+        t: f64,
         sys: &System,
         ip: usize,
         s: &crate::system::RobotState,
@@ -446,7 +470,8 @@ impl SchoolController {
         let hc = d.heading.expect("setup checked runtime.heading");
         let pose = super::pose(sys, ip, s);
         let (bearing, amp) = cw.steer(p, &pose, omega);
-        let phi = -(cw.gain * amp / omega) * (pose.theta - bearing - cw.phase).sin();
+        let fade = cw.fade(t, omega)[0];
+        let phi = -(cw.gain * amp * fade / omega) * (pose.theta - bearing - cw.phase).sin();
         Some((sys.offset(ip) + hc, phi))
     }
 

@@ -359,6 +359,9 @@ pub struct ControllerSpec {
     pub circle_phase: Option<f64>,
     #[serde(default = "default_circle_tolerance")]
     pub circle_tolerance: f64,
+    /// When the circle's steering starts [s] (it fades in over a turn from then; default: at
+    /// once). A start from rest plans its spin-up without it.
+    pub circle_start: Option<f64>,
     /// School controller, `law = "lqr"`: weight of the passive heading's error against the
     /// other reduced states (weight 1 each), and of the joint accelerations (see
     /// `control::lqr`).
@@ -1581,7 +1584,7 @@ impl Scenario {
                     let cw = self.circle_waypoints(path, c)?;
                     sc.outer.waypoint = 0;
                     sc.outer.reached = vec![None; cw.points.len()];
-                    sc.circle = Some(cw);
+                    sc.circle = Some(Box::new(cw));
                 }
             } else if c.circle_waypoints.is_some() {
                 return Err(at_key(
@@ -1699,11 +1702,23 @@ impl Scenario {
                 format!("must be finite, got {phase}"),
             ));
         }
+        if let Some(t0) = c.circle_start {
+            if !(t0 >= 0.0 && t0 < self.duration) {
+                return Err(at_key(
+                    "controller.circle_start",
+                    format!(
+                        "must be a time in [0, duration = {}) [s], got {t0}",
+                        self.duration
+                    ),
+                ));
+            }
+        }
         Ok(crate::control::CircleWaypoints {
             points,
             gain: c.circle_gain,
             phase,
             tolerance: c.circle_tolerance,
+            start: c.circle_start,
         })
     }
 
