@@ -17,6 +17,10 @@
 //!   1e-12 relative, and the
 //!   rates `udot0 + udot_da a` (Gibbs-Appell) against the accelerations kernel (Lagrange) to
 //!   1e-10 relative, the two-route bound above.
+//! - every model's batched coupling (`Model::coupling_batch`, structure of arrays, and
+//!   `Model::coupling_lanes` over it), with and without AVX, gives bit for bit each lane's scalar
+//!   `Model::coupling_into` in every mode that has a coupling kernel: the same statements on
+//!   lanes, no reassociation, no fused multiply-add.
 
 mod common;
 use common::*;
@@ -480,4 +484,100 @@ fn the_batched_coupling_kernels_equal_the_scalar_ones_bit_for_bit() {
         }
     }
     shoal::model::lanes::set_wide(true);
+}
+
+#[test]
+fn batched_coupling_is_each_lanes_scalar_coupling_bit_for_bit() {
+    use shoal::model::{Coupling, LaneCoupling, LaneState, LANES};
+    let mut r = rng(29);
+    let mut checked = 0;
+    for model in shoal::model::all() {
+        let d = model.descriptor();
+        if !d.platform {
+            continue;
+        }
+        let (nq, nu) = (d.coordinates.len(), d.velocities.len());
+        for (mode, m) in d.modes.iter().enumerate() {
+            if !m.coupling {
+                continue;
+            }
+            for _ in 0..50 {
+                let lane = |r: &mut rand::rngs::SmallRng, n: usize, w: f64| -> Vec<f64> {
+                    (0..n).map(|_| r.gen_range(-w..w)).collect()
+                };
+                let ps: Vec<Vec<f64>> = (0..LANES)
+                    .map(|_| {
+                        d.params
+                            .iter()
+                            .map(|p| p.typical * r.gen_range(0.8..1.25))
+                            .collect()
+                    })
+                    .collect();
+                let qs: Vec<Vec<f64>> = (0..LANES).map(|_| lane(&mut r, nq, 2.0)).collect();
+                let us: Vec<Vec<f64>> = (0..LANES).map(|_| lane(&mut r, nu, 2.0)).collect();
+                let uds: Vec<Vec<f64>> = (0..LANES).map(|_| lane(&mut r, nu, 2.0)).collect();
+                let qdds: Vec<Vec<f64>> = (0..LANES).map(|_| lane(&mut r, nq, 2.0)).collect();
+                let vel = [r.gen_range(-2.0..2.0), r.gen_range(-2.0..2.0)];
+                let scalar: Vec<Coupling> = (0..LANES)
+                    .map(|l| {
+                        model
+                            .coupling(mode, &ps[l], &qs[l], &us[l], &uds[l], &qdds[l], vel)
+                            .expect("the mode has a coupling kernel")
+                    })
+                    .collect();
+                let mut s = LaneState::default();
+                for l in 0..LANES {
+                    s.set_lane(l, &qs[l], &us[l], &uds[l], &qdds[l]);
+                }
+                let p: [&[f64]; LANES] = std::array::from_fn(|l| ps[l].as_slice());
+                for wide in [false, true] {
+                    let used = shoal::model::lanes::set_wide(wide);
+                    if wide && !used {
+                        continue;
+                    }
+                    let mut c = LaneCoupling::default();
+                    assert!(model.coupling_batch(mode, p, &s, vel, &mut c));
+                    let mut cs = [Coupling::default(); LANES];
+                    assert!(model.coupling_lanes(
+                        mode,
+                        p,
+                        std::array::from_fn(|l| qs[l].as_slice()),
+                        std::array::from_fn(|l| us[l].as_slice()),
+                        std::array::from_fn(|l| uds[l].as_slice()),
+                        std::array::from_fn(|l| qdds[l].as_slice()),
+                        vel,
+                        &mut cs,
+                    ));
+                    for l in 0..LANES {
+                        for (via, got) in [("coupling_batch", c.lane(l)), ("coupling_lanes", cs[l])]
+                        {
+                            let e = &scalar[l];
+                            let bits =
+                                |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                            let flat = |c: &Coupling| {
+                                let mut v = Vec::new();
+                                v.extend(c.momentum);
+                                v.extend(c.dp0);
+                                v.extend(c.dp_da.iter().flatten());
+                                v.extend(c.dp_dud[..nu].iter().flatten());
+                                v.extend(&c.udot0[..nu]);
+                                v.extend(c.udot_da[..nu].iter().flatten());
+                                v.extend(&c.qdot[..nq]);
+                                v
+                            };
+                            assert_eq!(
+                                bits(&flat(&got)),
+                                bits(&flat(e)),
+                                "model `{}` mode {mode} lane {l} via {via} (wide = {used})",
+                                d.name
+                            );
+                        }
+                    }
+                    checked += 1;
+                }
+            }
+        }
+    }
+    shoal::model::lanes::set_wide(true);
+    assert!(checked >= 100, "{checked} batches checked");
 }

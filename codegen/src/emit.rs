@@ -679,7 +679,7 @@ fn glue_input(
     rt: &crate::model::Runtime,
     k: &KernelIr,
     chart_first: bool,
-) -> Result<Vec<TokenStream>, EmitError> {
+) -> Result<Vec<(proc_macro2::Ident, TokenStream)>, EmitError> {
     use crate::model::{derivative_name, velocity_name};
     let chart = &model.charts[rt.chart];
     let mut fields = Vec::new();
@@ -726,7 +726,7 @@ fn glue_input(
                 chart: chart.name.clone(),
             });
         };
-        fields.push(quote!(#id: #e,));
+        fields.push((id, e));
     }
     Ok(fields)
 }
@@ -737,7 +737,9 @@ fn kernel_call(
     k: &KernelIr,
     chart_first: bool,
 ) -> Result<TokenStream, EmitError> {
-    let fields = glue_input(model, rt, k, chart_first)?;
+    let fields = glue_input(model, rt, k, chart_first)?
+        .into_iter()
+        .map(|(id, e)| quote!(#id: #e,));
     let in_ty = format_ident!("{}In", camel(&k.name));
     let f = format_ident!("{}", k.name);
     Ok(quote!(#f(&Params::from_slice(p), &#in_ty { #(#fields)* })))
@@ -917,6 +919,8 @@ pub fn emit_runtime(
             let an: Vec<&str> = acc.iter().map(|&a| model.inputs[a].name.as_str()).collect();
             let vn: Vec<&str> = vel.iter().map(|&a| model.inputs[a].name.as_str()).collect();
             let mut sets = Vec::new();
+            // the same into a batch's `LaneCoupling` (structure of arrays)
+            let mut lsets = Vec::new();
             for (kk, u) in chart.velocities.iter().enumerate() {
                 // every entry below the chart's size is written (the caller may reuse `c`)
                 if m.prescribed.iter().any(|p| p.1 == kk) {
@@ -924,6 +928,7 @@ pub fn emit_runtime(
                     let fx = out_field(ck, &format!("dp_{}_{d}", vn[0]))?;
                     let fy = out_field(ck, &format!("dp_{}_{d}", vn[1]))?;
                     sets.push(quote!(c.udot0[#kk] = ud[#kk]; c.udot_da[#kk] = [0.0, 0.0]; c.dp_dud[#kk] = [o.#fx, o.#fy];));
+                    lsets.push(quote!(c.udot0[#kk] = ud[#kk]; c.udot_da[#kk] = [[0.0; crate::model::LANES]; 2]; c.dp_dud[#kk] = [o.#fx.to_array(), o.#fy.to_array()];));
                     continue;
                 }
                 let d = derivative_name(u);
@@ -931,6 +936,7 @@ pub fn emit_runtime(
                 let fx = out_field(ck, &format!("{d}_{}", an[0]))?;
                 let fy = out_field(ck, &format!("{d}_{}", an[1]))?;
                 sets.push(quote!(c.udot0[#kk] = o.#f0; c.udot_da[#kk] = [o.#fx, o.#fy]; c.dp_dud[#kk] = [0.0, 0.0];));
+                lsets.push(quote!(c.udot0[#kk] = o.#f0.to_array(); c.udot_da[#kk] = [o.#fx.to_array(), o.#fy.to_array()]; c.dp_dud[#kk] = [[0.0; crate::model::LANES]; 2];));
             }
             for (a, vname) in vn.iter().enumerate() {
                 let pm = out_field(ck, &format!("p_{vname}"))?;
@@ -938,10 +944,12 @@ pub fn emit_runtime(
                 let dx = out_field(ck, &format!("dp_{vname}_{}", an[0]))?;
                 let dy = out_field(ck, &format!("dp_{vname}_{}", an[1]))?;
                 sets.push(quote!(c.momentum[#a] = o.#pm; c.dp0[#a] = o.#d0; c.dp_da[#a] = [o.#dx, o.#dy];));
+                lsets.push(quote!(c.momentum[#a] = o.#pm.to_array(); c.dp0[#a] = o.#d0.to_array(); c.dp_da[#a] = [o.#dx.to_array(), o.#dy.to_array()];));
             }
             for (i, q) in model.coordinates.iter().enumerate() {
                 let f = out_field(ck, &velocity_name(q))?;
                 sets.push(quote!(c.qdot[#i] = o.#f;));
+                lsets.push(quote!(c.qdot[#i] = o.#f.to_array();));
             }
             coupling_arms.push(quote!(#mi => {
                 let o = #call;
@@ -953,41 +961,34 @@ pub fn emit_runtime(
                 .any(|(n, o)| n == &ck.name && o.total() <= LANES_MAX_OPS)
             {
                 let fields = glue_input(model, rt, ck, true)?;
+                // each input's lanes: a state entry's row of the batch, or a splat velocity
+                let lfields = fields
+                    .iter()
+                    .map(|(id, e)| quote!(#id: crate::model::IntoLanes::into_lanes(#e),));
                 let base = camel(&ck.name);
-                let in_ty = format_ident!("{}In", base);
                 let lin_ty = format_ident!("{}InLanes", base);
                 let lf = format_ident!("{}_lanes", ck.name);
                 lanes_arms.push(quote!(#mi => {
                     /// This mode's batch on lane type `L`.
                     #[inline(always)]
-                    #[allow(unused_variables, clippy::too_many_arguments)]
-                    fn arm<L: crate::model::LaneOps>(p: [&[f64]; crate::model::LANES], q: [&[f64]; crate::model::LANES], u: [&[f64]; crate::model::LANES], ud: [&[f64]; crate::model::LANES], qdd: [&[f64]; crate::model::LANES], vel: [f64; 2], cs: &mut [crate::model::Coupling; crate::model::LANES])
+                    #[allow(unused_variables)]
+                    fn arm<L: crate::model::LaneOps>(p: [&[f64]; crate::model::LANES], s: &crate::model::LaneState, vel: [f64; 2], c: &mut crate::model::LaneCoupling)
                     where
                         f64: core::ops::Add<L, Output = L> + core::ops::Sub<L, Output = L> + core::ops::Mul<L, Output = L> + core::ops::Div<L, Output = L>,
                     {
                         let ps = [Params::from_slice(p[0]), Params::from_slice(p[1]), Params::from_slice(p[2]), Params::from_slice(p[3])];
-                        #[inline(always)]
-                        #[allow(unused_variables)]
-                        fn input(q: &[f64], u: &[f64], ud: &[f64], qdd: &[f64], vel: [f64; 2]) -> #in_ty {
-                            #in_ty { #(#fields)* }
-                        }
-                        let ins = [input(q[0], u[0], ud[0], qdd[0], vel), input(q[1], u[1], ud[1], qdd[1], vel), input(q[2], u[2], ud[2], qdd[2], vel), input(q[3], u[3], ud[3], qdd[3], vel)];
-                        let ol = #lf::<L>(
+                        let (q, u, ud, qdd) = (&s.q, &s.u, &s.ud, &s.qdd);
+                        let o = #lf::<L>(
                             &ParamsLanes::from_lanes([&ps[0], &ps[1], &ps[2], &ps[3]]),
-                            &#lin_ty::from_lanes([&ins[0], &ins[1], &ins[2], &ins[3]]),
+                            &#lin_ty { #(#lfields)* },
                         );
-                        for (l, c) in cs.iter_mut().enumerate() {
-                            let o = ol.lane(l);
-                            let ud = ud[l];
-                            #(#sets)*
-                        }
+                        #(#lsets)*
                     }
                     /// [`arm`] on [`crate::model::Wide`], compiled for AVX.
                     #[cfg(target_arch = "x86_64")]
                     #[target_feature(enable = "avx")]
-                    #[allow(clippy::too_many_arguments)]
-                    fn arm_wide(p: [&[f64]; crate::model::LANES], q: [&[f64]; crate::model::LANES], u: [&[f64]; crate::model::LANES], ud: [&[f64]; crate::model::LANES], qdd: [&[f64]; crate::model::LANES], vel: [f64; 2], cs: &mut [crate::model::Coupling; crate::model::LANES]) {
-                        arm::<crate::model::Wide>(p, q, u, ud, qdd, vel, cs)
+                    fn arm_wide(p: [&[f64]; crate::model::LANES], s: &crate::model::LaneState, vel: [f64; 2], c: &mut crate::model::LaneCoupling) {
+                        arm::<crate::model::Wide>(p, s, vel, c)
                     }
                     // x86_64: AVX where the processor has it, else each robot through the
                     // scalar kernel (one batched form to compile, not two); elsewhere the
@@ -996,18 +997,14 @@ pub fn emit_runtime(
                     {
                         if crate::model::lanes::wide() {
                             // SAFETY: `wide()` is true only where the processor has AVX
-                            unsafe { arm_wide(p, q, u, ud, qdd, vel, cs) };
+                            unsafe { arm_wide(p, s, vel, c) };
                             return true;
                         }
-                        let mut ok = true;
-                        for (l, c) in cs.iter_mut().enumerate() {
-                            ok &= self.coupling_into(mode, p[l], q[l], u[l], ud[l], qdd[l], vel, c);
-                        }
-                        ok
+                        crate::model::coupling_batch_scalar(self, mode, p, s, vel, c)
                     }
                     #[cfg(not(target_arch = "x86_64"))]
                     {
-                        arm::<crate::model::Lanes>(p, q, u, ud, qdd, vel, cs);
+                        arm::<crate::model::Lanes>(p, s, vel, c);
                         true
                     }
                 }));
@@ -1190,16 +1187,10 @@ pub fn emit_runtime(
                 }
             }
             #[allow(unused_variables)]
-            fn coupling_lanes(&self, mode: usize, p: [&[f64]; crate::model::LANES], q: [&[f64]; crate::model::LANES], u: [&[f64]; crate::model::LANES], ud: [&[f64]; crate::model::LANES], qdd: [&[f64]; crate::model::LANES], vel: [f64; 2], cs: &mut [crate::model::Coupling; crate::model::LANES]) -> bool {
+            fn coupling_batch(&self, mode: usize, p: [&[f64]; crate::model::LANES], s: &crate::model::LaneState, vel: [f64; 2], c: &mut crate::model::LaneCoupling) -> bool {
                 match mode {
                     #(#lanes_arms)*
-                    _ => {
-                        let mut ok = true;
-                        for (l, c) in cs.iter_mut().enumerate() {
-                            ok &= self.coupling_into(mode, p[l], q[l], u[l], ud[l], qdd[l], vel, c);
-                        }
-                        ok
-                    }
+                    _ => crate::model::coupling_batch_scalar(self, mode, p, s, vel, c),
                 }
             }
             fn energy(&self, p: &[f64], q: &[f64], qd: &[f64], vel: [f64; 2]) -> Option<(f64, f64)> { #energy_body }

@@ -6,7 +6,9 @@
 //! side calls only generated kernels (through [`Model`]) and a 2x2 solve; a free platform costs
 //! O(N) per evaluation. Prescribed coordinates hold their exact gait values.
 
-use crate::model::{Coupling, Descriptor, HeadingStep, LaneOps, Model, LANES, MAX_Q, MAX_U};
+use crate::model::{
+    Coupling, Descriptor, HeadingStep, LaneCoupling, LaneOps, LaneState, Model, LANES, MAX_Q, MAX_U,
+};
 
 /// Platform state entries.
 pub const PLATFORM_DOF: usize = 4;
@@ -23,10 +25,14 @@ struct FreeScratch {
     /// Each state entry's rate per unit platform acceleration, in the layout of the pass's piece
     /// of the derivative (zero for coordinates).
     slopes: Vec<[f64; 2]>,
-    /// States of one batch of robots (or of one robot, in `states[0]`).
-    states: [RobotState; LANES],
-    /// Their coupling terms.
-    couplings: [Coupling; LANES],
+    /// One robot's state, for a robot outside a batch.
+    state: RobotState,
+    /// Its coupling terms.
+    coupling: Coupling,
+    /// A batch's states, structure of arrays.
+    lane_state: LaneState,
+    /// Its coupling terms.
+    lane_coupling: LaneCoupling,
 }
 
 /// The parallel right-hand side's scratch, one per chunk, kept between calls so that no call
@@ -50,10 +56,24 @@ impl FreeScratch {
     fn new() -> Box<FreeScratch> {
         Box::new(FreeScratch {
             slopes: Vec::new(),
-            states: [RobotState::empty(); LANES],
-            couplings: [Coupling::default(); LANES],
+            state: RobotState::empty(),
+            coupling: Coupling::default(),
+            lane_state: LaneState::default(),
+            lane_coupling: LaneCoupling::default(),
         })
     }
+}
+
+/// What every batch of one first pass shares ([`System::batch_pass`]).
+struct Batch<'a> {
+    t: f64,
+    y: &'a [f64],
+    /// The batch's first robot.
+    i: usize,
+    joint: &'a [f64],
+    vel: [f64; 2],
+    /// The offset in `y` of the piece's first entry.
+    base: usize,
 }
 
 /// A prescribed gait `offset + amplitude cos(frequency t + phase)` [rad or m, rad/s, rad].
@@ -827,27 +847,66 @@ impl System {
         self.robot_state_inputs(i, joint, s);
     }
 
-    /// [`System::robot_state_into`] for robots `i .. i + ss.len()` (at most `LANES`, each with
-    /// as many gaits, as `like_run` says), their gaits' sines and cosines taken at
-    /// once ([`Gait::at_lanes`]): the same states.
+    /// [`System::robot_state_into`] for the batch of robots `i .. i + k` (2 to `LANES`, each
+    /// with the model, mode and gaits of robot `i`, as `like_run` says) into the lanes of `s`,
+    /// the last robot repeated in lanes beyond `k` (their results are not used); their gaits'
+    /// sines and cosines taken at once ([`Gait::at_lanes`]): lane by lane the same states.
     #[inline(always)]
-    fn robot_states_into(&self, t: f64, y: &[f64], i: usize, joint: &[f64], ss: &mut [RobotState]) {
-        let k = ss.len();
-        let n = self.robots[i].prescribed.len();
-        for (l, s) in ss.iter_mut().enumerate() {
-            self.robot_state_from_y(y, i + l, s);
-        }
-        for g in 0..n {
-            // lanes beyond `k` repeat the last robot (their results are not used)
-            let p: [&Prescribed; LANES] =
-                std::array::from_fn(|l| &self.robots[i + l.min(k - 1)].prescribed[g]);
-            let v = Gait::at_lanes(std::array::from_fn(|l| &p[l].gait), t);
-            for (l, s) in ss.iter_mut().enumerate() {
-                p[l].set(s, v[l]);
+    #[allow(clippy::too_many_arguments)]
+    fn lane_states_into(
+        &self,
+        nq: usize,
+        nu: usize,
+        t: f64,
+        y: &[f64],
+        i: usize,
+        k: usize,
+        joint: &[f64],
+        s: &mut LaneState,
+    ) {
+        let last = |l: usize| i + l.min(k - 1);
+        for l in 0..LANES {
+            let o = self.offsets[last(l)];
+            let x = &y[o..o + nq + nu];
+            for (d, &v) in s.q[..nq].iter_mut().zip(&x[..nq]) {
+                d[l] = v;
+            }
+            for (d, &v) in s.u[..nu].iter_mut().zip(&x[nq..]) {
+                d[l] = v;
             }
         }
-        for (l, s) in ss.iter_mut().enumerate() {
-            self.robot_state_inputs(i + l, joint, s);
+        for d in &mut s.qdd[..nq] {
+            *d = [0.0; LANES];
+        }
+        for d in &mut s.ud[..nu] {
+            *d = [0.0; LANES];
+        }
+        for g in 0..self.robots[i].prescribed.len() {
+            let p: [&Prescribed; LANES] =
+                std::array::from_fn(|l| &self.robots[last(l)].prescribed[g]);
+            let v = Gait::at_lanes(std::array::from_fn(|l| &p[l].gait), t);
+            for (l, &(a, ad, add)) in v.iter().enumerate() {
+                let (c, vk) = (p[l].coordinate, p[l].velocity);
+                s.q[c][l] = a;
+                s.qdd[c][l] = add;
+                if let Some(vk) = vk {
+                    s.u[vk][l] = ad;
+                    s.ud[vk][l] = add;
+                }
+            }
+        }
+        if !joint.is_empty() {
+            for l in 0..LANES {
+                let r = last(l);
+                if self.robots[r].actuated.is_empty() {
+                    continue;
+                }
+                for (j, &(ri, kk)) in self.inputs.iter().enumerate() {
+                    if ri == r {
+                        s.ud[kk][l] = joint.get(j).copied().unwrap_or(0.0);
+                    }
+                }
+            }
         }
     }
 
@@ -1098,8 +1157,10 @@ impl System {
     ) -> ([[f64; 2]; 2], [f64; 2]) {
         let FreeScratch {
             slopes,
-            states: ss,
-            couplings: cs,
+            state,
+            coupling,
+            lane_state,
+            lane_coupling,
         } = scratch;
         // every entry of the piece's length is written below (each belongs to one robot of
         // `range`); the buffer only grows
@@ -1140,71 +1201,108 @@ impl System {
             // batched kernel costs less than two scalar ones)
             let k = self.like_run[i].min(range.end - i);
             if self.lanes && k >= 2 && crate::model::lanes::batched() {
-                // a constant k for full batches, so that the lane arithmetic folds away
-                let k = if k == LANES {
-                    self.batch_into(t, y, i, LANES, joint, vel, ss, cs)
-                } else {
-                    self.batch_into(t, y, i, k, joint, vel, ss, cs)
+                let (nq, nu) = self.sizes[i];
+                let batch = Batch {
+                    t,
+                    y,
+                    i,
+                    joint,
+                    vel,
+                    base,
                 };
-                for (l, c) in cs[..k].iter().enumerate() {
-                    let (n, o) = at(i + l);
-                    add(n, o, c, &mut f, &mut g, piece, slopes);
+                let sums = (&mut f, &mut g);
+                let out = (&mut *piece, &mut *slopes);
+                let scratch = (&mut *lane_state, &mut *lane_coupling);
+                let batch = &batch;
+                // a generated model's sizes as constants (and k for a full batch), so that the
+                // loops over a robot's entries and over the lanes unroll
+                macro_rules! dispatch {
+                    (; $(($q:literal, $u:literal)),*) => {
+                        match (nq, nu) {
+                            $(($q, $u) => if k == LANES {
+                                self.batch_pass($q, $u, LANES, batch, scratch, sums, out)
+                            } else {
+                                self.batch_pass($q, $u, k, batch, scratch, sums, out)
+                            },)*
+                            _ => self.batch_pass(nq, nu, k, batch, scratch, sums, out),
+                        }
+                    };
                 }
+                crate::generated::batch_sizes!(dispatch!());
                 i += k;
             } else {
-                let s = &mut ss[0];
-                self.robot_state_into(t, y, i, joint, s);
+                self.robot_state_into(t, y, i, joint, state);
                 let r = &self.robots[i];
                 let ok = r.model.coupling_into(
                     r.mode,
                     &r.params,
-                    s.q(),
-                    s.u(),
-                    s.ud(),
-                    s.qdd(),
+                    state.q(),
+                    state.u(),
+                    state.ud(),
+                    state.qdd(),
                     vel,
-                    &mut cs[0],
+                    coupling,
                 );
                 debug_assert!(ok, "System::try_new checked that a coupling kernel exists");
                 let (n, o) = at(i);
-                add(n, o, &cs[0], &mut f, &mut g, piece, slopes);
+                add(n, o, coupling, &mut f, &mut g, piece, slopes);
                 i += 1;
             }
         }
         (g, f)
     }
 
-    /// Robots `i .. i + k` (2 to `LANES` of one model and mode) through the batched coupling
-    /// kernel into `cs[..k]`: their states into `ss[..k]`, the last robot repeated in lanes
-    /// beyond `k` (their results are not used). Returns `k`.
+    /// One batch of the first pass ([`System::free_first_pass`]): robots `b.i .. b.i + k` (2 to
+    /// `LANES` of one model and mode, each with `nq` coordinates and `nu` chart velocities)
+    /// through the batched coupling kernel, their rates and slopes into the piece and their
+    /// terms into the sums, robot by robot in order (the sums of the scalar path).
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
-    fn batch_into(
+    fn batch_pass(
         &self,
-        t: f64,
-        y: &[f64],
-        i: usize,
+        nq: usize,
+        nu: usize,
         k: usize,
-        joint: &[f64],
-        vel: [f64; 2],
-        ss: &mut [RobotState; LANES],
-        cs: &mut [Coupling; LANES],
-    ) -> usize {
-        self.robot_states_into(t, y, i, joint, &mut ss[..k]);
+        b: &Batch<'_>,
+        (ls, lc): (&mut LaneState, &mut LaneCoupling),
+        (f, g): (&mut [f64; 2], &mut [[f64; 2]; 2]),
+        (piece, slopes): (&mut [f64], &mut [[f64; 2]]),
+    ) {
+        let i = b.i;
+        self.lane_states_into(nq, nu, b.t, b.y, i, k, b.joint, ls);
         let r = &self.robots[i];
-        let last = |l: usize| l.min(k - 1);
-        let ok = r.model.coupling_lanes(
+        let ok = r.model.coupling_batch(
             r.mode,
-            std::array::from_fn(|l| self.robots[i + last(l)].params.as_slice()),
-            std::array::from_fn(|l| ss[last(l)].q()),
-            std::array::from_fn(|l| ss[last(l)].u()),
-            std::array::from_fn(|l| ss[last(l)].ud()),
-            std::array::from_fn(|l| ss[last(l)].qdd()),
-            vel,
-            cs,
+            std::array::from_fn(|l| self.robots[i + l.min(k - 1)].params.as_slice()),
+            ls,
+            b.vel,
+            lc,
         );
         debug_assert!(ok, "System::try_new checked that a coupling kernel exists");
-        k
+        let c = &*lc;
+        for l in 0..k {
+            let o = self.offsets[i + l] - b.base;
+            for (a, (fa, ga)) in f.iter_mut().zip(g.iter_mut()).enumerate() {
+                *fa -= c.dp0[a][l];
+                ga[0] += c.dp_da[a][0][l];
+                ga[1] += c.dp_da[a][1][l];
+            }
+            let (pq, pu) = piece[o..o + nq + nu].split_at_mut(nq);
+            let (sq, su) = slopes[o..o + nq + nu].split_at_mut(nq);
+            for ((d, sl), v) in pq.iter_mut().zip(sq).zip(&c.qdot[..nq]) {
+                *d = v[l];
+                *sl = [0.0; 2];
+            }
+            for (((d, sl), v), da) in pu
+                .iter_mut()
+                .zip(su)
+                .zip(&c.udot0[..nu])
+                .zip(&c.udot_da[..nu])
+            {
+                *d = v[l];
+                *sl = [da[0][l], da[1][l]];
+            }
+        }
     }
 
     /// Second pass over a piece of the derivative (as [`System::free_first_pass`] left it): add

@@ -110,6 +110,14 @@ impl<L: LaneOps> IntoLanes<L> for f64 {
     }
 }
 
+/// One entry of a [`crate::model::LaneState`] (its robots' values, lane by lane) as lanes.
+impl<L: LaneOps> IntoLanes<L> for [f64; LANES] {
+    #[inline(always)]
+    fn into_lanes(self) -> L {
+        L::new(self)
+    }
+}
+
 /// 0: not yet decided, 1: [`Lanes`], 2: [`Wide`].
 static WIDE: AtomicU8 = AtomicU8::new(0);
 

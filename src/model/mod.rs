@@ -228,6 +228,140 @@ impl Coupling {
     }
 }
 
+/// A batch of [`LANES`] robots' states (one model, one mode), structure of arrays: entry
+/// `q[i][l]` is coordinate `i` of the robot in lane `l`, and so on, with `u`, `ud` and `qdd` as
+/// the slices of [`Model::coupling_into`]. The batched kernels load each entry's lanes at once.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LaneState {
+    pub q: [[f64; LANES]; MAX_Q],
+    pub u: [[f64; LANES]; MAX_U],
+    pub ud: [[f64; LANES]; MAX_U],
+    pub qdd: [[f64; LANES]; MAX_Q],
+}
+
+impl Default for LaneState {
+    fn default() -> Self {
+        LaneState {
+            q: [[0.0; LANES]; MAX_Q],
+            u: [[0.0; LANES]; MAX_U],
+            ud: [[0.0; LANES]; MAX_U],
+            qdd: [[0.0; LANES]; MAX_Q],
+        }
+    }
+}
+
+impl LaneState {
+    /// Lane `l` from one robot's slices (entries beyond them are left as they were).
+    pub fn set_lane(&mut self, l: usize, q: &[f64], u: &[f64], ud: &[f64], qdd: &[f64]) {
+        for (d, &x) in self.q.iter_mut().zip(q) {
+            d[l] = x;
+        }
+        for (d, &x) in self.u.iter_mut().zip(u) {
+            d[l] = x;
+        }
+        for (d, &x) in self.ud.iter_mut().zip(ud) {
+            d[l] = x;
+        }
+        for (d, &x) in self.qdd.iter_mut().zip(qdd) {
+            d[l] = x;
+        }
+    }
+}
+
+/// A batch's [`Coupling`]s, structure of arrays: entry `[..][l]` belongs to the robot in lane
+/// `l` (the fields and their meaning are [`Coupling`]'s).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LaneCoupling {
+    pub momentum: [[f64; LANES]; 2],
+    pub dp0: [[f64; LANES]; 2],
+    pub dp_da: [[[f64; LANES]; 2]; 2],
+    pub dp_dud: [[[f64; LANES]; 2]; MAX_U],
+    pub udot0: [[f64; LANES]; MAX_U],
+    pub udot_da: [[[f64; LANES]; 2]; MAX_U],
+    pub qdot: [[f64; LANES]; MAX_Q],
+}
+
+impl Default for LaneCoupling {
+    fn default() -> Self {
+        LaneCoupling {
+            momentum: [[0.0; LANES]; 2],
+            dp0: [[0.0; LANES]; 2],
+            dp_da: [[[0.0; LANES]; 2]; 2],
+            dp_dud: [[[0.0; LANES]; 2]; MAX_U],
+            udot0: [[0.0; LANES]; MAX_U],
+            udot_da: [[[0.0; LANES]; 2]; MAX_U],
+            qdot: [[0.0; LANES]; MAX_Q],
+        }
+    }
+}
+
+impl LaneCoupling {
+    /// Lane `l` as one robot's [`Coupling`].
+    pub fn lane(&self, l: usize) -> Coupling {
+        let mut c = Coupling::default();
+        self.lane_into(l, &mut c);
+        c
+    }
+    /// Lane `l` into `c` (every entry).
+    pub fn lane_into(&self, l: usize, c: &mut Coupling) {
+        for a in 0..2 {
+            c.momentum[a] = self.momentum[a][l];
+            c.dp0[a] = self.dp0[a][l];
+            c.dp_da[a] = [self.dp_da[a][0][l], self.dp_da[a][1][l]];
+        }
+        for k in 0..MAX_U {
+            c.dp_dud[k] = [self.dp_dud[k][0][l], self.dp_dud[k][1][l]];
+            c.udot0[k] = self.udot0[k][l];
+            c.udot_da[k] = [self.udot_da[k][0][l], self.udot_da[k][1][l]];
+        }
+        for i in 0..MAX_Q {
+            c.qdot[i] = self.qdot[i][l];
+        }
+    }
+    /// One robot's [`Coupling`] into lane `l` (every entry).
+    pub fn set_lane(&mut self, l: usize, c: &Coupling) {
+        for a in 0..2 {
+            self.momentum[a][l] = c.momentum[a];
+            self.dp0[a][l] = c.dp0[a];
+            self.dp_da[a][0][l] = c.dp_da[a][0];
+            self.dp_da[a][1][l] = c.dp_da[a][1];
+        }
+        for k in 0..MAX_U {
+            self.dp_dud[k][0][l] = c.dp_dud[k][0];
+            self.dp_dud[k][1][l] = c.dp_dud[k][1];
+            self.udot0[k][l] = c.udot0[k];
+            self.udot_da[k][0][l] = c.udot_da[k][0];
+            self.udot_da[k][1][l] = c.udot_da[k][1];
+        }
+        for i in 0..MAX_Q {
+            self.qdot[i][l] = c.qdot[i];
+        }
+    }
+}
+
+/// [`Model::coupling_batch`] through the scalar kernel, lane by lane: the fallback of a model
+/// without a batched kernel for the mode (and, on x86_64, of a processor without AVX).
+pub fn coupling_batch_scalar<M: Model + ?Sized>(
+    m: &M,
+    mode: usize,
+    p: [&[f64]; LANES],
+    s: &LaneState,
+    vel: [f64; 2],
+    c: &mut LaneCoupling,
+) -> bool {
+    let mut ok = true;
+    let mut one = Coupling::default();
+    for (l, pl) in p.iter().enumerate() {
+        let q: [f64; MAX_Q] = std::array::from_fn(|i| s.q[i][l]);
+        let u: [f64; MAX_U] = std::array::from_fn(|k| s.u[k][l]);
+        let ud: [f64; MAX_U] = std::array::from_fn(|k| s.ud[k][l]);
+        let qdd: [f64; MAX_Q] = std::array::from_fn(|i| s.qdd[i][l]);
+        ok &= m.coupling_into(mode, pl, &q, &u, &ud, &qdd, vel, &mut one);
+        c.set_lane(l, &one);
+    }
+    ok
+}
+
 /// `thetadot` of the heading and its partials by the joint angle, the joint rate and the speed.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Turn {
@@ -324,10 +458,23 @@ pub trait Model: Send + Sync + std::fmt::Debug {
         vel: [f64; 2],
         c: &mut Coupling,
     ) -> bool;
-    /// [`Model::coupling_into`] for [`LANES`] robots of this model in the same mode at once,
-    /// robot `l` from `p[l]`, `q[l]`, ... into `c[l]`. Models whose coupling kernel has a
+    /// [`Model::coupling_into`] for a batch of [`LANES`] robots of this model in the same mode,
+    /// robot `l` from `p[l]` and lane `l` of `s` into lane `l` of `c` (structure of arrays;
+    /// every entry below the model's sizes is written). Models whose coupling kernel has a
     /// batched form (`<kernel>_lanes`, generated for kernels up to a size) evaluate it once for
-    /// all lanes, bit for bit as the scalar kernel; the default calls the scalar one per robot.
+    /// all lanes, bit for bit as the scalar kernel; the default calls the scalar one per lane.
+    fn coupling_batch(
+        &self,
+        mode: usize,
+        p: [&[f64]; LANES],
+        s: &LaneState,
+        vel: [f64; 2],
+        c: &mut LaneCoupling,
+    ) -> bool {
+        coupling_batch_scalar(self, mode, p, s, vel, c)
+    }
+    /// [`Model::coupling_batch`] on one robot's slices per lane (`p[l]`, `q[l]`, ...) into one
+    /// [`Coupling`] per lane.
     #[allow(clippy::too_many_arguments)]
     fn coupling_lanes(
         &self,
@@ -340,9 +487,14 @@ pub trait Model: Send + Sync + std::fmt::Debug {
         vel: [f64; 2],
         c: &mut [Coupling; LANES],
     ) -> bool {
-        let mut ok = true;
+        let mut s = LaneState::default();
+        for l in 0..LANES {
+            s.set_lane(l, q[l], u[l], ud[l], qdd[l]);
+        }
+        let mut lc = LaneCoupling::default();
+        let ok = self.coupling_batch(mode, p, &s, vel, &mut lc);
         for (l, cl) in c.iter_mut().enumerate() {
-            ok &= self.coupling_into(mode, p[l], q[l], u[l], ud[l], qdd[l], vel, cl);
+            lc.lane_into(l, cl);
         }
         ok
     }
