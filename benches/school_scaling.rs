@@ -6,6 +6,9 @@
 //! the batched coupling kernels (`System::with_lanes`; on x86_64 they run on AVX, `Wide`, where
 //! the processor has it, and are the scalar kernels otherwise).
 //!
+//! `ns/robot/rhs` is the mean over 0.3 s of evaluations; `best window` the fastest run of 8 of
+//! them (the less loaded figure on a shared machine).
+//!
 //! The robots are the paper's (two_link, typical parameters), with prescribed gaits of
 //! different phases and positions, so that no two evaluate the same numbers.
 
@@ -53,8 +56,8 @@ fn peak_rss_kib() -> Option<u64> {
 fn main() {
     // `cargo bench` passes `--bench`; a filter argument is ignored
     println!(
-        "{:>8} {:>10} {:>8} {:>14} {:>12} {:>14}",
-        "N", "threads", "batched", "ns/robot/rhs", "evaluations", "peak RSS [MiB]"
+        "{:>8} {:>10} {:>8} {:>14} {:>12} {:>12} {:>14}",
+        "N", "threads", "batched", "ns/robot/rhs", "best window", "evaluations", "peak RSS [MiB]"
     );
     // SCHOOL_SCALING_ONLY=N,batched (or N,scalar): only that row on one thread, 16 evaluations,
     // for an instruction count, e.g.
@@ -116,17 +119,23 @@ fn measure(sys: &System, n: usize, threads: &str, lanes: &str) {
             sys.rhs(0.1, &y, &mut dy, [0.0; 2]);
         }
         let mut evals = 0u64;
+        // the fastest window of 8 evaluations too: on a shared machine the mean carries the
+        // other tenants' load
+        let mut best = f64::INFINITY;
         let start = Instant::now();
         while start.elapsed().as_secs_f64() < 0.3 {
+            let w = Instant::now();
             evaluate(sys, &y, &mut dy, 8);
+            best = best.min(w.elapsed().as_secs_f64());
             evals += 8;
         }
         let secs = start.elapsed().as_secs_f64();
         black_box(&dy);
         let ns = secs * 1e9 / (evals as f64 * n as f64);
+        let best = best * 1e9 / (8.0 * n as f64);
         let rss = peak_rss_kib()
             .map(|k| k as f64 / 1024.0)
             .unwrap_or(f64::NAN);
-        println!("{n:>8} {threads:>10} {lanes:>8} {ns:>14.1} {evals:>12} {rss:>14.1}");
+        println!("{n:>8} {threads:>10} {lanes:>8} {ns:>14.1} {best:>12.1} {evals:>12} {rss:>14.1}");
     }
 }
