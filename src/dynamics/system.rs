@@ -113,15 +113,35 @@ impl Gait {
     /// [`Gait::at`] of `LANES` gaits at once, bit for bit its result per gait (one batched
     /// `sin_cos`, on AVX where [`crate::model::lanes::wide`]).
     pub fn at_lanes(g: [&Gait; LANES], t: f64) -> [(f64, f64, f64); LANES] {
+        let (v, r, a) = Gait::rows_at(g, t);
+        std::array::from_fn(|l| (v[l], r[l], a[l]))
+    }
+    /// [`Gait::at_lanes`] as three rows, `(values, rates, accelerations)`, lane by lane: what a
+    /// batch's structure of arrays takes.
+    pub fn rows_at(g: [&Gait; LANES], t: f64) -> ([f64; LANES], [f64; LANES], [f64; LANES]) {
         #[inline(always)]
-        fn on<L: LaneOps>(g: [&Gait; LANES], t: f64) -> [(f64, f64, f64); LANES] {
-            let (s, c) = crate::model::sin_cos(L::new(std::array::from_fn(|l| g[l].phase_at(t))));
-            let (s, c) = (s.to_array(), c.to_array());
-            std::array::from_fn(|l| g[l].values_at(s[l], c[l]))
+        fn on<L: LaneOps>(g: [&Gait; LANES], t: f64) -> ([f64; LANES], [f64; LANES], [f64; LANES]) {
+            let amp = L::new(std::array::from_fn(|l| g[l].amplitude));
+            let neg_amp = L::new(std::array::from_fn(|l| -g[l].amplitude));
+            let fr = L::new(std::array::from_fn(|l| g[l].frequency));
+            let (sin, cos) =
+                crate::model::sin_cos(L::new(std::array::from_fn(|l| g[l].phase_at(t))));
+            // the operations of `values_at`, in its order, on all lanes
+            let swing = (amp * cos).to_array();
+            let rate = (neg_amp * fr * sin).to_array();
+            let acc = (neg_amp * fr * fr * cos).to_array();
+            let value = std::array::from_fn(|l| {
+                if g[l].offset == 0.0 {
+                    swing[l]
+                } else {
+                    g[l].offset + swing[l]
+                }
+            });
+            (value, rate, acc)
         }
         #[cfg(target_arch = "x86_64")]
         #[target_feature(enable = "avx")]
-        fn on_wide(g: [&Gait; LANES], t: f64) -> [(f64, f64, f64); LANES] {
+        fn on_wide(g: [&Gait; LANES], t: f64) -> ([f64; LANES], [f64; LANES], [f64; LANES]) {
             on::<crate::model::Wide>(g, t)
         }
         #[cfg(target_arch = "x86_64")]
@@ -884,14 +904,24 @@ impl System {
         for g in 0..self.robots[i].prescribed.len() {
             let p: [&Prescribed; LANES] =
                 std::array::from_fn(|l| &self.robots[last(l)].prescribed[g]);
-            let v = Gait::at_lanes(std::array::from_fn(|l| &p[l].gait), t);
-            for (l, &(a, ad, add)) in v.iter().enumerate() {
-                let (c, vk) = (p[l].coordinate, p[l].velocity);
-                s.q[c][l] = a;
-                s.qdd[c][l] = add;
+            let (a, ad, add) = Gait::rows_at(std::array::from_fn(|l| &p[l].gait), t);
+            let (c, vk) = (p[0].coordinate, p[0].velocity);
+            if p.iter().all(|x| x.coordinate == c && x.velocity == vk) {
+                // one row per entry (the usual case: like robots list their gaits alike)
+                s.q[c] = a;
+                s.qdd[c] = add;
                 if let Some(vk) = vk {
-                    s.u[vk][l] = ad;
-                    s.ud[vk][l] = add;
+                    s.u[vk] = ad;
+                    s.ud[vk] = add;
+                }
+            } else {
+                for (l, p) in p.iter().enumerate() {
+                    s.q[p.coordinate][l] = a[l];
+                    s.qdd[p.coordinate][l] = add[l];
+                    if let Some(vk) = p.velocity {
+                        s.u[vk][l] = ad[l];
+                        s.ud[vk][l] = add[l];
+                    }
                 }
             }
         }
