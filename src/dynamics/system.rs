@@ -1338,9 +1338,25 @@ impl System {
     /// Second pass over a piece of the derivative (as [`System::free_first_pass`] left it): add
     /// each entry's slope times the platform acceleration `acc` (coordinates' slopes are 0).
     fn free_second_pass(piece: &mut [f64], slopes: &[[f64; 2]], acc: [f64; 2]) {
-        for (v, sl) in piece.iter_mut().zip(slopes) {
-            *v += sl[0] * acc[0] + sl[1] * acc[1];
+        #[inline(always)]
+        fn pass(piece: &mut [f64], slopes: &[[f64; 2]], acc: [f64; 2]) {
+            for (v, sl) in piece.iter_mut().zip(slopes) {
+                *v += sl[0] * acc[0] + sl[1] * acc[1];
+            }
         }
+        /// [`pass`] compiled for AVX: four entries per instruction, the same operations per
+        /// entry (no fused multiply-add), so the same bits.
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx")]
+        fn pass_wide(piece: &mut [f64], slopes: &[[f64; 2]], acc: [f64; 2]) {
+            pass(piece, slopes, acc)
+        }
+        #[cfg(target_arch = "x86_64")]
+        if crate::model::lanes::wide() {
+            // SAFETY: `wide()` is true only where the processor has AVX
+            return unsafe { pass_wide(piece, slopes, acc) };
+        }
+        pass(piece, slopes, acc)
     }
 
     /// Total linear momentum of platform and robots [kg m/s] (inertial frame).
