@@ -870,7 +870,7 @@ impl System {
     /// [`System::robot_state_into`] for the batch of robots `i .. i + k` (2 to `LANES`, each
     /// with the model, mode and gaits of robot `i`, as `like_run` says) into the lanes of `s`,
     /// the last robot repeated in lanes beyond `k` (their results are not used); their gaits'
-    /// sines and cosines taken at once ([`Gait::at_lanes`]): lane by lane the same states.
+    /// sines and cosines taken at once ([`Gait::rows_at`]): lane by lane the same states.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     fn lane_states_into(
