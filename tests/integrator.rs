@@ -1,4 +1,4 @@
-//! The two integrators against closed-form solutions.
+//! The three integrators against closed-form solutions.
 //!
 //! Claims, each derived from the method's order rather than guessed:
 //! - with the step pinned (`h_max` below what the error control would choose, so no step is
@@ -14,6 +14,10 @@
 //!   solution, 1e-10 off, blows up a little later), and the reported time (that of the
 //!   stage that overflowed or of the step that could not shrink further) lies within 1e-6 of
 //!   it, for both methods.
+//! - the Adams method (variable order, so no single observed order) meets the same
+//!   tolerance-proportionality, end-point, non-finite and blow-up claims; its coefficients,
+//!   for steps of varying length, integrate polynomials of the order's degree exactly (the unit
+//!   tests in `src/dynamics/adams.rs`).
 use shoal::integrator::{IntegrationError, Integrator, Method, Tolerances};
 
 /// y' = cos(t) y, y(0) = 1: y = exp(sin t).
@@ -82,7 +86,7 @@ fn dop853_has_order_eight_and_dense_order_seven() {
 
 #[test]
 fn dense_output_meets_the_steps_end_points() {
-    for method in [Method::Dopri5, Method::Dop853] {
+    for method in [Method::Dopri5, Method::Dop853, Method::Adams] {
         let mut it = Integrator::new(method, 0.0, vec![1.0], Tolerances::default());
         let mut rhs = f;
         let mut out = [0.0];
@@ -107,7 +111,7 @@ fn adaptive_runs_reach_the_tolerance() {
     // Tolerance proportionality: the local error per unit step is held at rtol |y|, and this
     // problem's variational equation y' = cos(t) y amplifies it at most by e^2 over any
     // interval, so the global error over [0, 20] is at most about 20 e^2 rtol |y|max.
-    for method in [Method::Dopri5, Method::Dop853] {
+    for method in [Method::Dopri5, Method::Dop853, Method::Adams] {
         for rtol in [1e-6, 1e-9, 1e-12] {
             let tol = Tolerances {
                 rtol,
@@ -150,7 +154,7 @@ fn dop853_needs_fewer_evaluations_at_tight_tolerance() {
 
 #[test]
 fn non_finite_right_hand_side_stops_with_its_time() {
-    for method in [Method::Dopri5, Method::Dop853] {
+    for method in [Method::Dopri5, Method::Dop853, Method::Adams] {
         let mut it = Integrator::new(method, 0.0, vec![1.0], Tolerances::default());
         let mut rhs = |t: f64, _y: &[f64], dy: &mut [f64]| -> Result<(), String> {
             dy[0] = if t > 0.5 { f64::NAN } else { 1.0 };
@@ -172,7 +176,7 @@ fn non_finite_right_hand_side_stops_with_its_time() {
 #[test]
 fn blow_up_stops_at_the_blow_up_time() {
     // y' = y^2, y(0) = 1: y = 1 / (1 - t) blows up at t = 1.
-    for method in [Method::Dopri5, Method::Dop853] {
+    for method in [Method::Dopri5, Method::Dop853, Method::Adams] {
         let mut it = Integrator::new(method, 0.0, vec![1.0], Tolerances::default());
         let mut rhs = |_t: f64, y: &[f64], dy: &mut [f64]| -> Result<(), String> {
             dy[0] = y[0] * y[0];

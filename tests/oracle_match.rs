@@ -4,11 +4,13 @@
 //! - prescribed joint, fixed platform: x, y, theta agree with the oracle to 1e-7;
 //! - spring robot (k = 1) released from rest at alpha0 = pi/4: x, y, theta, alpha agree to 1e-7;
 //! - two prescribed robots on a free platform (M = 1): robot and platform positions agree to 1e-7;
-//! - the wheels' lateral velocities stay zero along all of these (residual <= 1e-9).
+//! - the wheels' lateral velocities stay zero along all of these (residual <= 1e-9);
+//! - each of these holds for the default method at rtol 1e-12 (DOP853) and for the Adams
+//!   method at the same tolerance.
 
 mod oracle;
 use oracle::{OJoint, OParams, Oracle};
-use shoal::integrator::Tolerances;
+use shoal::integrator::{Method, Tolerances};
 use shoal::scenario::shorthand::{paper, Joint};
 use shoal::sim::{run, RunOptions};
 use shoal::system::{Platform, System};
@@ -31,11 +33,11 @@ fn paper_oparams(k: f64) -> OParams {
     }
 }
 
-fn opts() -> RunOptions {
+fn opts(method: Method) -> RunOptions {
     RunOptions {
         duration: T_END,
         output_interval: T_END / SAMPLES as f64,
-        method: shoal::integrator::Method::default_for(1e-12),
+        method,
         tol: Tolerances {
             rtol: 1e-12,
             atol: 1e-14,
@@ -49,14 +51,35 @@ fn opts() -> RunOptions {
 
 /// Compare kernel samples against oracle samples: robot poses (and platform position).
 fn compare(sys: &System, oracle: &Oracle, q0: Vec<f64>, check_alpha: bool) -> f64 {
-    let res = run(sys, None, &opts(), |_| {}).expect("kernel run");
     let h = T_END / STEPS as f64;
     let ora = oracle.simulate(q0, vec![0.0; oracle.n()], T_END, h, STEPS / SAMPLES);
+    let mut worst: f64 = 0.0;
+    for method in [Method::default_for(1e-12), Method::Adams] {
+        worst = worst.max(compare_run(
+            sys,
+            &ora,
+            oracle.platform_mass.is_some(),
+            check_alpha,
+            method,
+        ));
+    }
+    worst
+}
+
+/// One run of `sys` with `method` against the oracle's samples `ora`.
+fn compare_run(
+    sys: &System,
+    ora: &[(f64, Vec<f64>, Vec<f64>)],
+    platform: bool,
+    check_alpha: bool,
+    method: Method,
+) -> f64 {
+    let res = run(sys, None, &opts(method), |_| {}).expect("kernel run");
     assert_eq!(res.samples.len(), ora.len());
     let mut worst: f64 = 0.0;
-    for (s, (t, q, _)) in res.samples.iter().zip(&ora) {
+    for (s, (t, q, _)) in res.samples.iter().zip(ora) {
         assert!((s.t - t).abs() < 1e-9);
-        if oracle.platform_mass.is_some() {
+        if platform {
             worst = worst.max((s.y[0] - q[0]).abs()).max((s.y[1] - q[1]).abs());
         }
         for i in 0..sys.robots.len() {
@@ -67,7 +90,7 @@ fn compare(sys: &System, oracle: &Oracle, q0: Vec<f64>, check_alpha: bool) -> f6
                 let e = (s.y[o + j] - q[qo + j]).abs();
                 assert!(
                     e <= 1e-7,
-                    "t={t}: robot {i} coordinate {j}: kernels {} vs oracle {} (err {e:e})",
+                    "{method:?} t={t}: robot {i} coordinate {j}: kernels {} vs oracle {} (err {e:e})",
                     s.y[o + j],
                     q[qo + j]
                 );

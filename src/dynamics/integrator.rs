@@ -418,7 +418,7 @@ impl Dopri5 {
     }
 }
 
-/// The integration method a scenario chooses (`method = "dopri5" | "dop853"`).
+/// The integration method a scenario chooses (`method = "dopri5" | "dop853" | "adams"`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Method {
@@ -426,6 +426,9 @@ pub enum Method {
     Dopri5,
     /// Dormand-Prince 8(5,3), 12 stages per step, 3 more for a step with an output sample.
     Dop853,
+    /// Variable-step, variable-order Adams-Bashforth-Moulton (orders 1 to 12, PECE): two
+    /// right-hand sides per step ([`crate::dynamics::adams`]).
+    Adams,
 }
 
 impl Method {
@@ -448,6 +451,7 @@ impl Method {
         match self {
             Method::Dopri5 => "dopri5",
             Method::Dop853 => "dop853",
+            Method::Adams => "adams",
         }
     }
 }
@@ -456,6 +460,8 @@ impl Method {
 pub enum Integrator {
     Dopri5(Dopri5),
     Dop853(crate::dynamics::dop853::Dop853),
+    /// Boxed: its history and coefficients make it four times the others' size.
+    Adams(Box<crate::dynamics::adams::Adams>),
 }
 
 impl Integrator {
@@ -463,6 +469,9 @@ impl Integrator {
         match method {
             Method::Dopri5 => Integrator::Dopri5(Dopri5::new(t0, y0, tol)),
             Method::Dop853 => Integrator::Dop853(crate::dynamics::dop853::Dop853::new(t0, y0, tol)),
+            Method::Adams => {
+                Integrator::Adams(Box::new(crate::dynamics::adams::Adams::new(t0, y0, tol)))
+            }
         }
     }
 
@@ -470,6 +479,7 @@ impl Integrator {
         match self {
             Integrator::Dopri5(_) => Method::Dopri5,
             Integrator::Dop853(_) => Method::Dop853,
+            Integrator::Adams(_) => Method::Adams,
         }
     }
 
@@ -478,6 +488,7 @@ impl Integrator {
         match self {
             Integrator::Dopri5(i) => i.t,
             Integrator::Dop853(i) => i.t,
+            Integrator::Adams(i) => i.t,
         }
     }
 
@@ -486,6 +497,7 @@ impl Integrator {
         match self {
             Integrator::Dopri5(i) => &i.y,
             Integrator::Dop853(i) => &i.y,
+            Integrator::Adams(i) => &i.y,
         }
     }
 
@@ -493,6 +505,7 @@ impl Integrator {
         match self {
             Integrator::Dopri5(i) => i.stats,
             Integrator::Dop853(i) => i.stats,
+            Integrator::Adams(i) => i.stats,
         }
     }
 
@@ -500,6 +513,7 @@ impl Integrator {
         match self {
             Integrator::Dopri5(i) => i.step_size(),
             Integrator::Dop853(i) => i.step_size(),
+            Integrator::Adams(i) => i.step_size(),
         }
     }
 
@@ -507,6 +521,7 @@ impl Integrator {
         match self {
             Integrator::Dopri5(i) => i.reset_derivative(),
             Integrator::Dop853(i) => i.reset_derivative(),
+            Integrator::Adams(i) => i.reset_derivative(),
         }
     }
 
@@ -515,6 +530,7 @@ impl Integrator {
         match self {
             Integrator::Dopri5(i) => i.step(f, t_end),
             Integrator::Dop853(i) => i.step(f, t_end),
+            Integrator::Adams(i) => i.step(f, t_end),
         }
     }
 
@@ -524,6 +540,7 @@ impl Integrator {
         match self {
             Integrator::Dopri5(_) => Ok(()),
             Integrator::Dop853(i) => i.prepare_dense(f),
+            Integrator::Adams(_) => Ok(()),
         }
     }
 
@@ -532,6 +549,7 @@ impl Integrator {
         match self {
             Integrator::Dopri5(i) => i.dense(t, out),
             Integrator::Dop853(i) => i.dense(t, out),
+            Integrator::Adams(i) => i.dense(t, out),
         }
     }
 }
