@@ -9,8 +9,8 @@
 
 for
 
-  * shoal (`shoal run --no-figures`, each of its integrators, DOP853 and Dopri5, chosen by the
-    scenario's `method`; wall time from summary.json, best of 3);
+  * shoal (`shoal run --no-figures`, each of its integrators, DOP853, Dopri5 and Adams, chosen
+    by the scenario's `method`; wall time from summary.json, best of 5);
   * SymPy + SciPy `solve_ivp`, DOP853 and LSODA, on the reduced equations of
     bench/sympy_sim.py (derived once here; integration time only);
   * CasADi (PyPI `casadi`), the same reduced equations built as SX expressions, integrated by
@@ -174,6 +174,7 @@ def one_system(stem, label, casadi_system):
     for rtol in RTOLS:
         rows.setdefault("shoal DOP853", []).append((rtol,) + shoal_run(rtol, "dop853"))
         rows.setdefault("shoal Dopri5", []).append((rtol,) + shoal_run(rtol, "dopri5"))
+        rows.setdefault("shoal Adams", []).append((rtol,) + shoal_run(rtol, "adams"))
         for m in ("DOP853", "LSODA"):
             r = scipy_run(rtol, m)
             if r:
@@ -240,7 +241,7 @@ def draw(pts, path, label):
     y0, y1 = math.floor(min(ys)), math.ceil(max(ys))
     sx = lambda x: L + (x - x0) / (x1 - x0) * (W - L - 20)
     sy = lambda y: H - B - (y - y0) / (y1 - y0) * (H - B - 20)
-    colours = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b"]
+    colours = ["#1f77b4", "#d62728", "#17becf", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2"]
     out = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{W}" height="{H}" font-family="sans-serif" font-size="12">',
            f'<rect width="{W}" height="{H}" fill="white"/>']
     for x in range(x0, x1 + 1):

@@ -89,8 +89,8 @@ pub struct Adams {
     sc: Vec<f64>,
     /// The coefficients of the step being tried (reused while they fit) and of the last
     /// accepted step.
-    coef: Coefficients,
-    prev: Coefficients,
+    coef: Box<Coefficients>,
+    prev: Box<Coefficients>,
 }
 
 /// Root-mean-square of `v / sc`.
@@ -143,10 +143,22 @@ wide_pass! {
     /// The predictor `yp = y + sum_j hgb_j phi_j` and `sum = sum_j beta_j phi_j`, over the
     /// differences `j < hgb.len()`, one pass over the state per difference.
     fn predict(yp: &mut [f64], sum: &mut [f64], y: &[f64], phi: &[Vec<f64>], hgb: &[f64], beta: &[f64]) {
+        // two differences per pass, added in the same order as one by one
         yp.copy_from_slice(y);
         sum.fill(0.0);
-        for ((p, &a), &b) in phi.iter().zip(hgb).zip(beta) {
-            for ((yp, s), v) in yp.iter_mut().zip(sum.iter_mut()).zip(p) {
+        let k = hgb.len();
+        let mut j = 0;
+        while j + 1 < k {
+            let (a0, a1, b0, b1) = (hgb[j], hgb[j + 1], beta[j], beta[j + 1]);
+            for (((yp, s), v0), v1) in yp.iter_mut().zip(sum.iter_mut()).zip(&phi[j]).zip(&phi[j + 1]) {
+                *yp = (*yp + a0 * v0) + a1 * v1;
+                *s = (*s + b0 * v0) + b1 * v1;
+            }
+            j += 2;
+        }
+        if j < k {
+            let (a, b) = (hgb[j], beta[j]);
+            for ((yp, s), v) in yp.iter_mut().zip(sum.iter_mut()).zip(&phi[j]) {
                 *yp += a * v;
                 *s += b * v;
             }
@@ -168,6 +180,24 @@ wide_pass! {
 }
 
 wide_pass! {
+    /// The root-mean-square norms, with inverse weights `w`, of `c`, `c + b1 p1` and
+    /// `c + b1 p1 + b2 p2`.
+    fn norms3(c: &[f64], p1: &[f64], p2: &[f64], b1: f64, b2: f64, w: &[f64]) -> (f64, f64, f64) {
+        let (mut s0, mut s1, mut s2) = (0.0, 0.0, 0.0);
+        for (((c, v1), v2), w) in c.iter().zip(p1).zip(p2).zip(w) {
+            let e1 = c + b1 * v1;
+            let e2 = e1 + b2 * v2;
+            let (a0, a1, a2) = (c * w, e1 * w, e2 * w);
+            s0 += a0 * a0;
+            s1 += a1 * a1;
+            s2 += a2 * a2;
+        }
+        let n = w.len().max(1) as f64;
+        ((s0 / n).sqrt(), (s1 / n).sqrt(), (s2 / n).sqrt())
+    }
+}
+
+wide_pass! {
     /// `y = yp + hg corr`.
     fn correct(y: &mut [f64], yp: &[f64], corr: &[f64], hg: f64) {
         for ((y, p), c) in y.iter_mut().zip(yp).zip(corr) {
@@ -181,10 +211,26 @@ wide_pass! {
     /// right-hand side there: `phi_0 = f`, `phi_j = phi_(j-1) - beta_(j-1) phi_(j-1)(old)`, for
     /// `j <= beta.len()`; `cur` is work space.
     fn advance(phi: &mut [Vec<f64>], cur: &mut [f64], f: &[f64], beta: &[f64]) {
+        // two differences per pass, in the same order as one by one
         cur.copy_from_slice(f);
         let m = beta.len();
-        for (p, &b) in phi[..m].iter_mut().zip(beta) {
-            for (p, c) in p.iter_mut().zip(cur.iter_mut()) {
+        let mut j = 0;
+        while j + 1 < m {
+            let (b0, b1) = (beta[j], beta[j + 1]);
+            let (lo, hi) = phi.split_at_mut(j + 1);
+            for ((p0, p1), c) in lo[j].iter_mut().zip(hi[0].iter_mut()).zip(cur.iter_mut()) {
+                let old0 = b0 * *p0;
+                *p0 = *c;
+                let c1 = *c - old0;
+                let old1 = b1 * *p1;
+                *p1 = c1;
+                *c = c1 - old1;
+            }
+            j += 2;
+        }
+        if j < m {
+            let b = beta[j];
+            for (p, c) in phi[j].iter_mut().zip(cur.iter_mut()) {
                 let old = b * *p;
                 *p = *c;
                 *c -= old;
@@ -225,18 +271,23 @@ impl Coefficients {
         sigma: [0.0; NPHI + 1],
     };
 
+    #[cfg(test)]
     fn new(h: f64, k: usize, m: usize, psi_old: &[f64; NPHI]) -> Self {
-        let mut c = Coefficients {
-            h,
-            k,
-            m,
-            psi_in: *psi_old,
-            psi: [0.0; NPHI],
-            beta: [0.0; NPHI],
-            alpha: [0.0; NPHI],
-            g: [0.0; NPHI],
-            sigma: [0.0; NPHI + 1],
-        };
+        let mut c = Coefficients::NONE;
+        c.compute(h, k, m, psi_old);
+        c
+    }
+
+    /// Fill in the coefficients (the entries the step reads; the others keep stale values).
+    fn compute(&mut self, h: f64, k: usize, m: usize, psi_old: &[f64; NPHI]) {
+        // (the caller's bounds, said again so that the loops below need no bounds checks)
+        let k = k.clamp(1, MAX_ORDER);
+        let m = m.min(k + 1);
+        let c = self;
+        c.h = h;
+        c.k = k;
+        c.m = m;
+        c.psi_in[..k].copy_from_slice(&psi_old[..k]);
         c.psi[0] = h;
         for j in 1..=k {
             c.psi[j] = h + psi_old[j - 1];
@@ -265,7 +316,6 @@ impl Coefficients {
         for i in 1..=k {
             c.sigma[i + 1] = i as f64 * c.alpha[i - 1] * c.sigma[i];
         }
-        c
     }
 
     /// Whether these are the coefficients for `(h, k, m)` after `psi_old` (the same inputs, so
@@ -315,8 +365,8 @@ impl Adams {
             fp: z(),
             sum: z(),
             sc: z(),
-            coef: Coefficients::NONE,
-            prev: Coefficients::NONE,
+            coef: Box::new(Coefficients::NONE),
+            prev: Box::new(Coefficients::NONE),
         }
     }
 
@@ -429,10 +479,12 @@ impl Adams {
             let m = self.hist.min(k + 1);
             // the step's coefficients (kept while the step and the order stay: a constant step
             // reuses them)
-            if !self.coef.fits(h, k, m, &self.psi) {
-                self.coef = Coefficients::new(h, k, m, &self.psi);
+            let reuse = self.prev.fits(h, k, m, &self.psi);
+            if !reuse {
+                self.coef.compute(h, k, m, &self.psi);
             }
-            let (g, beta, sigma) = (&self.coef.g, &self.coef.beta, &self.coef.sigma);
+            let c: &Coefficients = if reuse { &self.prev } else { &self.coef };
+            let (g, beta, sigma) = (&c.g, &c.beta, &c.sigma);
             let ns = if h != self.h_old {
                 1
             } else if self.ns <= self.k_old {
@@ -467,29 +519,23 @@ impl Adams {
             );
             // (inverse weights)
             let sc = &self.sc;
-            let ek = rms_w(self.corr.iter().copied(), sc);
+            // the differences at orders k, k - 1 and k - 2 in one pass (those below order 1
+            // are not used)
+            let (p1, p2) = (
+                &self.phi[k.saturating_sub(1)],
+                &self.phi[k.saturating_sub(2)],
+            );
+            let (b1, b2) = (beta[k.saturating_sub(1)], beta[k.saturating_sub(2)]);
+            let (ek, ekm1, ekm2) = norms3(&self.corr, p1, p2, b1, b2, sc);
             let err = h * (g[k] - g[k - 1]).abs() * ek;
             let erk = h * sigma[k + 1] * self.gstar[k] * ek;
             let erkm1 = if k >= 2 {
-                let (b, p) = (beta[k - 1], &self.phi[k - 1]);
-                h * sigma[k]
-                    * self.gstar[k - 1]
-                    * rms_w(self.corr.iter().zip(p).map(|(c, v)| c + b * v), sc)
+                h * sigma[k] * self.gstar[k - 1] * ekm1
             } else {
                 0.0
             };
             let erkm2 = if k >= 3 {
-                let (b1, p1) = (beta[k - 1], &self.phi[k - 1]);
-                let (b2, p2) = (beta[k - 2], &self.phi[k - 2]);
-                h * sigma[k - 1]
-                    * self.gstar[k - 2]
-                    * rms_w(
-                        self.corr
-                            .iter()
-                            .zip(p1.iter().zip(p2))
-                            .map(|(c, (v1, v2))| c + b1 * v1 + b2 * v2),
-                        sc,
-                    )
+                h * sigma[k - 1] * self.gstar[k - 2] * ekm2
             } else {
                 0.0
             };
@@ -545,7 +591,6 @@ impl Adams {
             self.h_prev = h;
             self.k_prev = k;
             self.m_prev = m;
-            self.prev = self.coef;
             self.pending = true;
             self.t = t_new;
             self.ns = ns;
@@ -600,6 +645,11 @@ impl Adams {
                 let r = (0.5 / erk).powf(1.0 / (kn as f64 + 1.0));
                 h * r.clamp(0.5, 0.9)
             };
+            if !reuse {
+                // the step's coefficients become the last step's (for its dense output and
+                // the next step's update)
+                std::mem::swap(&mut self.prev, &mut self.coef);
+            }
             return Ok(self.t);
         }
     }
