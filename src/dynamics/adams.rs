@@ -457,7 +457,7 @@ impl Adams {
             self.ns = 0;
             self.h_old = 0.0;
             self.k_old = 0;
-            self.h = self.initial_step(f, t_end)?;
+            // (and a first step, below: `reset_derivative` set `h` to 0)
         } else if self.pending {
             // the differences at the last step's end, from its start's and f there
             let m = self.m_prev;
