@@ -21,6 +21,9 @@
 //!   `Model::coupling_lanes` over it), with and without AVX, gives bit for bit each lane's scalar
 //!   `Model::coupling_into` in every mode that has a coupling kernel: the same statements on
 //!   lanes, no reassociation, no fused multiply-add.
+//! - `System::robot_q_into` (the driver's regularity check after each step) gives bit for bit
+//!   the coordinates of `System::robot_state`, for every model, with and without a prescribed
+//!   gait, at random states and times.
 
 mod common;
 use common::*;
@@ -580,4 +583,57 @@ fn batched_coupling_is_each_lanes_scalar_coupling_bit_for_bit() {
     }
     shoal::model::lanes::set_wide(true);
     assert!(checked >= 100, "{checked} batches checked");
+}
+
+#[test]
+fn robot_coordinates_alone_are_the_robot_states_coordinates() {
+    use shoal::system::{Gait, Robot};
+    let mut r = rng(31);
+    let mut checked = 0;
+    for model in shoal::model::all() {
+        let d = model.descriptor();
+        if !d.platform {
+            continue;
+        }
+        let robots: Vec<Robot> = (0..4)
+            .map(|i| {
+                let mut rb = Robot::new(*model).unwrap();
+                if i % 2 == 1 {
+                    // the last coordinate that takes a gait (a joint)
+                    let gait = Gait {
+                        amplitude: 0.4,
+                        frequency: 1.3,
+                        phase: 0.2 * i as f64,
+                        offset: 0.1,
+                    };
+                    let ok = d
+                        .coordinates
+                        .iter()
+                        .rev()
+                        .any(|c| rb.prescribe(c.name, gait).is_ok());
+                    assert!(ok, "{}: no coordinate takes a gait", d.name);
+                }
+                rb
+            })
+            .collect();
+        let sys = System::new(Platform::Free { mass: 1.0 }, robots);
+        for _ in 0..20 {
+            let t = r.gen_range(0.0..20.0);
+            let y: Vec<f64> = (0..sys.initial_state().len())
+                .map(|_| r.gen_range(-2.0..2.0))
+                .collect();
+            for i in 0..sys.robots.len() {
+                let mut q = [0.0; shoal::model::MAX_Q];
+                let n = sys.robot_q_into(t, &y, i, &mut q);
+                let s = sys.robot_state(t, &y, i);
+                let (a, b): (Vec<u64>, Vec<u64>) = (
+                    q[..n].iter().map(|v| v.to_bits()).collect(),
+                    s.q().iter().map(|v| v.to_bits()).collect(),
+                );
+                assert_eq!(a, b, "{} robot {i} at t = {t}", d.name);
+                checked += 1;
+            }
+        }
+    }
+    assert!(checked >= 160, "{checked} robots checked");
 }

@@ -267,9 +267,10 @@ pub fn run_with(
         })
         .collect();
     let singular = |t: f64, y: &[f64]| -> Result<(), SimError> {
+        let mut q = [0.0; crate::model::MAX_Q];
         for (i, r) in sys.robots.iter().enumerate() {
-            let s = sys.robot_state(t, y, i);
-            let det = r.model.regularity(&r.params, s.q());
+            let n = sys.robot_q_into(t, y, i, &mut q);
+            let det = r.model.regularity(&r.params, &q[..n]);
             let scale = det0[i].abs();
             let regular = det.abs() > SINGULAR_RATIO * scale;
             if !regular || scale == 0.0 {

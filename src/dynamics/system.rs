@@ -857,6 +857,20 @@ impl System {
         s
     }
 
+    /// Robot `i`'s coordinates at `t` into `q` (its prescribed ones from their gaits), the
+    /// same values as [`System::robot_state`]'s `q()` without its velocities and
+    /// accelerations; returns how many there are. For checks after each step that need only
+    /// the coordinates (the chart's regularity).
+    pub fn robot_q_into(&self, t: f64, y: &[f64], i: usize, q: &mut [f64; MAX_Q]) -> usize {
+        let (nq, _) = self.sizes[i];
+        let o = self.offsets[i];
+        copy_few(&mut q[..nq], &y[o..o + nq]);
+        for p in &self.robots[i].prescribed {
+            q[p.coordinate] = p.gait.at(t).0;
+        }
+        nq
+    }
+
     /// [`System::robot_state_with`] into a caller's buffer (reused across robots: only the
     /// robot's own entries are written, and they are all written).
     pub fn robot_state_into(&self, t: f64, y: &[f64], i: usize, joint: &[f64], s: &mut RobotState) {
