@@ -1,15 +1,16 @@
 //! Adaptive Dormand-Prince 5(4) integrator with dense output (Hairer, Norsett & Wanner,
 //! *Solving ODEs I*, II.4 and II.6).
 //!
-//! The 8th-order method is in [`crate::dynamics::dop853`]; [`Integrator`] holds either, as the
-//! scenario's `method` chooses ([`Method::default_for`] when it names none).
+//! The 8th-order method is in [`crate::dynamics::dop853`], the variable-order Adams method in
+//! [`crate::dynamics::adams`]; [`Integrator`] holds one of the three, as the scenario's `method`
+//! chooses ([`Method::default_for`] when it names none).
 //!
 //! Why not an ODE crate: the driver needs to act between accepted steps (the waypoint
 //! supervisor switches targets there), to stop on the first non-finite value with the time and
 //! the state, to count right-hand-side evaluations exactly, and (for DOP853) to pay for dense
 //! output only in steps that hold an output sample; the crates we looked at (`ode_solvers`,
 //! `diffsol`) either hide the step loop or bring a much larger dependency for explicit
-//! methods of a few hundred lines. Both methods are checked in `tests/integrator.rs` against
+//! methods of a few hundred lines. All three are checked in `tests/integrator.rs` against
 //! closed-form solutions (observed order, dense-output order, stops).
 
 /// Integration tolerances and limits.
