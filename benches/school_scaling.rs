@@ -74,6 +74,35 @@ fn main() {
         println!("{n} robots, {mode}: 16 evaluations");
         return;
     }
+    // SCHOOL_SCALING_BEST=N: the fastest of 200 single evaluations at N robots, batched, on one
+    // thread and on rayon's threads (the least loaded reading on a shared machine, for
+    // comparing two builds run alternately)
+    if let Ok(n) = std::env::var("SCHOOL_SCALING_BEST") {
+        let n: usize = n.parse().expect("SCHOOL_SCALING_BEST=N");
+        for parallel in [false, true] {
+            let sys = school(n).with_parallel_min(if parallel { 1 } else { usize::MAX });
+            let (y, mut dy) = start(&sys);
+            evaluate(&sys, &y, &mut dy, 3);
+            let best = (0..200)
+                .map(|_| {
+                    let w = Instant::now();
+                    evaluate(&sys, &y, &mut dy, 1);
+                    w.elapsed().as_secs_f64()
+                })
+                .fold(f64::INFINITY, f64::min);
+            black_box(&dy);
+            let threads = if parallel {
+                rayon::current_num_threads()
+            } else {
+                1
+            };
+            println!(
+                "{n} robots, {threads} thread(s): best {:.1} ns/robot/rhs",
+                best * 1e9 / n as f64
+            );
+        }
+        return;
+    }
     let batched = if shoal::model::lanes::wide() {
         "avx"
     } else {

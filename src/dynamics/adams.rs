@@ -113,32 +113,6 @@ fn rms_w(v: impl Iterator<Item = f64>, w: &[f64]) -> f64 {
         .sqrt()
 }
 
-/// A pass over the state, compiled twice: as written, and for AVX where the processor has it
-/// (the same operations per entry in the same order, no fused multiply-add: the same bits).
-macro_rules! wide_pass {
-    ($(#[$m:meta])* fn $name:ident($($a:ident: $t:ty),* $(,)?) $(-> $r:ty)? $body:block) => {
-        $(#[$m])*
-        #[allow(clippy::too_many_arguments)]
-        fn $name($($a: $t),*) $(-> $r)? {
-            #[inline(always)]
-            #[allow(clippy::too_many_arguments)]
-            fn pass($($a: $t),*) $(-> $r)? $body
-            #[cfg(target_arch = "x86_64")]
-            #[target_feature(enable = "avx")]
-            #[allow(clippy::too_many_arguments)]
-            fn pass_wide($($a: $t),*) $(-> $r)? {
-                pass($($a),*)
-            }
-            #[cfg(target_arch = "x86_64")]
-            if crate::model::lanes::wide() {
-                // SAFETY: `wide()` is true only where the processor has AVX
-                return unsafe { pass_wide($($a),*) };
-            }
-            pass($($a),*)
-        }
-    };
-}
-
 wide_pass! {
     /// The predictor `yp = y + sum_j hgb_j phi_j` and `sum = sum_j beta_j phi_j`, over the
     /// differences `j < hgb.len()`, one pass over the state per difference.

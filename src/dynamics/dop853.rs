@@ -15,7 +15,7 @@
 #![allow(clippy::excessive_precision)]
 
 use crate::dynamics::integrator::{
-    check_finite, trial_step, IntegrationError, Rhs, Stats, Tolerances,
+    check_finite, stage_sum, trial_step, IntegrationError, Rhs, Stats, Tolerances,
 };
 
 const C: [f64; 16] = [
@@ -310,17 +310,10 @@ impl Dop853 {
         check_finite(t, &self.k[which], &self.ytmp)
     }
 
-    /// `ytmp = base + h * sum_j a_j k_j` (stage by stage over whole vectors, which the compiler
-    /// vectorizes).
+    /// `ytmp = base + h * sum_j a_j k_j` ([`stage_sum`]).
     fn stage(&mut self, base_is_prev: bool, h: f64, row: &[(usize, f64)]) {
         let base = if base_is_prev { &self.y_prev } else { &self.y };
-        self.ytmp.copy_from_slice(base);
-        for &(j, a) in row {
-            let ha = h * a;
-            for (o, k) in self.ytmp.iter_mut().zip(&self.k[j]) {
-                *o += ha * k;
-            }
-        }
+        stage_sum(&mut self.ytmp, Some(base), &self.k, row, h);
     }
 
     fn initial_step<R: Rhs>(&mut self, f: &mut R, t_end: f64) -> Result<f64, IntegrationError> {
@@ -385,23 +378,23 @@ impl Dop853 {
             std::mem::swap(&mut self.ynew, &mut self.ytmp);
             // the 3rd- and 5th-order error estimates, over whole vectors
             let (mut er3, mut er5) = (std::mem::take(&mut self.er3), std::mem::take(&mut self.er5));
-            er3.fill(0.0);
-            er5.fill(0.0);
-            for &(j, a) in A[12] {
-                for (e, k) in er3.iter_mut().zip(&self.k[j]) {
-                    *e += a * k;
-                }
+            // er3 = sum b_j k_j - sum bhh_j k_j, from 0.0 and in that order: subtracting a
+            // product is adding its negation, exactly
+            let mut row3 = [(0, 0.0); 16];
+            for (r, &(j, a)) in row3.iter_mut().zip(A[12].iter().chain(&BHH)) {
+                *r = (j, a);
             }
-            for &(j, a) in &BHH {
-                for (e, k) in er3.iter_mut().zip(&self.k[j]) {
-                    *e -= a * k;
-                }
+            for r in &mut row3[A[12].len()..A[12].len() + BHH.len()] {
+                r.1 = -r.1;
             }
-            for &(j, a) in &E5 {
-                for (e, k) in er5.iter_mut().zip(&self.k[j]) {
-                    *e += a * k;
-                }
-            }
+            stage_sum(
+                &mut er3,
+                None,
+                &self.k,
+                &row3[..A[12].len() + BHH.len()],
+                1.0,
+            );
+            stage_sum(&mut er5, None, &self.k, &E5, 1.0);
             let (mut e5, mut e3) = (0.0, 0.0);
             for i in 0..n {
                 let sc = self.tol.atol + self.tol.rtol * self.y[i].abs().max(self.ynew[i].abs());
@@ -464,15 +457,34 @@ impl Dop853 {
     /// After an accepted step, the first interpolation coefficients (which need this step's
     /// k1 and its final derivative) are stored, and k[0] becomes f at the new point.
     fn start_next(&mut self) {
-        let h = self.h_prev;
-        for i in 0..self.y.len() {
-            let dy = self.y[i] - self.y_prev[i];
-            let bspl = h * self.k[0][i] - dy;
-            self.cont[0][i] = self.y_prev[i];
-            self.cont[1][i] = dy;
-            self.cont[2][i] = bspl;
-            self.cont[3][i] = dy - h * self.k[12][i] - bspl;
+        wide_pass! {
+            /// The first four interpolation coefficients, entry by entry.
+            fn first_coefficients(cont: &mut [Vec<f64>], y: &[f64], y_prev: &[f64], k0: &[f64], k12: &[f64], h: f64) {
+                let n = y.len();
+                let (c0, rest) = cont.split_at_mut(1);
+                let (c1, rest) = rest.split_at_mut(1);
+                let (c2, c3) = rest.split_at_mut(1);
+                let (c0, c1, c2, c3) = (&mut c0[0][..n], &mut c1[0][..n], &mut c2[0][..n], &mut c3[0][..n]);
+                let (y_prev, k0, k12) = (&y_prev[..n], &k0[..n], &k12[..n]);
+                for i in 0..n {
+                    let dy = y[i] - y_prev[i];
+                    let bspl = h * k0[i] - dy;
+                    c0[i] = y_prev[i];
+                    c1[i] = dy;
+                    c2[i] = bspl;
+                    c3[i] = dy - h * k12[i] - bspl;
+                }
+            }
         }
+        let h = self.h_prev;
+        first_coefficients(
+            &mut self.cont,
+            &self.y,
+            &self.y_prev,
+            &self.k[0],
+            &self.k[12],
+            h,
+        );
         // The higher-order coefficients (cont[4..]) need this step's stages 0..=12 and the
         // three dense-output stages: `prepare_dense` computes them all, only for a step that
         // holds an output sample (the stages stay in place until the next step starts).
@@ -506,12 +518,7 @@ impl Dop853 {
                 let c = &mut self.cont[4 + r];
                 // each row lists its stages in ascending order: the step's own (0..=12), then
                 // the dense-output ones, the order the sums were always taken in
-                c.fill(0.0);
-                for &(j, d) in row {
-                    for (o, k) in c.iter_mut().zip(&self.k[j]) {
-                        *o += d * k;
-                    }
-                }
+                stage_sum(c, None, &self.k, row, 1.0);
                 for o in c.iter_mut() {
                     *o *= h;
                 }

@@ -164,6 +164,71 @@ pub(crate) fn trial_step(
     Ok((h, last))
 }
 
+/// `out = base + sum_j (h a_j) k_j` for the terms `(j, a_j)` of `row`, entry by entry and term
+/// by term in `row`'s order (`base` absent: from 0.0): an explicit Runge-Kutta stage, or a
+/// combination of stages. The same operations per entry, in the same order, as one pass over
+/// the state per term, so the same bits; but the running sums of a block of 16 entries stay in
+/// registers over all the terms, and the whole is compiled for AVX where the processor has it.
+#[inline]
+pub(crate) fn stage_sum(
+    out: &mut [f64],
+    base: Option<&[f64]>,
+    k: &[Vec<f64>],
+    row: &[(usize, f64)],
+    h: f64,
+) {
+    /// Entries `s .. s + W`.
+    #[inline(always)]
+    fn block<const W: usize>(
+        out: &mut [f64],
+        base: Option<&[f64]>,
+        k: &[Vec<f64>],
+        row: &[(usize, f64)],
+        h: f64,
+        s: usize,
+    ) {
+        let mut acc = [0.0; W];
+        if let Some(b) = base {
+            acc.copy_from_slice(&b[s..s + W]);
+        }
+        for &(j, a) in row {
+            let ha = h * a;
+            let kj: &[f64; W] = k[j][s..s + W].try_into().expect("W entries");
+            for (o, kv) in acc.iter_mut().zip(kj) {
+                *o += ha * kv;
+            }
+        }
+        out[s..s + W].copy_from_slice(&acc);
+    }
+    wide_pass! {
+        fn blocks(out: &mut [f64], base: Option<&[f64]>, k: &[Vec<f64>], row: &[(usize, f64)], h: f64) {
+            let n = out.len();
+            let mut s = 0;
+            while s + 16 <= n {
+                block::<16>(out, base, k, row, h, s);
+                s += 16;
+            }
+            // the rest, fewer than 16, in at most four blocks
+            if n - s >= 8 {
+                block::<8>(out, base, k, row, h, s);
+                s += 8;
+            }
+            if n - s >= 4 {
+                block::<4>(out, base, k, row, h, s);
+                s += 4;
+            }
+            if n - s >= 2 {
+                block::<2>(out, base, k, row, h, s);
+                s += 2;
+            }
+            if n > s {
+                block::<1>(out, base, k, row, h, s);
+            }
+        }
+    }
+    blocks(out, base, k, row, h)
+}
+
 pub(crate) fn check_finite(t: f64, v: &[f64], state: &[f64]) -> Result<(), IntegrationError> {
     // an infinity or NaN has every exponent bit set, and only then does adding one unit of the
     // exponent to its exponent bits carry into bit 63: one OR over the entries (branch-free
@@ -304,7 +369,6 @@ impl Dopri5 {
 
     /// Take one accepted step towards `t_end` (never past it). Returns the new time.
     pub fn step<R: Rhs>(&mut self, f: &mut R, t_end: f64) -> Result<f64, IntegrationError> {
-        let n = self.y.len();
         check_finite(self.t, &self.y, &self.y)?;
         if !self.fsal_valid {
             self.rhs(f, self.t, 0, false)?;
@@ -317,13 +381,7 @@ impl Dopri5 {
             let (h, last) = trial_step(self.h, self.t, t_end, &self.tol, &self.y)?;
             let t = self.t;
             let stage = |this: &mut Self, coeffs: &[(usize, f64)]| {
-                for i in 0..n {
-                    let mut acc = this.y[i];
-                    for &(j, a) in coeffs {
-                        acc += h * a * this.k[j][i];
-                    }
-                    this.ytmp[i] = acc;
-                }
+                stage_sum(&mut this.ytmp, Some(&this.y), &this.k, coeffs, h);
             };
             stage(self, &[(0, A21)]);
             self.rhs(f, t + C2 * h, 1, true)?;
@@ -339,15 +397,23 @@ impl Dopri5 {
             // ytmp now holds the 5th-order solution; k7 = f(t + h, y_new) (first-same-as-last)
             self.rhs(f, t + h, 6, true)?;
             std::mem::swap(&mut self.ynew, &mut self.ytmp);
-            for i in 0..n {
-                self.err[i] = h
-                    * (E1 * self.k[0][i]
-                        + E3 * self.k[2][i]
-                        + E4 * self.k[3][i]
-                        + E5 * self.k[4][i]
-                        + E6 * self.k[5][i]
-                        + E7 * self.k[6][i]);
+            wide_pass! {
+                /// The error estimate `h sum_j e_j k_j`, entry by entry.
+                fn error(err: &mut [f64], k: &[Vec<f64>], h: f64) {
+                    let n = err.len();
+                    let k: [&[f64]; 7] = std::array::from_fn(|j| &k[j][..n]);
+                    for i in 0..n {
+                        err[i] = h
+                            * (E1 * k[0][i]
+                                + E3 * k[2][i]
+                                + E4 * k[3][i]
+                                + E5 * k[4][i]
+                                + E6 * k[5][i]
+                                + E7 * k[6][i]);
+                    }
+                }
             }
+            error(&mut self.err, &self.k, h);
             let err = self.norm(&self.y, &self.ynew, &self.err);
             if !err.is_finite() {
                 return Err(IntegrationError::NonFinite {
@@ -558,6 +624,56 @@ impl Integrator {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `stage_sum` gives bit for bit what one pass over the state per term gives (`out = base`,
+    /// then `out += (h a_j) k_j` term by term), for every length from 0 to 40 (each way of
+    /// splitting into blocks of 16, 8, 4, 2 and 1), with and without a base, and on both code
+    /// paths (AVX where the processor has it, and without).
+    #[test]
+    fn stage_sum_is_one_pass_per_term_bit_for_bit() {
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 10f64.powi((seed % 7) as i32 - 3)
+        };
+        for wide in [true, false] {
+            crate::model::lanes::set_wide(wide);
+            for n in 0..=40 {
+                let k: Vec<Vec<f64>> = (0..13).map(|_| (0..n).map(|_| next()).collect()).collect();
+                let base: Vec<f64> = (0..n).map(|_| next()).collect();
+                // rows that repeat a stage and skip others, as the methods' tables do
+                let row: Vec<(usize, f64)> = [0, 3, 4, 4, 9, 12, 1]
+                    .iter()
+                    .map(|&j| (j, next()))
+                    .collect();
+                let h = next();
+                for with_base in [true, false] {
+                    let mut want = if with_base {
+                        base.clone()
+                    } else {
+                        vec![0.0; n]
+                    };
+                    for &(j, a) in &row {
+                        let ha = h * a;
+                        for (o, kv) in want.iter_mut().zip(&k[j]) {
+                            *o += ha * kv;
+                        }
+                    }
+                    let mut got = vec![f64::NAN; n];
+                    stage_sum(&mut got, with_base.then_some(&base[..]), &k, &row, h);
+                    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                    assert_eq!(
+                        bits(&got),
+                        bits(&want),
+                        "n = {n}, base {with_base}, wide {wide}"
+                    );
+                }
+            }
+        }
+        crate::model::lanes::set_wide(true);
+    }
 
     /// `check_finite` passes every finite value (the largest, the smallest subnormal, signed
     /// zeros) and reports the first infinity or NaN with its index, wherever it sits.

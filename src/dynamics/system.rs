@@ -1263,10 +1263,11 @@ impl System {
                 macro_rules! dispatch {
                     (; $(($q:literal, $u:literal)),*) => {
                         match (nq, nu) {
-                            $(($q, $u) => if k == LANES {
-                                self.batch_pass($q, $u, LANES, batch, scratch, sums, out)
-                            } else {
-                                self.batch_pass($q, $u, k, batch, scratch, sums, out)
+                            $(($q, $u) => match k {
+                                LANES => self.batch_pass($q, $u, LANES, batch, scratch, sums, out),
+                                // a school of two, or a pair left over
+                                2 => self.batch_pass($q, $u, 2, batch, scratch, sums, out),
+                                _ => self.batch_pass($q, $u, k, batch, scratch, sums, out),
                             },)*
                             _ => self.batch_pass(nq, nu, k, batch, scratch, sums, out),
                         }
