@@ -189,9 +189,9 @@ macro_rules! lane_type {
             /// lane by lane through it.
             #[inline(always)]
             pub fn sin_cos(self) -> ($name, $name) {
-                let a = self.to_array();
                 use crate::model::trig::{REDUCE_MAX, TINY};
-                if !a.iter().all(|x| (TINY..=REDUCE_MAX).contains(&x.abs())) {
+                if !$imp::all_within(self.0, TINY, REDUCE_MAX) {
+                    let a = self.to_array();
                     let mut s = [0.0; LANES];
                     let mut c = [0.0; LANES];
                     for l in 0..LANES {
@@ -361,6 +361,19 @@ mod imp {
             )
         }
     }
+    /// Whether `lo <= |x| <= hi` in every lane (false for NaN).
+    #[inline(always)]
+    pub fn all_within(v: V, lo: f64, hi: f64) -> bool {
+        // SAFETY: see the module docs
+        unsafe {
+            let sign = _mm_set1_pd(-0.0);
+            let (lo, hi) = (_mm_set1_pd(lo), _mm_set1_pd(hi));
+            let (a0, a1) = (_mm_andnot_pd(sign, v.0), _mm_andnot_pd(sign, v.1));
+            let m0 = _mm_and_pd(_mm_cmpge_pd(a0, lo), _mm_cmple_pd(a0, hi));
+            let m1 = _mm_and_pd(_mm_cmpge_pd(a1, lo), _mm_cmple_pd(a1, hi));
+            _mm_movemask_pd(_mm_and_pd(m0, m1)) == 0b11
+        }
+    }
 }
 
 #[cfg(not(target_arch = "x86_64"))]
@@ -409,6 +422,11 @@ mod imp {
     bits!(xor, |a: f64, b: f64| f64::from_bits(
         a.to_bits() ^ b.to_bits()
     ));
+    /// Whether `lo <= |x| <= hi` in every lane (false for NaN).
+    #[inline(always)]
+    pub fn all_within(v: V, lo: f64, hi: f64) -> bool {
+        v.iter().all(|x| (lo..=hi).contains(&x.abs()))
+    }
     /// `a` where `m` is set, else `b`.
     #[inline(always)]
     pub fn select(m: V, a: V, b: V) -> V {
@@ -466,6 +484,19 @@ mod imp_avx {
     pub fn select(m: V, a: V, b: V) -> V {
         // SAFETY: see the module docs
         unsafe { _mm256_or_pd(_mm256_and_pd(m, a), _mm256_andnot_pd(m, b)) }
+    }
+    /// Whether `lo <= |x| <= hi` in every lane (false for NaN: ordered comparisons).
+    #[inline(always)]
+    pub fn all_within(v: V, lo: f64, hi: f64) -> bool {
+        // SAFETY: see the module docs
+        unsafe {
+            let a = _mm256_andnot_pd(_mm256_set1_pd(-0.0), v);
+            let m = _mm256_and_pd(
+                _mm256_cmp_pd::<_CMP_GE_OQ>(a, _mm256_set1_pd(lo)),
+                _mm256_cmp_pd::<_CMP_LE_OQ>(a, _mm256_set1_pd(hi)),
+            );
+            _mm256_movemask_pd(m) == 0b1111
+        }
     }
 }
 
