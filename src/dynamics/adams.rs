@@ -113,30 +113,38 @@ fn rms_w(v: impl Iterator<Item = f64>, w: &[f64]) -> f64 {
         .sqrt()
 }
 
+/// Entries `s .. s + W` of [`predict`].
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn predict_block<const W: usize>(
+    yp: &mut [f64],
+    sum: &mut [f64],
+    y: &[f64],
+    phi: &[Vec<f64>],
+    hgb: &[f64],
+    beta: &[f64],
+    s: usize,
+) {
+    let mut p: [f64; W] = y[s..s + W].try_into().expect("W entries");
+    let mut q = [0.0; W];
+    for ((v, &a), &b) in phi.iter().zip(hgb).zip(beta) {
+        let v: &[f64; W] = v[s..s + W].try_into().expect("W entries");
+        for ((p, q), v) in p.iter_mut().zip(q.iter_mut()).zip(v) {
+            *p += a * v;
+            *q += b * v;
+        }
+    }
+    yp[s..s + W].copy_from_slice(&p);
+    sum[s..s + W].copy_from_slice(&q);
+}
+
 wide_pass! {
     /// The predictor `yp = y + sum_j hgb_j phi_j` and `sum = sum_j beta_j phi_j`, over the
-    /// differences `j < hgb.len()`, one pass over the state per difference.
+    /// differences `j < hgb.len()`, added entry by entry in that order; a block of entries
+    /// stays in registers over all the differences.
     fn predict(yp: &mut [f64], sum: &mut [f64], y: &[f64], phi: &[Vec<f64>], hgb: &[f64], beta: &[f64]) {
-        // two differences per pass, added in the same order as one by one
-        yp.copy_from_slice(y);
-        sum.fill(0.0);
         let k = hgb.len();
-        let mut j = 0;
-        while j + 1 < k {
-            let (a0, a1, b0, b1) = (hgb[j], hgb[j + 1], beta[j], beta[j + 1]);
-            for (((yp, s), v0), v1) in yp.iter_mut().zip(sum.iter_mut()).zip(&phi[j]).zip(&phi[j + 1]) {
-                *yp = (*yp + a0 * v0) + a1 * v1;
-                *s = (*s + b0 * v0) + b1 * v1;
-            }
-            j += 2;
-        }
-        if j < k {
-            let (a, b) = (hgb[j], beta[j]);
-            for ((yp, s), v) in yp.iter_mut().zip(sum.iter_mut()).zip(&phi[j]) {
-                *yp += a * v;
-                *s += b * v;
-            }
-        }
+        in_blocks!(yp.len(), predict_block(&mut *yp, &mut *sum, y, &phi[..k], hgb, &beta[..k]));
     }
 }
 
@@ -180,37 +188,36 @@ wide_pass! {
     }
 }
 
+/// Entries `s .. s + W` of [`advance`].
+#[inline(always)]
+fn advance_block<const W: usize>(
+    phi: &mut [Vec<f64>],
+    cur: &mut [f64],
+    f: &[f64],
+    beta: &[f64],
+    s: usize,
+) {
+    let m = beta.len();
+    let mut c: [f64; W] = f[s..s + W].try_into().expect("W entries");
+    for (p, &b) in phi[..m].iter_mut().zip(beta) {
+        let p: &mut [f64; W] = (&mut p[s..s + W]).try_into().expect("W entries");
+        for (p, c) in p.iter_mut().zip(c.iter_mut()) {
+            let old = b * *p;
+            *p = *c;
+            *c -= old;
+        }
+    }
+    phi[m][s..s + W].copy_from_slice(&c);
+    cur[s..s + W].copy_from_slice(&c);
+}
+
 wide_pass! {
     /// The differences at a step's end from those at its start (`phi_j` times `beta_j`) and the
     /// right-hand side there: `phi_0 = f`, `phi_j = phi_(j-1) - beta_(j-1) phi_(j-1)(old)`, for
-    /// `j <= beta.len()`; `cur` is work space.
+    /// `j <= beta.len()`, entry by entry in that order (a block of entries in registers over
+    /// all the differences); `cur` is work space.
     fn advance(phi: &mut [Vec<f64>], cur: &mut [f64], f: &[f64], beta: &[f64]) {
-        // two differences per pass, in the same order as one by one
-        cur.copy_from_slice(f);
-        let m = beta.len();
-        let mut j = 0;
-        while j + 1 < m {
-            let (b0, b1) = (beta[j], beta[j + 1]);
-            let (lo, hi) = phi.split_at_mut(j + 1);
-            for ((p0, p1), c) in lo[j].iter_mut().zip(hi[0].iter_mut()).zip(cur.iter_mut()) {
-                let old0 = b0 * *p0;
-                *p0 = *c;
-                let c1 = *c - old0;
-                let old1 = b1 * *p1;
-                *p1 = c1;
-                *c = c1 - old1;
-            }
-            j += 2;
-        }
-        if j < m {
-            let b = beta[j];
-            for (p, c) in phi[j].iter_mut().zip(cur.iter_mut()) {
-                let old = b * *p;
-                *p = *c;
-                *c -= old;
-            }
-        }
-        phi[m].copy_from_slice(cur);
+        in_blocks!(f.len(), advance_block(&mut *phi, &mut *cur, f, beta));
     }
 }
 
@@ -694,6 +701,68 @@ mod tests {
     //! differences are sums of at most 13 terms of O(1), so 1e-12 absolute is a bound with
     //! room to spare, and a wrong coefficient shows at 1e-4 or worse.
     use super::*;
+
+    /// The blocked passes `predict` and `advance` give bit for bit what one pass over the state
+    /// per difference gives, for every length from 0 to 40 (each split into blocks of 16, 8,
+    /// 4, 2 and 1) and orders 1 to 12, with AVX where the processor has it and without.
+    #[test]
+    fn blocked_passes_are_one_pass_per_difference_bit_for_bit() {
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 10f64.powi((seed % 5) as i32 - 2)
+        };
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        for wide in [true, false] {
+            crate::model::lanes::set_wide(wide);
+            for n in 0..=40 {
+                for k in 1..=12 {
+                    let phi: Vec<Vec<f64>> =
+                        (0..=k).map(|_| (0..n).map(|_| next()).collect()).collect();
+                    let y: Vec<f64> = (0..n).map(|_| next()).collect();
+                    let f: Vec<f64> = (0..n).map(|_| next()).collect();
+                    let hgb: Vec<f64> = (0..k).map(|_| next()).collect();
+                    let beta: Vec<f64> = (0..k).map(|_| next()).collect();
+                    // predict, one difference at a time
+                    let (mut yp0, mut sum0) = (y.clone(), vec![0.0; n]);
+                    for j in 0..k {
+                        for i in 0..n {
+                            yp0[i] += hgb[j] * phi[j][i];
+                            sum0[i] += beta[j] * phi[j][i];
+                        }
+                    }
+                    let (mut yp, mut sum) = (vec![f64::NAN; n], vec![f64::NAN; n]);
+                    predict(&mut yp, &mut sum, &y, &phi[..k], &hgb, &beta);
+                    assert_eq!(bits(&yp), bits(&yp0), "predict yp, n {n}, k {k}");
+                    assert_eq!(bits(&sum), bits(&sum0), "predict sum, n {n}, k {k}");
+                    // advance over m = k differences
+                    let mut phi0 = phi.clone();
+                    let mut cur0 = f.clone();
+                    for j in 0..k {
+                        for (p, c) in phi0[j].iter_mut().zip(cur0.iter_mut()) {
+                            let old = beta[j] * *p;
+                            *p = *c;
+                            *c -= old;
+                        }
+                    }
+                    phi0[k].copy_from_slice(&cur0);
+                    let mut phi1 = phi.clone();
+                    let mut cur = vec![f64::NAN; n];
+                    advance(&mut phi1, &mut cur, &f, &beta);
+                    for j in 0..=k {
+                        assert_eq!(
+                            bits(&phi1[j]),
+                            bits(&phi0[j]),
+                            "advance phi_{j}, n {n}, k {k}"
+                        );
+                    }
+                }
+            }
+        }
+        crate::model::lanes::set_wide(true);
+    }
 
     const C: [f64; 6] = [0.3, -1.2, 0.7, 0.25, -0.11, 0.05];
 

@@ -202,28 +202,7 @@ pub(crate) fn stage_sum(
     }
     wide_pass! {
         fn blocks(out: &mut [f64], base: Option<&[f64]>, k: &[Vec<f64>], row: &[(usize, f64)], h: f64) {
-            let n = out.len();
-            let mut s = 0;
-            while s + 16 <= n {
-                block::<16>(out, base, k, row, h, s);
-                s += 16;
-            }
-            // the rest, fewer than 16, in at most four blocks
-            if n - s >= 8 {
-                block::<8>(out, base, k, row, h, s);
-                s += 8;
-            }
-            if n - s >= 4 {
-                block::<4>(out, base, k, row, h, s);
-                s += 4;
-            }
-            if n - s >= 2 {
-                block::<2>(out, base, k, row, h, s);
-                s += 2;
-            }
-            if n > s {
-                block::<1>(out, base, k, row, h, s);
-            }
+            in_blocks!(out.len(), block(&mut *out, base, k, row, h));
         }
     }
     blocks(out, base, k, row, h)

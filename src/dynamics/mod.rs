@@ -26,6 +26,34 @@ macro_rules! wide_pass {
     };
 }
 
+/// `$f::<W>(args.., s)` over entries `0..$n`: blocks of `W = 16` from `s = 0`, then at most one
+/// each of 8, 4, 2 and 1 for the rest, so that a block's running values fit in registers.
+macro_rules! in_blocks {
+    ($n:expr, $f:ident($($a:expr),* $(,)?)) => {{
+        let n: usize = $n;
+        let mut s = 0;
+        while s + 16 <= n {
+            $f::<16>($($a,)* s);
+            s += 16;
+        }
+        if n - s >= 8 {
+            $f::<8>($($a,)* s);
+            s += 8;
+        }
+        if n - s >= 4 {
+            $f::<4>($($a,)* s);
+            s += 4;
+        }
+        if n - s >= 2 {
+            $f::<2>($($a,)* s);
+            s += 2;
+        }
+        if n > s {
+            $f::<1>($($a,)* s);
+        }
+    }};
+}
+
 pub mod adams;
 pub mod dop853;
 pub mod driver;
