@@ -356,6 +356,9 @@ pub fn run_with(
         held = Some((0.0, c.command(0.0, sys, &y0)));
     }
 
+    // the controller's evaluation of its robot, reused by the right-hand side at the same t and
+    // y (written by each evaluation before it is read, so one for the whole run)
+    let mut ev = StepEval::default();
     loop {
         // emit every sample that the last accepted step covers
         while next_out <= n_out {
@@ -487,8 +490,6 @@ pub fn run_with(
         };
         let ctrl = controller.as_ref();
         let hold_cmd = held.as_ref().map(|h| h.1);
-        // the controller's evaluation of its robot, reused by the right-hand side
-        let mut ev = StepEval::default();
         let mut rhs = |t: f64, y: &[f64], dy: &mut [f64]| -> Result<(), String> {
             match ctrl {
                 Some(_) if hold_cmd.is_some() => {
