@@ -707,6 +707,9 @@ mod tests {
     /// 4, 2 and 1) and orders 1 to 12, with AVX where the processor has it and without.
     #[test]
     fn blocked_passes_are_one_pass_per_difference_bit_for_bit() {
+        let _switch = crate::model::lanes::SWITCH
+            .lock()
+            .unwrap_or_else(|e| e.into_inner());
         let mut seed = 0x2545_f491_4f6c_dd1du64;
         let mut next = || {
             seed ^= seed << 13;

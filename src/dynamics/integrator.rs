@@ -610,6 +610,9 @@ mod tests {
     /// paths (AVX where the processor has it, and without).
     #[test]
     fn stage_sum_is_one_pass_per_term_bit_for_bit() {
+        let _switch = crate::model::lanes::SWITCH
+            .lock()
+            .unwrap_or_else(|e| e.into_inner());
         let mut seed = 0x9e37_79b9_7f4a_7c15u64;
         let mut next = || {
             seed ^= seed << 13;

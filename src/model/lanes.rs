@@ -151,6 +151,11 @@ pub fn batched() -> bool {
     true
 }
 
+/// Held by the unit tests that switch [`set_wide`], so that each runs its two code paths in
+/// turn while no other such test switches it back.
+#[cfg(test)]
+pub(crate) static SWITCH: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 /// Choose for this process: `true` for [`Wide`] where the processor has AVX (ignored elsewhere),
 /// `false` for no AVX (on x86_64 the scalar kernels, elsewhere [`Lanes`]). Returns what is now in
 /// use. For the tests that compare the two; the results are bit for bit equal.
