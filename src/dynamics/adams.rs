@@ -710,13 +710,8 @@ mod tests {
         let _switch = crate::model::lanes::SWITCH
             .lock()
             .unwrap_or_else(|e| e.into_inner());
-        let mut seed = 0x2545_f491_4f6c_dd1du64;
-        let mut next = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 10f64.powi((seed % 5) as i32 - 2)
-        };
+        let mut rng = crate::model::lanes::XorShift(0x2545_f491_4f6c_dd1d);
+        let mut next = || rng.spread(2);
         let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
         for wide in [true, false] {
             crate::model::lanes::set_wide(wide);

@@ -613,13 +613,8 @@ mod tests {
         let _switch = crate::model::lanes::SWITCH
             .lock()
             .unwrap_or_else(|e| e.into_inner());
-        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
-        let mut next = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 10f64.powi((seed % 7) as i32 - 3)
-        };
+        let mut rng = crate::model::lanes::XorShift(0x9e37_79b9_7f4a_7c15);
+        let mut next = || rng.spread(3);
         for wide in [true, false] {
             crate::model::lanes::set_wide(wide);
             for n in 0..=40 {

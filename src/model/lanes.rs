@@ -156,6 +156,33 @@ pub fn batched() -> bool {
 #[cfg(test)]
 pub(crate) static SWITCH: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
+/// The unit tests' pseudo-random numbers: xorshift64 (shifts 13, 7, 17) from a fixed seed, so
+/// each test sees the same inputs on every run.
+#[cfg(test)]
+pub(crate) struct XorShift(pub(crate) u64);
+
+#[cfg(test)]
+impl XorShift {
+    fn step(&mut self) -> u64 {
+        let mut s = self.0;
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        self.0 = s;
+        s
+    }
+    /// Uniform in [0, 1): the state's top 53 bits.
+    pub(crate) fn unit(&mut self) -> f64 {
+        (self.step() >> 11) as f64 / (1u64 << 53) as f64
+    }
+    /// In [-0.5, 0.5) times 10^e, with e in -decades..=decades taken from the same state.
+    pub(crate) fn spread(&mut self, decades: u64) -> f64 {
+        let s = self.step();
+        ((s >> 11) as f64 / (1u64 << 53) as f64 - 0.5)
+            * 10f64.powi((s % (2 * decades + 1)) as i32 - decades as i32)
+    }
+}
+
 /// Choose for this process: `true` for [`Wide`] where the processor has AVX (ignored elsewhere),
 /// `false` for no AVX (on x86_64 the scalar kernels, elsewhere [`Lanes`]). Returns what is now in
 /// use. For the tests that compare the two; the results are bit for bit equal.
@@ -515,13 +542,8 @@ mod tests {
     /// quadrant changes).
     #[test]
     fn batched_sin_cos_is_the_scalar_one_bit_for_bit() {
-        let mut seed = 0x2545_f491_4f6c_dd1du64;
-        let mut next = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rng = XorShift(0x2545_f491_4f6c_dd1d);
+        let mut next = || rng.unit();
         let special = [
             0.0,
             -0.0,
