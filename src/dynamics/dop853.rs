@@ -6,8 +6,9 @@
 //! more only for a step that an output sample falls in ([`Dop853::prepare_dense`]): a run whose
 //! steps are shorter than its output interval does not pay for dense output it never reads.
 //! The error estimate is Hairer's: the 5th-order estimate, corrected by the 3rd-order one
-//! (`err5^2 / sqrt(err5^2 + 0.01 err3^2)`), and the step-size control is his (safety 0.9, the
-//! step grows at most 6x and shrinks at most 3x, no growth right after a rejection).
+//! (`err5^2 / sqrt(err5^2 + 0.01 err3^2)`), and the step-size control is his (the step grows at
+//! most 6x and shrinks at most 3x, no growth right after a rejection) but for its safety factor,
+//! [`SAFETY`] = 0.7 where his code has 0.9.
 //! Checked in `tests/integrator.rs` against closed-form solutions (order, dense output,
 //! errors).
 
@@ -17,6 +18,15 @@
 use crate::dynamics::integrator::{
     check_finite, stage_sum, trial_step, IntegrationError, Rhs, Stats, Tolerances,
 };
+
+/// The step-size controller's safety factor: the next step is `SAFETY * err^(-1/8)` times this
+/// one (bounded as above). Hairer's `dop853.f` has 0.9. With 0.9, a quarter to a third of the
+/// steps on the paper's scenarios were rejected (the school of two at rtol 1e-10: 115 of 482
+/// tries; the driven circle: 454 of 1828), each costing 12 wasted right-hand sides. With 0.7: 36
+/// and 31 rejections there; over the shipped scenarios 7% more right-hand sides at the same rtol
+/// (geometric mean) and errors 3.3x smaller, so fewer right-hand sides at equal error (README,
+/// "Work-precision": 11% on the school, 16% on the circle).
+pub const SAFETY: f64 = 0.7;
 
 const C: [f64; 16] = [
     0.0,
@@ -432,7 +442,7 @@ impl Dop853 {
                 // output: keep this step's k1 in k[0]'s place until the next step starts, by
                 // swapping k[0] and k[12] then (see `start_next`).
                 self.start_next();
-                let fac = (fac11 / 0.9).clamp(1.0 / 6.0, 3.0);
+                let fac = (fac11 / SAFETY).clamp(1.0 / 6.0, 3.0);
                 let mut h_new = h / fac;
                 if self.reject {
                     h_new = h_new.min(h);
@@ -443,7 +453,7 @@ impl Dop853 {
             }
             self.reject = true;
             self.stats.rejected_steps += 1;
-            self.h = h / (fac11 / 0.9).min(3.0);
+            self.h = h / (fac11 / SAFETY).min(3.0);
             if self.h < self.tol.h_min {
                 return Err(IntegrationError::StepSizeUnderflow {
                     t,
