@@ -116,6 +116,15 @@ impl<F: FnMut(f64, &[f64], &mut [f64]) -> Result<(), String>> Rhs for F {
     }
 }
 
+/// Dopri5's step-size safety factor: the next step is `SAFETY_DOPRI5 * err^(-1/5)` times this one
+/// (after an accepted step between 0.2x and 5x, after a rejected one between 0.2x and 1x).
+/// Hairer's `dopri5.f` has 0.9;
+/// 0.7 as for DOP853 ([`crate::dynamics::dop853::SAFETY`]). Measured (README, "Work-precision"):
+/// right-hand sides at equal error 0.894x on the school of two and 0.946x on the driven circle
+/// (rtol 1e-4 to 1e-12); over the shipped scenarios 11% more at the same rtol for 2.7x smaller
+/// errors.
+pub const SAFETY_DOPRI5: f64 = 0.7;
+
 /// Integrator state: the current point, the last step's dense output and statistics.
 pub struct Dopri5 {
     pub tol: Tolerances,
@@ -414,12 +423,12 @@ impl Dopri5 {
                 let (a, b) = self.k.split_at_mut(6);
                 std::mem::swap(&mut a[0], &mut b[0]);
                 self.stats.steps += 1;
-                let fac = (0.9 * err.max(1e-10).powf(-0.2)).clamp(0.2, 5.0);
+                let fac = (SAFETY_DOPRI5 * err.max(1e-10).powf(-0.2)).clamp(0.2, 5.0);
                 self.h = h * fac;
                 return Ok(self.t);
             }
             self.stats.rejected_steps += 1;
-            let fac = (0.9 * err.powf(-0.2)).clamp(0.2, 1.0);
+            let fac = (SAFETY_DOPRI5 * err.powf(-0.2)).clamp(0.2, 1.0);
             self.h = h * fac;
             if self.h < self.tol.h_min {
                 return Err(IntegrationError::StepSizeUnderflow {
