@@ -24,8 +24,9 @@ use crate::dynamics::integrator::{
 /// steps on the paper's scenarios were rejected (the school of two at rtol 1e-10: 115 of 482
 /// tries; the driven circle: 454 of 1828), each costing 12 wasted right-hand sides. With 0.7: 36
 /// and 31 rejections there; over the shipped scenarios 7% more right-hand sides at the same rtol
-/// (geometric mean) and errors 3.3x smaller, so fewer right-hand sides at equal error (README,
-/// "Work-precision": 11% on the school, 16% on the circle).
+/// (geometric mean) and errors 3.3x smaller, so fewer right-hand sides at equal error: 0.895x on
+/// the school of two and 0.850x on the driven circle (`bench/equal_error.py`; README,
+/// "DOP853's and Dopri5's safety factor").
 pub const SAFETY: f64 = 0.7;
 
 const C: [f64; 16] = [

@@ -119,10 +119,10 @@ impl<F: FnMut(f64, &[f64], &mut [f64]) -> Result<(), String>> Rhs for F {
 /// Dopri5's step-size safety factor: the next step is `SAFETY_DOPRI5 * err^(-1/5)` times this one
 /// (after an accepted step between 0.2x and 5x, after a rejected one between 0.2x and 1x).
 /// Hairer's `dopri5.f` has 0.9;
-/// 0.7 as for DOP853 ([`crate::dynamics::dop853::SAFETY`]). Measured (README, "Work-precision"):
-/// right-hand sides at equal error 0.894x on the school of two and 0.946x on the driven circle
-/// (rtol 1e-4 to 1e-12); over the shipped scenarios 11% more at the same rtol for 2.7x smaller
-/// errors.
+/// 0.7 as for DOP853 ([`crate::dynamics::dop853::SAFETY`]). Measured (`bench/equal_error.py`;
+/// README, "DOP853's and Dopri5's safety factor"): right-hand sides at equal error 0.900x on the
+/// school of two and 0.946x on the driven circle (rtol 1e-4 to 1e-12); over the shipped
+/// scenarios 11% more at the same rtol for 2.7x smaller errors.
 pub const SAFETY_DOPRI5: f64 = 0.7;
 
 /// Integrator state: the current point, the last step's dense output and statistics.
