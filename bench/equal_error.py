@@ -23,33 +23,20 @@ import subprocess
 import sys
 import tempfile
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from shoal_scenario import at_tolerance  # noqa: E402
+
 SYSTEMS = {
     "school": ("scenarios/paper/school_of_two.toml", (-26.942042192367, -8.804130538503)),
     "circle": ("scenarios/paper/circle.toml", (292.608862209527, 370.133362414271)),
 }
 
 
-def scenario(base, rtol, method):
-    duration = next(l.split("=")[1].strip() for l in base.splitlines() if l.startswith("duration"))
-    text = [f'method = "{method}"']
-    for line in base.splitlines():
-        if line.startswith("rtol"):
-            line = f"rtol = {rtol:e}"
-        elif line.startswith("atol"):
-            line = f"atol = {rtol / 100:e}"
-        elif line.startswith("output_interval"):
-            line = f"output_interval = {duration}"
-        elif line.startswith("method"):
-            continue
-        text.append(line)
-    return "\n".join(text) + "\n"
-
-
 def run(binary, system, rtol, method, d):
     path, ref = SYSTEMS[system]
     f = os.path.join(d, "s.toml")
     with open(f, "w") as out:
-        out.write(scenario(open(path).read(), rtol, method))
+        out.write(at_tolerance(open(path).read(), rtol, method))
     subprocess.run([binary, "run", f, "--out", os.path.join(d, "o"), "--no-figures"], check=True,
                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     s = json.load(open(os.path.join(d, "o", "summary.json")))

@@ -40,6 +40,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 sys.path.insert(0, os.path.dirname(__file__))
+from shoal_scenario import at_tolerance  # noqa: E402
 
 SHOAL = sys.argv[1]
 REPS = {tool: int(os.environ.get(f"WP_{tool}_REPS", d)) for tool, d in (("SHOAL", 15), ("SCIPY", 3), ("CASADI", 5))}
@@ -60,20 +61,10 @@ def shoal_run(rtol, method="dop853"):
     state: `output_interval` is set to the duration, so no samples, diagnostics or figures are
     computed along the way (the scenario's rows every 0.05 s would add sampling and
     diagnostics that the other tools do not do)."""
-    text = [f'method = "{method}"']
-    duration = next(l.split("=")[1].strip() for l in BASE.splitlines() if l.startswith("duration"))
-    for line in BASE.splitlines():
-        if line.startswith("rtol"):
-            line = f"rtol = {rtol:e}"
-        elif line.startswith("atol"):
-            line = f"atol = {rtol / 100:e}"
-        elif line.startswith("output_interval"):
-            line = f"output_interval = {duration}"
-        text.append(line)
     best, summary = None, None
     with tempfile.TemporaryDirectory() as d:
         f = os.path.join(d, "s.toml")
-        open(f, "w").write("\n".join(text) + "\n")
+        open(f, "w").write(at_tolerance(BASE, rtol, method))
         for _ in range(REPS["SHOAL"]):
             subprocess.run([SHOAL, "run", f, "--out", os.path.join(d, "o"), "--no-figures"],
                            check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
