@@ -46,7 +46,9 @@ SHOAL = sys.argv[1]
 REPS = {tool: int(os.environ.get(f"WP_{tool}_REPS", d)) for tool, d in (("SHOAL", 15), ("SCIPY", 3), ("CASADI", 5))}
 OUT = sys.argv[2]
 WHICH = sys.argv[3:] or ["school", "circle"]
-RTOLS = [10.0 ** -k for k in range(4, 13)]
+# WP_RTOLS="1e-4,1e-6": other tolerances (bench/compare quick runs two)
+RTOLS = ([float(r) for r in os.environ["WP_RTOLS"].split(",")] if os.environ.get("WP_RTOLS")
+         else [10.0 ** -k for k in range(4, 13)])
 SYSTEMS = {
     "school": ("scenarios/paper/school_of_two.toml", "sympy_sim", "work_precision", "school of two, 8 cycles"),
     "circle": ("scenarios/paper/circle.toml", "sympy_driven", "work_precision_circle",

@@ -29,7 +29,11 @@ fn peak_rss_kb() -> Option<u64> {
 
 fn main() {
     let p = tl::Params::TYPICAL;
-    let n = 20_000_000;
+    // calls per kernel timing (COMPARE_EVALS, default 2 x 10^7; `bench/compare quick` sets fewer)
+    let n: u64 = std::env::var("COMPARE_EVALS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(20_000_000);
     // 1a. pdot alone: the `keep = ["pdot"]` kernel against the hand-coded closed form.
     let gen = ns_per(n, |i| {
         let a = 0.3 + (i % 100) as f64 * 1e-3;
@@ -138,7 +142,7 @@ fn main() {
         let sys = System::new(Platform::Free { mass: 1.0 }, robots);
         let y = sys.initial_state();
         let mut dy = vec![0.0; sys.dim()];
-        let reps = (2_000_000 / nr).max(20) as u64;
+        let reps = (n / 10 / nr as u64).max(20);
         let t = ns_per(reps, |i| {
             sys.rhs(i as f64 * 1e-3, &y, &mut dy, [0.0; 2]);
             dy[4]

@@ -111,8 +111,31 @@ fn write_harness(dir: &std::path::Path, n: usize, source: &str) -> std::io::Resu
     for j in 1..n {
         set.push_str(&format!("        inp.a{j} = 0.3 * (s + {j}.0).sin();\n"));
     }
+    // The kernels call the runtime's `crate::model::sin_cos` and lane types: the harness gets a
+    // `model` module of the runtime's own trig and lanes files, and its generic `sin_cos`.
+    let src = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../src/model");
+    let src = src.canonicalize()?;
+    let (trig, lanes) = (src.join("trig.rs"), src.join("lanes.rs"));
     let prog = format!(
         r#"#![allow(warnings)]
+mod model {{
+    #[path = {trig:?}]
+    pub mod trig;
+    #[path = {lanes:?}]
+    pub mod lanes;
+    pub use lanes::{{IntoLanes, LaneOps, Lanes, Wide, LANES}};
+    pub fn sin_cos<T: SinCos>(x: T) -> (T, T) {{
+        x.sin_cos_pair()
+    }}
+    pub trait SinCos: Sized {{
+        fn sin_cos_pair(self) -> (Self, Self);
+    }}
+    impl SinCos for f64 {{
+        fn sin_cos_pair(self) -> (f64, f64) {{
+            trig::sin_cos(self)
+        }}
+    }}
+}}
 mod k {{ include!("chain{n}.rs"); }}
 fn main() {{
     let p = k::Params::TYPICAL;
