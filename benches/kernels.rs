@@ -1,11 +1,11 @@
 //! Criterion benches: every generated kernel, one integrator step, each paper scenario end to
 //! end, and the hand-coded closed form of `pdot` beside the generated one.
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
+use shoal::dynamics::integrator::{Dopri5, Tolerances};
+use shoal::dynamics::system::{Platform, System};
 use shoal::generated::two_link as tl;
-use shoal::integrator::{Dopri5, Tolerances};
 use shoal::scenario::shorthand::{paper, Joint};
 use shoal::scenario::Scenario;
-use shoal::system::{Platform, System};
 
 fn kernels(c: &mut Criterion) {
     let p = tl::Params::TYPICAL;
@@ -252,7 +252,7 @@ fn scenarios(c: &mut Criterion) {
         let setup = sc.setup(&f.display().to_string()).unwrap();
         g.bench_function(sc.name.clone(), |b| {
             b.iter(|| {
-                shoal::sim::run(
+                shoal::dynamics::driver::run(
                     &setup.system,
                     setup.controller.clone(),
                     &setup.options,

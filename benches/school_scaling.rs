@@ -15,7 +15,7 @@
 use std::hint::black_box;
 use std::time::Instant;
 
-use shoal::system::{Gait, Platform, Robot, System};
+use shoal::dynamics::system::{Gait, Platform, Robot, System};
 
 fn school(n: usize) -> System {
     let model = shoal::model::find("two_link").expect("two_link has a [runtime]");

@@ -11,7 +11,7 @@ fn main() {
         .unwrap_or_else(|| "scenarios/paper/circle.toml".into());
     let sc = Scenario::load(Path::new(&path)).expect("scenario");
     let setup = sc.setup(&path).expect("valid");
-    let res = shoal::sim::run(
+    let res = shoal::dynamics::driver::run(
         &setup.system,
         setup.controller.clone(),
         &setup.options,

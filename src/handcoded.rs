@@ -1,6 +1,6 @@
 //! The paper's closed forms (Section II, corrected per docs/physics.md), hand-coded as
-//! straight-line Rust. They exist as the baseline of the benchmarks and of the README's op
-//! counts; the simulator itself uses the generated kernels.
+//! straight-line Rust. They exist as the baseline of the benchmarks (`bench/compare`, step 1)
+//! and of the op counts there; the simulator itself uses the generated kernels.
 //!
 //! Operation counts, counted from the source below: [`pdot`] 2 function calls, 25 add/sub,
 //! 45 mul, 1 div (73 in all); [`pdot_reconstruction`] 3 function calls (`cos`, `sin`,

@@ -5,8 +5,9 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 
+use shoal::dynamics::driver;
+use shoal::output;
 use shoal::scenario::Scenario;
-use shoal::{output, sim};
 
 /// Exit codes (also in `shoal --help`).
 const EXIT_CODES: &str = "Exit codes: 0 done; 1 bad input, a failed setup or run, or an output error (nothing is left half-written); 2 bad command line; 3 a run stopped at a budget (max_steps, wall_limit): its rows up to there are written and summary.json says \"complete\": false; 4 with --strict, a diagnostic exceeded its [checks] threshold.";
@@ -158,8 +159,15 @@ struct Prepared {
 
 fn prepare(file: &Path) -> Result<Prepared, String> {
     let sc = Scenario::load(file).map_err(|e| e.to_string())?;
+    let path = file.display().to_string();
+    // a planned start simulates: its progress only where someone watches (a terminal)
+    let watched = std::io::IsTerminal::is_terminal(&std::io::stderr());
     let setup = sc
-        .setup(&file.display().to_string())
+        .setup_planned(&path, |k, f| {
+            if watched {
+                eprintln!("{path}: planning the spin-up, iteration {k}: squared excess over the margins {f:.3e}");
+            }
+        })
         .map_err(|e| e.to_string())?;
     Ok(Prepared {
         file: file.to_path_buf(),
@@ -169,7 +177,7 @@ fn prepare(file: &Path) -> Result<Prepared, String> {
 }
 
 /// Move the files of a temporary figure folder into `out`, each by one rename.
-fn adopt(out: &mut output::safe::OutDir, tmp: &Path) -> Result<(), String> {
+fn adopt(out: &mut shoal::fs::OutDir, tmp: &Path) -> Result<(), String> {
     out.adopt(tmp)
         .map_err(|e| format!("{}: {e}", out.path().display()))
 }
@@ -180,14 +188,14 @@ fn run_prepared(
     p: &Prepared,
     out: &Path,
     flags: Flags,
-) -> Result<(serde_json::Value, sim::RunResult, Option<Failure>), Failure> {
+) -> Result<(serde_json::Value, driver::RunResult, Option<Failure>), Failure> {
     let (file, sc, setup) = (&p.file, &p.sc, &p.setup);
-    let mut dir = output::safe::OutDir::open(out).map_err(|e| e.to_string())?;
+    let mut dir = shoal::fs::OutDir::open(out).map_err(|e| e.to_string())?;
     for w in &setup.warnings {
         eprintln!("warning: {}: {w}", file.display());
     }
     let pb = progress(setup.options.duration, &sc.name);
-    let res = sim::run(
+    let res = driver::run(
         &setup.system,
         setup.controller.clone(),
         &setup.options,
@@ -244,12 +252,12 @@ fn run_prepared(
             .as_ref()
             .and_then(|c| c.limits())
             .and_then(|l| l.half_workspace);
-        shoal::plot::figures(&tmp, &sc.name, &setup.system, &res, &targets, workspace)
+        shoal::output::plot::figures(&tmp, &sc.name, &setup.system, &res, &targets, workspace)
             .map_err(|e| format!("{}: figures: {e}", out.display()))?;
         adopt(&mut dir, &tmp)?;
         dir.write(
             "animation.html",
-            shoal::animate::animation_html(&sc.name, &setup.system, &res).as_bytes(),
+            shoal::output::animate::animation_html(&sc.name, &setup.system, &res).as_bytes(),
         )
         .map_err(io)?;
     }
@@ -399,7 +407,7 @@ fn paper(dir: &Path, out: &Path, flags: Flags) -> Result<(), Failure> {
             errors.join("\n")
         )));
     }
-    let mut top = output::safe::OutDir::open(out).map_err(|e| e.to_string())?;
+    let mut top = shoal::fs::OutDir::open(out).map_err(|e| e.to_string())?;
     let mut all = Vec::new();
     let mut hh = Vec::new();
     let mut worst: Option<Failure> = None;
@@ -423,21 +431,21 @@ fn paper(dir: &Path, out: &Path, flags: Flags) -> Result<(), Failure> {
         }
     }
     if !hh.is_empty() && !flags.no_figures {
-        let runs: Vec<(String, &sim::RunResult)> = hh
+        let runs: Vec<(String, &driver::RunResult)> = hh
             .iter()
             .map(|(n, r)| (format!("robot 0, {n}"), r))
             .collect();
         let tmp = out.join(format!(".figures-tmp-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&tmp);
         std::fs::create_dir_all(&tmp).map_err(|e| e.to_string())?;
-        shoal::plot::overlay(
+        shoal::output::plot::overlay(
             &tmp.join("help_or_hinder.svg"),
             "help or hinder: robot 0 over 8 cycles",
             &runs,
         )?;
         adopt(&mut top, &tmp)?;
     }
-    let table = shoal::report::results_table(&all);
+    let table = shoal::output::report::results_table(&all);
     let io = |e: std::io::Error| Failure::Error(format!("{}: {e}", out.display()));
     top.write("results.md", table.as_bytes()).map_err(io)?;
     top.write(
@@ -527,7 +535,7 @@ fn sweep(
         }
         return Ok(());
     }
-    let mut dir = output::safe::OutDir::open(out).map_err(|e| e.to_string())?;
+    let mut dir = shoal::fs::OutDir::open(out).map_err(|e| e.to_string())?;
     let pb = sweep_bar(sw.len(), &sw.name);
     let res = sw.run(|| pb.inc(1));
     pb.finish_and_clear();
@@ -538,7 +546,7 @@ fn sweep(
 /// `shoal sweep merge DIR`.
 fn merge(dir: &Path, no_figures: bool) -> Result<(), String> {
     let merged = shoal::sweep::shard::merge(dir).map_err(|e| e.to_string())?;
-    let mut out = output::safe::OutDir::open(dir).map_err(|e| e.to_string())?;
+    let mut out = shoal::fs::OutDir::open(dir).map_err(|e| e.to_string())?;
     println!("{}: merged {} shards", merged.result.name, merged.shards);
     finish_sweep(&merged.result, &merged.csv, &mut out, no_figures)
 }
@@ -560,11 +568,11 @@ fn sweep_bar(len: usize, prefix: &str) -> ProgressBar {
 fn finish_sweep(
     res: &shoal::sweep::SweepResult,
     csv: &str,
-    dir: &mut output::safe::OutDir,
+    dir: &mut shoal::fs::OutDir,
     no_figures: bool,
 ) -> Result<(), String> {
     let out = dir.path().to_path_buf();
-    for note in shoal::plot::sweep_files(res, csv, dir, !no_figures)? {
+    for note in shoal::sweep::figure::sweep_files(res, csv, dir, !no_figures)? {
         eprintln!("note: {note}");
     }
     println!(

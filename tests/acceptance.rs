@@ -16,13 +16,13 @@
 //!   trajectory itself (not only the supervisor) comes within the radius of each target after
 //!   the previous one was reached, with the joint angle held on its side of 0.
 
+use shoal::dynamics::driver::{run, RunOptions, RunResult};
+use shoal::dynamics::integrator::Tolerances;
+use shoal::dynamics::system::{Platform, System, PLATFORM_DOF};
 use shoal::generated::two_link as tl;
-use shoal::integrator::Tolerances;
 use shoal::output::trajectory_csv;
 use shoal::scenario::shorthand::{two_link, Joint, Link};
 use shoal::scenario::Scenario;
-use shoal::sim::{run, RunOptions, RunResult};
-use shoal::system::{Platform, System, PLATFORM_DOF};
 use std::f64::consts::PI;
 use std::path::Path;
 
@@ -100,7 +100,7 @@ fn symmetric_robot_scissors_without_rolling() {
     let opts = RunOptions {
         duration: 8.0 * period,
         output_interval: period / 16.0,
-        method: shoal::integrator::Method::default_for(1e-12),
+        method: shoal::dynamics::integrator::Method::default_for(1e-12),
         tol: Tolerances {
             rtol: 1e-12,
             atol: 1e-14,

@@ -8,7 +8,7 @@
 //! - clicking the slider at 75% of its width moves the time to about 75% of the run, and the
 //!   robot is drawn at its new position there.
 //!
-//! Needs Chromium (`apt-get install chromium`; `.ci/run` installs it). Set `CHROMIUM` to use
+//! Needs Chromium (`apt-get install chromium`; `./run-tests` installs it). Set `CHROMIUM` to use
 //! another binary. Without one, the test fails with that message; `SHOAL_SKIP_BROWSER=1` skips
 //! it on a machine that cannot have a browser.
 
@@ -264,12 +264,12 @@ fn write_page(dir: &Path) -> PathBuf {
     let file = "scenarios/paper/school_of_two.toml";
     let sc = Scenario::load(Path::new(file)).unwrap();
     let setup = sc.setup(file).unwrap();
-    let res = shoal::sim::run(&setup.system, None, &setup.options, |_| {}).unwrap();
+    let res = shoal::dynamics::driver::run(&setup.system, None, &setup.options, |_| {}).unwrap();
     std::fs::create_dir_all(dir).unwrap();
     let page = dir.join("animation.html");
     std::fs::write(
         &page,
-        shoal::animate::animation_html(&sc.name, &setup.system, &res),
+        shoal::output::animate::animation_html(&sc.name, &setup.system, &res),
     )
     .unwrap();
     page

@@ -18,7 +18,7 @@
 //!   tolerance-proportionality, end-point, non-finite and blow-up claims; its coefficients,
 //!   for steps of varying length, integrate polynomials of the order's degree exactly (the unit
 //!   tests in `src/dynamics/adams.rs`).
-use shoal::integrator::{IntegrationError, Integrator, Method, Tolerances};
+use shoal::dynamics::integrator::{IntegrationError, Integrator, Method, Tolerances};
 
 /// y' = cos(t) y, y(0) = 1: y = exp(sin t).
 fn f(t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), String> {

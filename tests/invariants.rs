@@ -28,8 +28,8 @@
 mod common;
 use common::*;
 use rand::Rng;
+use shoal::dynamics::system::{Platform, System};
 use shoal::generated::two_link as tl;
-use shoal::system::{Platform, System};
 
 fn random_state(r: &mut rand::rngs::SmallRng) -> tl::RegularSpringIn {
     tl::RegularSpringIn {
@@ -358,7 +358,7 @@ fn the_fused_heading_step_equals_the_separate_kernels() {
 /// which reuses each chunk's scratch.
 #[test]
 fn the_parallel_right_hand_side_equals_the_serial_one() {
-    use shoal::system::{Gait, Robot};
+    use shoal::dynamics::system::{Gait, Robot};
     let model = shoal::model::find("two_link").expect("two_link");
     let robots: Vec<Robot> = (0..300)
         .map(|i| {
@@ -414,7 +414,7 @@ fn the_parallel_right_hand_side_equals_the_serial_one() {
 /// with AVX (`Wide`, where the processor has it) and without.
 #[test]
 fn the_batched_coupling_kernels_equal_the_scalar_ones_bit_for_bit() {
-    use shoal::system::{Gait, Robot};
+    use shoal::dynamics::system::{Gait, Robot};
     let two = shoal::model::find("two_link").expect("two_link");
     let three = shoal::model::find("three_link");
     let mut robots: Vec<Robot> = Vec::new();
@@ -587,7 +587,7 @@ fn batched_coupling_is_each_lanes_scalar_coupling_bit_for_bit() {
 
 #[test]
 fn robot_coordinates_alone_are_the_robot_states_coordinates() {
-    use shoal::system::{Gait, Robot};
+    use shoal::dynamics::system::{Gait, Robot};
     let mut r = rng(31);
     let mut checked = 0;
     for model in shoal::model::all() {

@@ -92,8 +92,8 @@
 
 mod common;
 
+use shoal::dynamics::driver::run;
 use shoal::scenario::Scenario;
-use shoal::sim::run;
 
 const LIMITED: &str = "scenarios/limits/circle_limited.toml";
 const ROLLING: &str = "scenarios/limits/circle_rolling_start.toml";
@@ -103,12 +103,12 @@ const FROM_REST: &str = "scenarios/limits/circle_from_rest.toml";
 fn setup_file(f: &str) -> shoal::scenario::Setup {
     Scenario::parse(f, &std::fs::read_to_string(f).unwrap())
         .unwrap()
-        .setup(f)
+        .setup_planned(f, |_, _| {})
         .unwrap()
 }
 
 /// Run a set-up scenario to its end (or its stop).
-fn run_setup(setup: &shoal::scenario::Setup) -> shoal::sim::RunResult {
+fn run_setup(setup: &shoal::scenario::Setup) -> shoal::dynamics::driver::RunResult {
     run(
         &setup.system,
         setup.controller.clone(),
@@ -119,16 +119,21 @@ fn run_setup(setup: &shoal::scenario::Setup) -> shoal::sim::RunResult {
 }
 
 /// Parse, set up and run a scenario's source.
-fn run_src(name: &str, src: &str) -> shoal::sim::RunResult {
-    run_setup(&Scenario::parse(name, src).unwrap().setup(name).unwrap())
+fn run_src(name: &str, src: &str) -> shoal::dynamics::driver::RunResult {
+    run_setup(
+        &Scenario::parse(name, src)
+            .unwrap()
+            .setup_planned(name, |_, _| {})
+            .unwrap(),
+    )
 }
 
 /// Every limit from the samples: applied `|u| <= amax`, sampled `|V| <= vmax`, the centre
 /// within `+-half` of the origin, mean acceleration between samples `<= amax` (relative
 /// slack 1e-9, see the header).
-fn assert_within_limits(res: &shoal::sim::RunResult, amax: f64, vmax: f64, half: f64) {
+fn assert_within_limits(res: &shoal::dynamics::driver::RunResult, amax: f64, vmax: f64, half: f64) {
     let slack = 1.0 + 1e-9;
-    let mut prev: Option<&shoal::sim::Sample> = None;
+    let mut prev: Option<&shoal::dynamics::driver::Sample> = None;
     for s in &res.samples {
         let c = s.command.unwrap();
         assert!(
@@ -163,7 +168,7 @@ fn assert_within_limits(res: &shoal::sim::RunResult, amax: f64, vmax: f64, half:
 /// Run a circle under 20 m/s^2, 5 m/s and a 20 m square and check what both acceptance tests
 /// claim: it runs its 40 s, every limit holds from the samples, nothing saturates, and the
 /// heading RMS after the transient is at most 1e-8 rad (the bound derived in the header).
-fn run_clean_circle(setup: &shoal::scenario::Setup) -> shoal::sim::RunResult {
+fn run_clean_circle(setup: &shoal::scenario::Setup) -> shoal::dynamics::driver::RunResult {
     let res = run(
         &setup.system,
         setup.controller.clone(),
@@ -236,7 +241,7 @@ fn the_circle_started_on_its_steady_turn_meets_the_acceptance() {
     );
     assert!(a < 20.0 && turn.radius < 10.0);
     let res = run_clean_circle(&setup);
-    let offset = |res: &shoal::sim::RunResult| {
+    let offset = |res: &shoal::dynamics::driver::RunResult| {
         res.samples
             .iter()
             .map(|s| (sys.robot_state(s.t, &s.y, 0).q()[c.joint] - alpha0).abs())
@@ -434,7 +439,7 @@ fn the_circle_from_rest_with_a_planned_spin_up_meets_the_acceptance() {
     let src = std::fs::read_to_string(FROM_REST).unwrap();
     let setup = Scenario::parse(FROM_REST, &src)
         .unwrap()
-        .setup(FROM_REST)
+        .setup_planned(FROM_REST, |_, _| {})
         .unwrap();
     let sys = &setup.system;
     let y0 = sys.initial_state();
@@ -473,7 +478,10 @@ fn the_circle_from_rest_with_a_planned_spin_up_meets_the_acceptance() {
 #[test]
 fn a_planned_start_that_cannot_be_had_names_the_key() {
     let src = std::fs::read_to_string(FROM_REST).unwrap();
-    let err = |s: &str| match Scenario::parse(FROM_REST, s).unwrap().setup(FROM_REST) {
+    let err = |s: &str| match Scenario::parse(FROM_REST, s)
+        .unwrap()
+        .setup_planned(FROM_REST, |_, _| {})
+    {
         Ok(_) => panic!("set up without an error"),
         Err(e) => e.to_string(),
     };
@@ -686,4 +694,35 @@ fn circle_waypoints_need_a_ramp_target() {
         let e = common::setup_error(f, &src);
         assert!(e.contains(why), "{edits:?}: {e}");
     }
+}
+
+/// Setting up a scenario never simulates: with `start = "plan"` the setup says the plan is
+/// pending, and only `plan_start` runs the planner (its progress reported to the caller), which
+/// moves the platform's start and adds the plan's note.
+#[test]
+fn a_planned_start_is_an_explicit_step() {
+    let sc = Scenario::load(std::path::Path::new(FROM_REST)).unwrap();
+    let mut setup = sc.setup(FROM_REST).unwrap();
+    assert!(setup.needs_plan);
+    let notes_before = setup.notes.len();
+    let start_before = setup.system.initial_state();
+    let mut iterations = Vec::new();
+    sc.plan_start(FROM_REST, &mut setup, |k, excess| {
+        iterations.push((k, excess))
+    })
+    .unwrap();
+    assert!(!setup.needs_plan);
+    assert!(!iterations.is_empty(), "the planner reports each iteration");
+    assert_eq!(setup.notes.len(), notes_before + 1);
+    assert!(setup.notes.last().unwrap().contains("spin-up planned"));
+    assert_ne!(
+        setup.system.initial_state(),
+        start_before,
+        "the plan moves the start"
+    );
+    // planning again is a no-op, and setup_planned gives the same setup in one call
+    let again = sc.setup_planned(FROM_REST, |_, _| {}).unwrap();
+    sc.plan_start(FROM_REST, &mut setup, |_, _| panic!("planned twice"))
+        .unwrap();
+    assert_eq!(again.system.initial_state(), setup.system.initial_state());
 }

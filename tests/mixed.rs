@@ -68,8 +68,8 @@
 mod common;
 
 use shoal::control::{joint_box, Controller, JointBand};
+use shoal::dynamics::driver::{run, RunResult};
 use shoal::scenario::Scenario;
-use shoal::sim::{run, RunResult};
 
 fn run_file(name: &str) -> (shoal::scenario::Setup, RunResult) {
     run_edited(name, |s| s)

@@ -14,8 +14,8 @@
 //!   typed kernel's outputs bit for bit, in its descriptor's input and output order, and wrong
 //!   names or lengths are errors naming them.
 
+use shoal::dynamics::driver::run;
 use shoal::scenario::{Scenario, ScenarioError};
-use shoal::sim::run;
 
 fn scenario(src: &str) -> Scenario {
     Scenario::parse("test.toml", src).expect("parses")
@@ -46,7 +46,7 @@ transient = 15.0
 target = { kind = "ramp", rate = 1.0, offset = 0.0 }
 "#;
 
-fn circle(law: &str, d_h: f64, eps: f64) -> shoal::sim::RunResult {
+fn circle(law: &str, d_h: f64, eps: f64) -> shoal::dynamics::driver::RunResult {
     let src = CIRCLE
         .replace("LAW", law)
         .replace("DH", &format!("{d_h:?}"))

@@ -10,10 +10,10 @@
 
 mod oracle;
 use oracle::{OJoint, OParams, Oracle};
-use shoal::integrator::{Method, Tolerances};
+use shoal::dynamics::driver::{run, RunOptions};
+use shoal::dynamics::integrator::{Method, Tolerances};
+use shoal::dynamics::system::{Platform, System};
 use shoal::scenario::shorthand::{paper, Joint};
-use shoal::sim::{run, RunOptions};
-use shoal::system::{Platform, System};
 use std::f64::consts::PI;
 
 const T_END: f64 = 16.0 * PI;

@@ -22,10 +22,10 @@
 mod oracle;
 use oracle::{OJoint, OParams, Oracle};
 use proptest::prelude::*;
-use shoal::integrator::Tolerances;
+use shoal::dynamics::driver::{run, RunOptions};
+use shoal::dynamics::integrator::Tolerances;
+use shoal::dynamics::system::{Platform, System};
 use shoal::scenario::shorthand::{two_link, Joint, Link};
-use shoal::sim::{run, RunOptions};
-use shoal::system::{Platform, System};
 use std::f64::consts::PI;
 
 #[derive(Debug, Clone)]
@@ -137,7 +137,7 @@ proptest! {
             duration: t_end,
             output_interval: t_end / samples as f64,
             tol: Tolerances { rtol: 1e-11, atol: 1e-13, ..Tolerances::default() },
-            method: shoal::integrator::Method::default_for(1e-11),
+            method: shoal::dynamics::integrator::Method::default_for(1e-11),
             transient: 0.0,
             budget: Default::default(),
             control_period: None,
@@ -145,7 +145,7 @@ proptest! {
         let res = match run(&sys, None, &opts, |_| {}) {
             Ok(r) => r,
             // a random shape may reach the chart's singular set: not this property's business
-            Err(shoal::sim::SimError::Singular { .. }) => return Ok(()),
+            Err(shoal::dynamics::driver::SimError::Singular { .. }) => return Ok(()),
             Err(e) => panic!("run failed: {e}"),
         };
         let d = &res.diagnostics;

@@ -6,8 +6,8 @@
 //! `theta = theta0 + 2 omega0 cosh(c) / (beta V) (atan(tanh((beta V t + c)/2)) - atan(tanh(c/2)))`,
 //! to 1e-8 over 20 s; both routes (Lagrange, Appell) agree; energy is conserved.
 
+use shoal::dynamics::integrator::{Dopri5, Tolerances};
 use shoal::generated::chaplygin_sleigh as cs;
-use shoal::integrator::{Dopri5, Tolerances};
 
 #[test]
 fn sleigh_matches_closed_form() {

@@ -18,8 +18,8 @@
 //!   standalone scenario's), a point that misses one says how many it reached, and a scenario
 //!   without waypoints stops the sweep before it runs.
 
+use shoal::dynamics::driver::run;
 use shoal::scenario::Scenario;
-use shoal::sim::run;
 use shoal::sweep::{set_path, Metric, Param, Sweep, SweepError};
 use std::f64::consts::PI;
 use std::path::Path;

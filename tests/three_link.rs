@@ -13,9 +13,9 @@
 mod chain;
 
 use chain::{CJoint, CLink, CRobot, Chain};
-use shoal::integrator::Tolerances;
-use shoal::sim::{run, RunOptions};
-use shoal::system::{Gait, Platform, Robot, System};
+use shoal::dynamics::driver::{run, RunOptions};
+use shoal::dynamics::integrator::Tolerances;
+use shoal::dynamics::system::{Gait, Platform, Robot, System};
 use std::f64::consts::PI;
 
 const T_END: f64 = 8.0 * 2.0 * PI;
@@ -60,7 +60,7 @@ fn opts(duration: f64) -> RunOptions {
     RunOptions {
         duration,
         output_interval: SAMPLE,
-        method: shoal::integrator::Method::default_for(1e-12),
+        method: shoal::dynamics::integrator::Method::default_for(1e-12),
         tol: Tolerances {
             rtol: 1e-12,
             atol: 1e-14,
@@ -73,12 +73,16 @@ fn opts(duration: f64) -> RunOptions {
 }
 
 /// Run both over 8 periods and return the worst coordinate deviation.
-fn compare(platform: Platform, robots: Vec<Robot>) -> (f64, shoal::sim::RunResult) {
+fn compare(platform: Platform, robots: Vec<Robot>) -> (f64, shoal::dynamics::driver::RunResult) {
     compare_for(platform, robots, T_END)
 }
 
 /// Run both for `t_end` and return the worst coordinate deviation.
-fn compare_for(platform: Platform, robots: Vec<Robot>, t_end: f64) -> (f64, shoal::sim::RunResult) {
+fn compare_for(
+    platform: Platform,
+    robots: Vec<Robot>,
+    t_end: f64,
+) -> (f64, shoal::dynamics::driver::RunResult) {
     let chain = Chain {
         robots: robots
             .iter()

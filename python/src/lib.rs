@@ -130,11 +130,14 @@ type RunOut<'py> = (
 #[pyfunction]
 fn run<'py>(py: Python<'py>, label: &str, text: &str) -> PyResult<RunOut<'py>> {
     let sc = parse(py, label, text)?;
-    let setup = sc.setup(label).map_err(|e| scenario_err(py, &e))?;
+    // a planned start (`controller.start = "plan"`) is planned here, before the run
+    let setup = sc
+        .setup_planned(label, |_, _| {})
+        .map_err(|e| scenario_err(py, &e))?;
     let mut interrupt: Option<PyErr> = None;
     let res = py.detach(|| {
         let mut last = Instant::now();
-        shoal::sim::run_with(
+        shoal::dynamics::driver::run_with(
             &setup.system,
             setup.controller.clone(),
             &setup.options,
@@ -160,10 +163,10 @@ fn run<'py>(py: Python<'py>, label: &str, text: &str) -> PyResult<RunOut<'py>> {
                 return Err(i);
             }
             let t = match &e {
-                shoal::sim::SimError::Integration { t, .. }
-                | shoal::sim::SimError::Singular { t, .. }
-                | shoal::sim::SimError::Interrupted { t } => Some(*t),
-                shoal::sim::SimError::Setup(_) => None,
+                shoal::dynamics::driver::SimError::Integration { t, .. }
+                | shoal::dynamics::driver::SimError::Singular { t, .. }
+                | shoal::dynamics::driver::SimError::Interrupted { t } => Some(*t),
+                shoal::dynamics::driver::SimError::Setup(_) => None,
             };
             let err = SimulationError::new_err(format!("{label}: {e}"));
             let _ = err.value(py).setattr("t", t);
@@ -354,9 +357,9 @@ fn sweep_shard(
 fn sweep_merge(py: Python<'_>, dir: std::path::PathBuf, figures: bool) -> PyResult<usize> {
     py.detach(|| {
         let merged = shoal::sweep::shard::merge(&dir).map_err(|e| e.to_string())?;
-        let mut out = shoal::output::safe::OutDir::open(&dir)
-            .map_err(|e| format!("{}: {e}", dir.display()))?;
-        shoal::plot::sweep_files(&merged.result, &merged.csv, &mut out, figures)?;
+        let mut out =
+            shoal::fs::OutDir::open(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        shoal::sweep::figure::sweep_files(&merged.result, &merged.csv, &mut out, figures)?;
         Ok::<usize, String>(merged.result.points.len())
     })
     .map_err(SweepError::new_err)

@@ -37,7 +37,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::system::{Platform, System};
+use crate::dynamics::system::{Platform, System};
 
 /// Sampling interval of the design's discretization [s].
 const DESIGN_DT: f64 = 0.01;

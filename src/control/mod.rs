@@ -31,8 +31,8 @@ pub mod school;
 pub use limits::Limits;
 pub use school::{joint_box, CircleWaypoints, JointBand, SchoolController};
 
+use crate::dynamics::system::{RobotState, StepEval, System};
 use crate::model::{ControlInfo, HeadingStep, Turn};
-use crate::system::{RobotState, StepEval, System};
 
 /// A robot's pose as the controller sees it: reference point and heading.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -366,9 +366,9 @@ pub struct Command {
     pub demand: [f64; 2],
     /// The limits kept the primary task from being met.
     pub saturated: bool,
-    /// Mixed schools: the joint accelerations, in [`crate::system::System::inputs`] order
+    /// Mixed schools: the joint accelerations, in [`crate::dynamics::system::System::inputs`] order
     /// [rad/s^2] (the rest are 0).
-    pub joint: [f64; crate::system::MAX_INPUTS],
+    pub joint: [f64; crate::dynamics::system::MAX_INPUTS],
     /// Mixed schools: the joints' authority over the heading, `|h|` (see [`school`]).
     pub authority: f64,
 }

@@ -89,7 +89,7 @@
 use crate::control::lqr::TurnLqr;
 use crate::control::{Command, HeadingController};
 
-use crate::system::{Platform, System, MAX_INPUTS};
+use crate::dynamics::system::{Platform, System, MAX_INPUTS};
 
 /// One active joint's band and rate bound.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -461,7 +461,7 @@ impl SchoolController {
         t: f64,
         sys: &System,
         ip: usize,
-        s: &crate::system::RobotState,
+        s: &crate::dynamics::system::RobotState,
         omega: f64,
     ) -> Option<(usize, f64)> {
         let cw = self.circle.as_ref()?;

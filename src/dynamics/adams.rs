@@ -23,9 +23,7 @@
 //! switches). Checked in `tests/integrator.rs` against closed-form solutions (order, dense
 //! output, stops).
 
-use crate::dynamics::integrator::{
-    check_finite, trial_step, IntegrationError, Rhs, Stats, Tolerances,
-};
+use crate::dynamics::common::{check_finite, trial_step, IntegrationError, Rhs, Stats, Tolerances};
 
 /// The highest order (Shampine & Gordon's).
 pub const MAX_ORDER: usize = 12;

@@ -15,18 +15,15 @@
 // The coefficients are written as Hairer publishes them (30 digits); f64 rounds them.
 #![allow(clippy::excessive_precision)]
 
-use crate::dynamics::integrator::{
+use crate::dynamics::common::{
     check_finite, stage_sum, trial_step, IntegrationError, Rhs, Stats, Tolerances,
 };
 
 /// The step-size controller's safety factor: the next step is `SAFETY * err^(-1/8)` times this
-/// one (bounded as above). Hairer's `dop853.f` has 0.9. With 0.9, a quarter to a third of the
-/// steps on the paper's scenarios were rejected (the school of two at rtol 1e-10: 115 of 482
-/// tries; the driven circle: 454 of 1828), each costing 12 wasted right-hand sides. With 0.7: 36
-/// and 31 rejections there; over the shipped scenarios 7% more right-hand sides at the same rtol
-/// (geometric mean) and errors 3.3x smaller, so fewer right-hand sides at equal error: 0.895x on
-/// the school of two and 0.850x on the driven circle (`bench/equal_error.py`; README,
-/// "DOP853's and Dopri5's safety factor").
+/// one (bounded as above). Hairer's `dop853.f` has 0.9, with which a quarter to a third of the
+/// steps on the paper's scenarios are rejected, each wasting 12 right-hand sides; 0.7 takes
+/// fewer right-hand sides at equal error (`bench/equal_error.py`; the measurements are in
+/// `bench/results/speed-history.md`).
 pub const SAFETY: f64 = 0.7;
 
 const C: [f64; 16] = [

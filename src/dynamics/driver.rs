@@ -3,6 +3,7 @@
 
 use crate::control::{Command, Controller};
 use crate::dynamics::integrator::{IntegrationError, Integrator, Method, Stats, Tolerances};
+use crate::dynamics::sampling::{DiagnosticsAcc, Hold};
 use crate::dynamics::system::{Platform, StepEval, System};
 
 /// Run settings.
@@ -228,6 +229,164 @@ pub fn run_with(
     opts: &RunOptions,
     mut progress: impl FnMut(f64) -> std::ops::ControlFlow<()>,
 ) -> Result<RunResult, SimError> {
+    check_run(sys, controller.as_ref(), opts)?;
+    let n_inputs = sys.inputs().len();
+    let start = std::time::Instant::now();
+    let names = sys.state_names();
+    let mut y0 = sys.initial_state();
+    sys.apply_prescribed(0.0, &mut y0);
+    let notes = sys.make_consistent(0.0, &mut y0);
+    let regularity = Regularity::at_start(sys, &y0);
+    regularity.check(sys, &names, 0.0, &y0)?;
+    let mut integ = Integrator::new(opts.method, 0.0, y0.clone(), opts.tol);
+    let grid = OutputGrid::new(opts)?;
+    let mut samples = Vec::new();
+    let mut next_out = 0usize;
+    let mut buf = vec![0.0; sys.dim()];
+    let mut acc = DiagnosticsAcc::new(sys, &y0);
+    let mut stopped: Option<Stopped> = None;
+    let platform_size = controller
+        .as_ref()
+        .and_then(|c| c.limits())
+        .and_then(|l| l.size);
+    if let Some(size) = platform_size {
+        if let Some(m) = off_platform(sys, 0.0, &y0, size) {
+            return Err(SimError::Setup(format!("at t = 0: {m}")));
+        }
+    }
+    let to_err = |e: IntegrationError| integration_error(&names, e);
+    let mut hold = Hold::start(opts.control_period, controller.as_ref(), sys, &y0);
+    // the controller's evaluation of its robot, reused by the right-hand side at the same t and
+    // y (written by each evaluation before it is read, so one for the whole run)
+    let mut ev = StepEval::default();
+    loop {
+        // emit every sample that the last accepted step covers
+        while next_out <= grid.n_out {
+            let t_out = grid.time(next_out);
+            if t_out > integ.t() + 1e-12 {
+                break;
+            }
+            if next_out == 0 {
+                buf.copy_from_slice(integ.y());
+            } else {
+                integ.dense(t_out, &mut buf);
+            }
+            let mut y = buf.clone();
+            sys.apply_prescribed(t_out, &mut y);
+            let command = controller.as_ref().map(|c| {
+                let mut cmd = c.command(t_out, sys, &y);
+                hold.apply(t_out, &mut cmd);
+                cmd
+            });
+            acc.sample(
+                sys,
+                opts,
+                t_out,
+                &y,
+                samples.last(),
+                command.as_ref(),
+                controller.as_ref(),
+                next_out == 0,
+            );
+            let unreachable = match (&controller, &command) {
+                (Some(Controller::School(sc)), Some(c)) => {
+                    sc.unreachable(t_out, c, acc.saturated_for)
+                }
+                _ => None,
+            };
+            check_sample(&names, t_out, &y)?;
+            samples.push(Sample {
+                t: t_out,
+                y,
+                command,
+            });
+            next_out += 1;
+            if let Some((limit, message)) = unreachable {
+                let last = samples.last().expect("just pushed");
+                stopped = Some(stopped_at(limit, message, t_out, &names, &last.y));
+                break;
+            }
+        }
+        if stopped.is_some() {
+            break;
+        }
+        if integ.t() >= opts.duration || next_out > grid.n_out {
+            break;
+        }
+        // under a hold, steps end at the next period's start
+        let t_end = hold.step_end(opts.duration);
+        let ctrl = controller.as_ref();
+        let hold_cmd = hold.command();
+        let mut rhs = |t: f64, y: &[f64], dy: &mut [f64]| -> Result<(), String> {
+            match ctrl {
+                Some(_) if hold_cmd.is_some() => {
+                    let c = hold_cmd.expect("checked");
+                    sys.rhs_with_step(t, y, dy, c.accel, &c.joint[..n_inputs], None)
+                }
+                Some(c) => {
+                    let c = c.command_with(t, sys, y, &mut ev);
+                    sys.rhs_with_step(t, y, dy, c.accel, &c.joint[..n_inputs], Some(&ev))
+                }
+                None => sys.rhs(t, y, dy, [0.0; 2]),
+            };
+            Ok(())
+        };
+        if let Some((limit, message)) = budget_hit(opts, &integ, start) {
+            stopped = Some(stopped_at(limit, message, integ.t(), &names, integ.y()));
+            break;
+        }
+        integ.step(&mut rhs, t_end).map_err(to_err)?;
+        if next_out <= grid.n_out && grid.time(next_out) <= integ.t() + 1e-12 {
+            // a sample falls in this step: its dense output, with this step's right-hand side
+            integ.prepare_dense(&mut rhs).map_err(to_err)?;
+        }
+        regularity.check(sys, &names, integ.t(), integ.y())?;
+        if let Some(size) = platform_size {
+            if let Some(message) = off_platform(sys, integ.t(), integ.y(), size) {
+                stopped = Some(stopped_at(
+                    "platform_size",
+                    message,
+                    integ.t(),
+                    &names,
+                    integ.y(),
+                ));
+                break;
+            }
+        }
+        if progress(integ.t()).is_break() {
+            return Err(SimError::Interrupted { t: integ.t() });
+        }
+        if let Some(c) = controller.as_mut() {
+            if c.after_step(integ.t(), sys, integ.y()) {
+                integ.reset_derivative();
+            }
+        }
+        if hold.after_step(t_end, controller.as_ref(), sys, &integ) {
+            integ.reset_derivative();
+        }
+    }
+    let diagnostics = acc.finish(controller.as_ref());
+    let (positions, inputs) = layout(sys);
+    Ok(RunResult {
+        names,
+        positions,
+        inputs,
+        samples,
+        stats: integ.stats(),
+        method: integ.method(),
+        diagnostics,
+        wall_seconds: start.elapsed().as_secs_f64(),
+        stopped,
+        notes,
+    })
+}
+
+/// What a run needs of its system, controller and options, checked before it starts.
+fn check_run(
+    sys: &System,
+    controller: Option<&Controller>,
+    opts: &RunOptions,
+) -> Result<(), SimError> {
     if sys.robots.is_empty() {
         return Err(SimError::Setup("no robots".into()));
     }
@@ -253,25 +412,34 @@ pub fn run_with(
             "actuated joints need a school controller to set their accelerations".into(),
         ));
     }
-    let n_inputs = sys.inputs().len();
-    let start = std::time::Instant::now();
-    let names = sys.state_names();
-    let mut y0 = sys.initial_state();
-    sys.apply_prescribed(0.0, &mut y0);
-    let notes = sys.make_consistent(0.0, &mut y0);
-    let det0: Vec<f64> = (0..sys.robots.len())
-        .map(|i| {
-            let s = sys.robot_state(0.0, &y0, i);
-            let r = &sys.robots[i];
-            r.model.regularity(&r.params, s.q())
-        })
-        .collect();
-    let singular = |t: f64, y: &[f64]| -> Result<(), SimError> {
+    Ok(())
+}
+
+/// Each robot's chart determinant at t = 0; a run stops where one falls below
+/// [`SINGULAR_RATIO`] of it.
+struct Regularity {
+    det0: Vec<f64>,
+}
+
+impl Regularity {
+    fn at_start(sys: &System, y0: &[f64]) -> Regularity {
+        let det0 = (0..sys.robots.len())
+            .map(|i| {
+                let s = sys.robot_state(0.0, y0, i);
+                let r = &sys.robots[i];
+                r.model.regularity(&r.params, s.q())
+            })
+            .collect();
+        Regularity { det0 }
+    }
+
+    /// `Err(Singular)` naming the first robot whose chart is singular at `(t, y)`.
+    fn check(&self, sys: &System, names: &[String], t: f64, y: &[f64]) -> Result<(), SimError> {
         let mut q = [0.0; crate::model::MAX_Q];
         for (i, r) in sys.robots.iter().enumerate() {
             let n = sys.robot_q_into(t, y, i, &mut q);
             let det = r.model.regularity(&r.params, &q[..n]);
-            let scale = det0[i].abs();
+            let scale = self.det0[i].abs();
             let regular = det.abs() > SINGULAR_RATIO * scale;
             if !regular || scale == 0.0 {
                 return Err(SimError::Singular {
@@ -279,322 +447,137 @@ pub fn run_with(
                     robot: i,
                     model: r.descriptor().name,
                     det,
-                    det0: det0[i],
-                    state: names.iter().cloned().zip(y.iter().copied()).collect(),
+                    det0: self.det0[i],
+                    state: named(names, y),
                 });
             }
         }
         Ok(())
-    };
-    singular(0.0, &y0)?;
-    let mut integ = Integrator::new(opts.method, 0.0, y0.clone(), opts.tol);
-    let mut samples = Vec::new();
-    // the output grid k * output_interval, plus the final time if it is off the grid
-    let n_grid = (opts.duration / opts.output_interval + 1e-9).floor() as usize;
-    let off_grid = opts.duration - n_grid as f64 * opts.output_interval > 1e-9 * opts.duration;
-    let n_out = if off_grid { n_grid + 1 } else { n_grid };
-    let rows = opts.duration / opts.output_interval;
-    if rows.is_nan() || rows > MAX_ROWS as f64 {
-        return Err(SimError::Setup(format!(
-            "duration / output_interval = {:e} rows; at most {MAX_ROWS} are written (raise output_interval)",
-            opts.duration / opts.output_interval
+    }
+}
+
+/// The output grid: `k * output_interval`, plus the final time if it is off the grid.
+struct OutputGrid {
+    n_grid: usize,
+    /// The last sample's index.
+    n_out: usize,
+    interval: f64,
+    duration: f64,
+}
+
+impl OutputGrid {
+    fn new(opts: &RunOptions) -> Result<OutputGrid, SimError> {
+        let n_grid = (opts.duration / opts.output_interval + 1e-9).floor() as usize;
+        let off_grid = opts.duration - n_grid as f64 * opts.output_interval > 1e-9 * opts.duration;
+        let n_out = if off_grid { n_grid + 1 } else { n_grid };
+        let rows = opts.duration / opts.output_interval;
+        if rows.is_nan() || rows > MAX_ROWS as f64 {
+            return Err(SimError::Setup(format!(
+                "duration / output_interval = {:e} rows; at most {MAX_ROWS} are written (raise output_interval)",
+                opts.duration / opts.output_interval
+            )));
+        }
+        Ok(OutputGrid {
+            n_grid,
+            n_out,
+            interval: opts.output_interval,
+            duration: opts.duration,
+        })
+    }
+
+    /// The time of sample `k`.
+    fn time(&self, k: usize) -> f64 {
+        if k > self.n_grid {
+            self.duration
+        } else {
+            k as f64 * self.interval
+        }
+    }
+}
+
+/// A non-finite entry of a sample stops the run, naming it.
+fn check_sample(names: &[String], t: f64, y: &[f64]) -> Result<(), SimError> {
+    for (i, v) in y.iter().enumerate() {
+        if !v.is_finite() {
+            return Err(SimError::Integration {
+                t,
+                cause: format!("non-finite state entry `{}`", names[i]),
+                state: named(names, y),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// The step or wall-clock budget, where the run has used it up.
+fn budget_hit(
+    opts: &RunOptions,
+    integ: &Integrator,
+    start: std::time::Instant,
+) -> Option<(&'static str, String)> {
+    if integ.stats().steps >= opts.budget.max_steps {
+        return Some(("max_steps", format!(
+            "the step budget max_steps = {} was used up at t = {:.6} s of {} s (last step size {:.3e} s){}",
+            opts.budget.max_steps,
+            integ.t(),
+            opts.duration,
+            integ.step_size(),
+            if integ.step_size() < 1e-9 * integ.t().abs().max(1.0) {
+                "; the step size has stalled: the dynamics are stiff or near-singular here (a very light platform, a very fast gait)"
+            } else {
+                "; raise max_steps in the scenario file to go on"
+            }
         )));
     }
-    let out_time = |k: usize| {
-        if k > n_grid {
-            opts.duration
-        } else {
-            k as f64 * opts.output_interval
-        }
-    };
-    let mut next_out = 0usize;
-    let mut buf = vec![0.0; sys.dim()];
-
-    let passive = sys.robots.iter().all(|r| r.conservative()) && sys.platform != Platform::Driven;
-    let free = matches!(sys.platform, Platform::Free { .. });
-    let p0 = sys.momentum(0.0, &y0);
-    let e0 = sys.energy(0.0, &y0).unwrap_or(0.0);
-    let mut diag = Diagnostics {
-        max_momentum_error: free.then_some(0.0),
-        max_energy_drift_rel: passive.then_some(0.0),
-        ..Diagnostics::default()
-    };
-    let mut herr: Vec<f64> = Vec::new();
-    // how long the controller's primary task has been saturated without a break [s]
-    let mut saturated_for = 0.0;
-    let mut stopped: Option<Stopped> = None;
-    let platform_size = controller
-        .as_ref()
-        .and_then(|c| c.limits())
-        .and_then(|l| l.size);
-    if let Some(size) = platform_size {
-        if let Some(m) = off_platform(sys, 0.0, &y0, size) {
-            return Err(SimError::Setup(format!("at t = 0: {m}")));
-        }
-    }
-
-    let to_err = |e: IntegrationError| {
-        let (t, state) = match &e {
-            IntegrationError::NonFinite { t, state, .. } => (*t, state.clone()),
-            IntegrationError::StepSizeUnderflow { t, state, .. } => (*t, state.clone()),
-            IntegrationError::Rhs { t, state, .. } => (*t, state.clone()),
-        };
-        SimError::Integration {
-            t,
-            cause: e.to_string(),
-            state: names.iter().cloned().zip(state).collect(),
-        }
-    };
-
-    // zero-order hold: the command in force, from `held.0` on, and the one before it (for
-    // samples inside the step that reached `held.0`)
-    let period = opts.control_period;
-    let mut held: Option<(f64, Command)> = None;
-    let mut held_before: Option<Command> = None;
-    let mut hold_k = 0usize;
-    if let (Some(_), Some(c)) = (period, controller.as_ref()) {
-        held = Some((0.0, c.command(0.0, sys, &y0)));
-    }
-
-    // the controller's evaluation of its robot, reused by the right-hand side at the same t and
-    // y (written by each evaluation before it is read, so one for the whole run)
-    let mut ev = StepEval::default();
-    loop {
-        // emit every sample that the last accepted step covers
-        while next_out <= n_out {
-            let t_out = out_time(next_out);
-            if t_out > integ.t() + 1e-12 {
-                break;
-            }
-            if next_out == 0 {
-                buf.copy_from_slice(integ.y());
-            } else {
-                integ.dense(t_out, &mut buf);
-            }
-            let mut y = buf.clone();
-            sys.apply_prescribed(t_out, &mut y);
-            let command = controller.as_ref().map(|c| {
-                let mut cmd = c.command(t_out, sys, &y);
-                // under a hold, the command in force at t_out (the target is t_out's)
-                let h = match (&held, &held_before) {
-                    (Some((t0, _)), Some(before)) if t_out < *t0 - 1e-12 => Some(before),
-                    (Some((_, h)), _) => Some(h),
-                    _ => None,
-                };
-                if let Some(h) = h {
-                    cmd.accel = h.accel;
-                    cmd.joint = h.joint;
-                    cmd.demand = h.demand;
-                    cmd.saturated = h.saturated;
-                    cmd.authority = h.authority;
-                }
-                cmd
-            });
-            // diagnostics at the sample
-            if free {
-                let p = sys.momentum(t_out, &y);
-                let e = ((p[0] - p0[0]).powi(2) + (p[1] - p0[1]).powi(2)).sqrt();
-                diag.max_momentum_error = Some(diag.max_momentum_error.unwrap_or(0.0).max(e));
-            }
-            if passive {
-                let e = (sys.energy(t_out, &y).unwrap_or(e0) - e0).abs() / e0.abs().max(1e-300);
-                diag.max_energy_drift_rel = Some(diag.max_energy_drift_rel.unwrap_or(0.0).max(e));
-            }
-            diag.max_constraint_residual = diag
-                .max_constraint_residual
-                .max(sys.constraint_residual(t_out, &y));
-            diag.max_platform_speed = diag
-                .max_platform_speed
-                .max((y[2] * y[2] + y[3] * y[3]).sqrt());
-            diag.max_platform_excursion = diag
-                .max_platform_excursion
-                .max((y[0] - y0[0]).hypot(y[1] - y0[1]));
-            if let Some(prev) = samples.last() {
-                let prev: &Sample = prev;
-                let dt = t_out - prev.t;
-                if dt > 0.0 {
-                    let a = (y[2] - prev.y[2]).hypot(y[3] - prev.y[3]) / dt;
-                    diag.max_platform_acceleration = diag.max_platform_acceleration.max(a);
-                }
-            }
-            for (m, x) in diag.max_platform_offset.iter_mut().zip(&y[..2]) {
-                *m = m.max(x.abs());
-            }
-            if let Some(c) = &command {
-                diag.peak_demand = Some(
-                    diag.peak_demand
-                        .unwrap_or(0.0)
-                        .max(c.demand[0].hypot(c.demand[1])),
-                );
-                if c.saturated && next_out > 0 {
-                    *diag.saturated_seconds.get_or_insert(0.0) += opts.output_interval;
-                } else {
-                    diag.saturated_seconds.get_or_insert(0.0);
-                }
-            }
-            if let (Some(c), Some(ctrl)) = (&command, &controller) {
-                let ir = ctrl.heading().robot;
-                if t_out >= opts.transient {
-                    if let Some(h) = sys.descriptor(ir).heading {
-                        herr.push(y[sys.offset(ir) + h] - c.theta_des);
-                    }
-                }
-            }
-            if let Some(c) = &command {
-                saturated_for = if c.saturated && next_out > 0 {
-                    saturated_for + opts.output_interval
-                } else {
-                    0.0
-                };
-            }
-            let unreachable = match (&controller, &command) {
-                (Some(Controller::School(sc)), Some(c)) => sc.unreachable(t_out, c, saturated_for),
-                _ => None,
-            };
-            for (i, v) in y.iter().enumerate() {
-                if !v.is_finite() {
-                    return Err(SimError::Integration {
-                        t: t_out,
-                        cause: format!("non-finite state entry `{}`", names[i]),
-                        state: names.iter().cloned().zip(y.iter().copied()).collect(),
-                    });
-                }
-            }
-            samples.push(Sample {
-                t: t_out,
-                y,
-                command,
-            });
-            next_out += 1;
-            if let Some((limit, message)) = unreachable {
-                let last = samples.last().expect("just pushed");
-                stopped = Some(Stopped {
-                    limit,
-                    message,
-                    t: t_out,
-                    state: names.iter().cloned().zip(last.y.iter().copied()).collect(),
-                });
-                break;
-            }
-        }
-        if stopped.is_some() {
-            break;
-        }
-        if integ.t() >= opts.duration || next_out > n_out {
-            break;
-        }
-        // under a hold, steps end at the next period's start
-        let t_end = match period {
-            Some(p) => ((hold_k + 1) as f64 * p).min(opts.duration),
-            None => opts.duration,
-        };
-        let ctrl = controller.as_ref();
-        let hold_cmd = held.as_ref().map(|h| h.1);
-        let mut rhs = |t: f64, y: &[f64], dy: &mut [f64]| -> Result<(), String> {
-            match ctrl {
-                Some(_) if hold_cmd.is_some() => {
-                    let c = hold_cmd.expect("checked");
-                    sys.rhs_with_step(t, y, dy, c.accel, &c.joint[..n_inputs], None)
-                }
-                Some(c) => {
-                    let c = c.command_with(t, sys, y, &mut ev);
-                    sys.rhs_with_step(t, y, dy, c.accel, &c.joint[..n_inputs], Some(&ev))
-                }
-                None => sys.rhs(t, y, dy, [0.0; 2]),
-            };
-            Ok(())
-        };
-        let budget_hit = if integ.stats().steps >= opts.budget.max_steps {
-            Some(("max_steps", format!(
-                "the step budget max_steps = {} was used up at t = {:.6} s of {} s (last step size {:.3e} s){}",
-                opts.budget.max_steps,
+    match opts.budget.wall_limit {
+        Some(w) if start.elapsed().as_secs_f64() > w => Some((
+            "wall_limit",
+            format!(
+                "the wall-clock limit wall_limit = {w} s was reached at t = {:.6} s of {} s",
                 integ.t(),
-                opts.duration,
-                integ.step_size(),
-                if integ.step_size() < 1e-9 * integ.t().abs().max(1.0) {
-                    "; the step size has stalled: the dynamics are stiff or near-singular here (a very light platform, a very fast gait)"
-                } else {
-                    "; raise max_steps in the scenario file to go on"
-                }
-            )))
-        } else {
-            match opts.budget.wall_limit {
-                Some(w) if start.elapsed().as_secs_f64() > w => Some((
-                    "wall_limit",
-                    format!(
-                    "the wall-clock limit wall_limit = {w} s was reached at t = {:.6} s of {} s",
-                    integ.t(), opts.duration
-                ),
-                )),
-                _ => None,
-            }
-        };
-        if let Some((limit, message)) = budget_hit {
-            stopped = Some(Stopped {
-                limit,
-                message,
-                t: integ.t(),
-                state: names
-                    .iter()
-                    .cloned()
-                    .zip(integ.y().iter().copied())
-                    .collect(),
-            });
-            break;
-        }
-        integ.step(&mut rhs, t_end).map_err(to_err)?;
-        if next_out <= n_out && out_time(next_out) <= integ.t() + 1e-12 {
-            // a sample falls in this step: its dense output, with this step's right-hand side
-            integ.prepare_dense(&mut rhs).map_err(to_err)?;
-        }
-        singular(integ.t(), integ.y())?;
-        if let Some(size) = platform_size {
-            if let Some(message) = off_platform(sys, integ.t(), integ.y(), size) {
-                stopped = Some(Stopped {
-                    limit: "platform_size",
-                    message,
-                    t: integ.t(),
-                    state: names
-                        .iter()
-                        .cloned()
-                        .zip(integ.y().iter().copied())
-                        .collect(),
-                });
-                break;
-            }
-        }
-        if progress(integ.t()).is_break() {
-            return Err(SimError::Interrupted { t: integ.t() });
-        }
-        if let Some(c) = controller.as_mut() {
-            if c.after_step(integ.t(), sys, integ.y()) {
-                integ.reset_derivative();
-            }
-        }
-        if let (Some(_), Some(c)) = (period, controller.as_ref()) {
-            if integ.t() >= t_end - 1e-12 * t_end.max(1.0) {
-                // the next period: a new command, held from here on (at the end time too, so
-                // that a sample there carries the command of its own instant)
-                hold_k += 1;
-                let t0 = integ.t();
-                let mut y = integ.y().to_vec();
-                sys.apply_prescribed(integ.t(), &mut y);
-                held_before = held.take().map(|h| h.1);
-                held = Some((t0, c.command(integ.t(), sys, &y)));
-                integ.reset_derivative();
-            }
-        }
+                opts.duration
+            ),
+        )),
+        _ => None,
     }
-    if controller.is_some() && !herr.is_empty() {
-        let rms = (herr.iter().map(|e| e * e).sum::<f64>() / herr.len() as f64).sqrt();
-        diag.heading_rms_error = Some(rms);
-        diag.heading_max_error = Some(herr.iter().fold(0.0, |m: f64, e| m.max(e.abs())));
+}
+
+/// The state as `(name, value)` pairs, for messages.
+fn named(names: &[String], y: &[f64]) -> Vec<(String, f64)> {
+    names.iter().cloned().zip(y.iter().copied()).collect()
+}
+
+fn stopped_at(
+    limit: &'static str,
+    message: String,
+    t: f64,
+    names: &[String],
+    y: &[f64],
+) -> Stopped {
+    Stopped {
+        limit,
+        message,
+        t,
+        state: named(names, y),
     }
-    if let Some(c) = &controller {
-        if !c.heading().reached.is_empty() {
-            diag.waypoints_reached = Some(c.heading().reached.clone());
-        }
+}
+
+fn integration_error(names: &[String], e: IntegrationError) -> SimError {
+    let (t, state) = match &e {
+        IntegrationError::NonFinite { t, state, .. } => (*t, state.clone()),
+        IntegrationError::StepSizeUnderflow { t, state, .. } => (*t, state.clone()),
+        IntegrationError::Rhs { t, state, .. } => (*t, state.clone()),
+    };
+    SimError::Integration {
+        t,
+        cause: e.to_string(),
+        state: names.iter().cloned().zip(state).collect(),
     }
+}
+
+/// Each robot's reference-point indices in the state, and the names of a mixed school's joint
+/// inputs.
+fn layout(sys: &System) -> (Vec<[usize; 2]>, Vec<String>) {
     let positions = (0..sys.robots.len())
         .map(|i| {
             let d = sys.descriptor(i);
@@ -610,16 +593,91 @@ pub fn run_with(
             format!("r{ri}_{}ddot", sys.descriptor(ri).coordinates[q].name)
         })
         .collect();
-    Ok(RunResult {
-        names,
-        positions,
-        inputs,
-        samples,
-        stats: integ.stats(),
-        method: integ.method(),
-        diagnostics: diag,
-        wall_seconds: start.elapsed().as_secs_f64(),
-        stopped,
-        notes,
-    })
+    (positions, inputs)
+}
+
+#[cfg(test)]
+mod tests {
+    //! The driver's parts on their own: the output grid, the budget, the hold without a
+    //! period, and a short run on a free platform (its momentum conserved, its samples on the
+    //! grid).
+    use super::*;
+    use crate::dynamics::system::{Gait, Robot};
+
+    fn opts(duration: f64, output_interval: f64) -> RunOptions {
+        RunOptions {
+            duration,
+            output_interval,
+            tol: Tolerances::default(),
+            method: Method::Dopri5,
+            transient: 0.0,
+            budget: Budget::default(),
+            control_period: None,
+        }
+    }
+
+    fn school_of_one() -> System {
+        let mut r = Robot::new(&crate::generated::two_link::MODEL).unwrap();
+        let gait = Gait {
+            amplitude: 0.5,
+            frequency: 1.0,
+            phase: 0.0,
+            offset: 0.0,
+        };
+        r.prescribe("alpha", gait).unwrap();
+        System::new(Platform::Free { mass: 1.0 }, vec![r])
+    }
+
+    #[test]
+    fn the_output_grid_holds_the_duration_as_its_last_time() {
+        // 1.0 / 0.3: three intervals, then the end off the grid
+        let g = OutputGrid::new(&opts(1.0, 0.3)).unwrap();
+        assert_eq!(g.n_out, 4);
+        let times: Vec<f64> = (0..=g.n_out).map(|k| g.time(k)).collect();
+        assert_eq!(times, [0.0, 0.3, 0.6, 0.8999999999999999, 1.0]);
+        // on the grid: no extra sample
+        let g = OutputGrid::new(&opts(1.0, 0.25)).unwrap();
+        assert_eq!(g.n_out, 4);
+        assert_eq!(g.time(4), 1.0);
+        // more rows than may be written
+        assert!(matches!(
+            OutputGrid::new(&opts(1.0, 1e-8)),
+            Err(SimError::Setup(m)) if m.contains("at most")
+        ));
+    }
+
+    #[test]
+    fn without_a_period_the_hold_holds_nothing() {
+        let sys = school_of_one();
+        let y0 = sys.initial_state();
+        let hold = Hold::start(None, None, &sys, &y0);
+        assert!(hold.command().is_none());
+        assert_eq!(hold.step_end(7.5), 7.5);
+    }
+
+    #[test]
+    fn a_spent_step_budget_stops_the_run_with_its_rows() {
+        let sys = school_of_one();
+        let mut o = opts(10.0, 0.5);
+        o.budget.max_steps = 3;
+        let res = run(&sys, None, &o, |_| {}).unwrap();
+        let stopped = res.stopped.expect("the budget stops the run");
+        assert_eq!(stopped.limit, "max_steps");
+        assert_eq!(res.stats.steps, 3);
+        assert!(res.samples.last().unwrap().t <= stopped.t);
+        assert_eq!(stopped.state.len(), sys.dim());
+    }
+
+    #[test]
+    fn a_free_platform_run_samples_the_grid_and_keeps_its_momentum() {
+        let sys = school_of_one();
+        let res = run(&sys, None, &opts(2.0, 0.5), |_| {}).unwrap();
+        let t: Vec<f64> = res.samples.iter().map(|s| s.t).collect();
+        assert_eq!(t, [0.0, 0.5, 1.0, 1.5, 2.0]);
+        // a free platform conserves the total linear momentum; the bound is the integrator's
+        // tolerance times the momentum's scale (masses of order 1, speeds below 10)
+        let m = res.diagnostics.max_momentum_error.unwrap();
+        assert!(m < 1e-7, "momentum error {m}");
+        assert!(res.stopped.is_none());
+    }
 }

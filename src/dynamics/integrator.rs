@@ -13,60 +13,8 @@
 //! methods of a few hundred lines. All three are checked in `tests/integrator.rs` against
 //! closed-form solutions (observed order, dense-output order, stops).
 
-/// Integration tolerances and limits.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Tolerances {
-    /// Relative tolerance (typical 1e-10).
-    pub rtol: f64,
-    /// Absolute tolerance (typical 1e-12).
-    pub atol: f64,
-    /// Largest step [s].
-    pub h_max: f64,
-    /// Smallest step [s] before the run stops with [`IntegrationError::StepSizeUnderflow`].
-    pub h_min: f64,
-}
-
-impl Default for Tolerances {
-    fn default() -> Self {
-        Tolerances {
-            rtol: 1e-10,
-            atol: 1e-12,
-            h_max: f64::INFINITY,
-            h_min: 1e-14,
-        }
-    }
-}
-
-/// Why a step could not be taken.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum IntegrationError {
-    /// The right-hand side or the state held NaN or infinity.
-    #[error("non-finite value at t = {t}: component {index} = {value}")]
-    NonFinite {
-        t: f64,
-        index: usize,
-        value: f64,
-        state: Vec<f64>,
-    },
-    /// The step size fell below `h_min`.
-    #[error("step size underflow at t = {t} (h = {h:e})")]
-    StepSizeUnderflow { t: f64, h: f64, state: Vec<f64> },
-    /// The right-hand side itself reported an error.
-    #[error("right-hand side failed at t = {t}: {message}")]
-    Rhs {
-        t: f64,
-        message: String,
-        state: Vec<f64>,
-    },
-}
-
-/// Step statistics.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-pub struct Stats {
-    pub steps: usize,
-    pub rejected_steps: usize,
-    pub rhs_evaluations: usize,
-}
+use super::common::{check_finite, stage_sum, trial_step};
+pub use super::common::{IntegrationError, Rhs, Stats, Tolerances};
 
 const C2: f64 = 1.0 / 5.0;
 const C3: f64 = 3.0 / 10.0;
@@ -105,24 +53,11 @@ const D5: f64 = 701980252875.0 / 199316789632.0;
 const D6: f64 = -1453857185.0 / 822651844.0;
 const D7: f64 = 69997945.0 / 29380423.0;
 
-/// The right-hand side `dy = f(t, y)`; an `Err` stops the run.
-pub trait Rhs {
-    fn eval(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), String>;
-}
-
-impl<F: FnMut(f64, &[f64], &mut [f64]) -> Result<(), String>> Rhs for F {
-    fn eval(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), String> {
-        self(t, y, dy)
-    }
-}
-
 /// Dopri5's step-size safety factor: the next step is `SAFETY_DOPRI5 * err^(-1/5)` times this one
 /// (after an accepted step between 0.2x and 5x, after a rejected one between 0.2x and 1x).
-/// Hairer's `dopri5.f` has 0.9;
-/// 0.7 as for DOP853 ([`crate::dynamics::dop853::SAFETY`]). Measured (`bench/equal_error.py`;
-/// README, "DOP853's and Dopri5's safety factor"): right-hand sides at equal error 0.900x on the
-/// school of two and 0.946x on the driven circle (rtol 1e-4 to 1e-12); over the shipped
-/// scenarios 11% more at the same rtol for 2.7x smaller errors.
+/// Hairer's `dopri5.f` has 0.9; 0.7, as for DOP853, takes fewer right-hand sides at equal error
+/// on the shipped scenarios (`bench/equal_error.py`; the measurements are in
+/// `bench/results/speed-history.md`).
 pub const SAFETY_DOPRI5: f64 = 0.7;
 
 /// Integrator state: the current point, the last step's dense output and statistics.
@@ -146,99 +81,6 @@ impl Dopri5 {
     pub fn step_size(&self) -> f64 {
         self.h
     }
-}
-
-/// The length of the next trial step from the wanted `h` (capped by `h_max`, stretched or cut
-/// to land on `t_end`) and whether it is the last; an underflow below `h_min` stops the run.
-/// Shared by both methods.
-pub(crate) fn trial_step(
-    h: f64,
-    t: f64,
-    t_end: f64,
-    tol: &Tolerances,
-    y: &[f64],
-) -> Result<(f64, bool), IntegrationError> {
-    let mut h = h.min(tol.h_max);
-    let last = t + h >= t_end || (t_end - t - h) < 1e-12 * t_end.abs().max(1.0);
-    if last {
-        h = t_end - t;
-    }
-    if h < tol.h_min && !last {
-        return Err(IntegrationError::StepSizeUnderflow {
-            t,
-            h,
-            state: y.to_vec(),
-        });
-    }
-    Ok((h, last))
-}
-
-/// `out = base + sum_j (h a_j) k_j` for the terms `(j, a_j)` of `row`, entry by entry and term
-/// by term in `row`'s order (`base` absent: from 0.0): an explicit Runge-Kutta stage, or a
-/// combination of stages. The same operations per entry, in the same order, as one pass over
-/// the state per term, so the same bits; but the running sums of a block of 16 entries stay in
-/// registers over all the terms, and the whole is compiled for AVX where the processor has it.
-#[inline]
-pub(crate) fn stage_sum(
-    out: &mut [f64],
-    base: Option<&[f64]>,
-    k: &[Vec<f64>],
-    row: &[(usize, f64)],
-    h: f64,
-) {
-    /// Entries `s .. s + W`.
-    #[inline(always)]
-    fn block<const W: usize>(
-        out: &mut [f64],
-        base: Option<&[f64]>,
-        k: &[Vec<f64>],
-        row: &[(usize, f64)],
-        h: f64,
-        s: usize,
-    ) {
-        let mut acc = [0.0; W];
-        if let Some(b) = base {
-            acc.copy_from_slice(&b[s..s + W]);
-        }
-        for &(j, a) in row {
-            let ha = h * a;
-            let kj: &[f64; W] = k[j][s..s + W].try_into().expect("W entries");
-            for (o, kv) in acc.iter_mut().zip(kj) {
-                *o += ha * kv;
-            }
-        }
-        out[s..s + W].copy_from_slice(&acc);
-    }
-    wide_pass! {
-        fn blocks(out: &mut [f64], base: Option<&[f64]>, k: &[Vec<f64>], row: &[(usize, f64)], h: f64) {
-            in_blocks!(out.len(), block(&mut *out, base, k, row, h));
-        }
-    }
-    blocks(out, base, k, row, h)
-}
-
-pub(crate) fn check_finite(t: f64, v: &[f64], state: &[f64]) -> Result<(), IntegrationError> {
-    // an infinity or NaN has every exponent bit set, and only then does adding one unit of the
-    // exponent to its exponent bits carry into bit 63: one OR over the entries (branch-free
-    // integer operations, so it vectorizes), the search for the index only when one is there
-    const EXP: u64 = 0x7ff0_0000_0000_0000;
-    const ONE: u64 = 1 << 52;
-    if v.iter()
-        .fold(0u64, |acc, x| acc | ((x.to_bits() & EXP) + ONE))
-        >> 63
-        == 0
-    {
-        return Ok(());
-    }
-    if let Some((index, &value)) = v.iter().enumerate().find(|(_, x)| !x.is_finite()) {
-        return Err(IntegrationError::NonFinite {
-            t,
-            index,
-            value,
-            state: state.to_vec(),
-        });
-    }
-    Ok(())
 }
 
 impl Dopri5 {
@@ -487,9 +329,8 @@ pub enum Method {
 }
 
 impl Method {
-    /// Below this `rtol` DOP853 needs less time than Dopri5 on the paper's scenarios
-    /// (`bench/compare wp`: the crossover measured on the school of two and the driven
-    /// passive robot; see the README's work-precision table).
+    /// Below this `rtol` DOP853 needs less time than Dopri5 on the paper's scenarios (the
+    /// crossover of `bench/compare wp` on the school of two and the driven passive robot).
     pub const DOP853_BELOW_RTOL: f64 = 1e-6;
 
     /// The method a scenario gets when it names none: whichever is faster at its tolerance.

@@ -55,8 +55,10 @@ macro_rules! in_blocks {
 }
 
 pub mod adams;
+pub mod common;
 pub mod dop853;
 pub mod driver;
 pub mod integrator;
 pub mod plan;
+mod sampling;
 pub mod system;

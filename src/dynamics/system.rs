@@ -558,7 +558,7 @@ fn copy_few<T: Copy>(dst: &mut [T], src: &[T]) {
 }
 
 /// From this many robots on, a free platform's right-hand side runs on rayon's threads
-/// (chunks of robots; measured with `cargo bench --bench school_scaling`, see the README).
+/// (chunks of robots; below it two threads lose to one: `cargo bench --bench school_scaling`).
 pub const PARALLEL_MIN_ROBOTS: usize = 4_000;
 
 /// Most joint inputs (actuated coordinates) a system may have.

@@ -4,7 +4,7 @@
 //! the processor has AVX ([`wide`], detected at run time) and otherwise sends each robot through
 //! the scalar kernel, so that only one batched form is compiled; elsewhere it runs on [`Lanes`]
 //! (a plain array there). [`Lanes`] on x86_64 (two SSE2 registers, the baseline) remains for
-//! [`crate::system::Gait::at_lanes`] without AVX.
+//! [`crate::dynamics::system::Gait::at_lanes`] without AVX.
 //!
 //! Every operation is the scalar one per lane, in the same order, with no fused or reassociated
 //! arithmetic, so a batched kernel gives bit for bit what the scalar kernel gives for each

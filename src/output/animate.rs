@@ -4,8 +4,8 @@
 
 use std::fmt::Write as _;
 
-use crate::sim::RunResult;
-use crate::system::System;
+use crate::dynamics::driver::RunResult;
+use crate::dynamics::system::System;
 
 /// The HTML page for one run. Each frame holds `t, X, Y`, then per robot its reference point and
 /// the points of its model's `draw` kernel (relative to the platform); the page draws the

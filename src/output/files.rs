@@ -5,7 +5,7 @@ use std::path::Path;
 
 use serde_json::{json, Map, Value};
 
-use crate::sim::RunResult;
+use crate::dynamics::driver::RunResult;
 
 /// CSV header names of a run.
 pub fn columns(res: &RunResult, controlled: bool) -> Vec<String> {
@@ -153,7 +153,7 @@ pub fn run_summary(
 /// Write both files into `dir`, each atomically, summary.json last.
 pub fn write(dir: &Path, name: &str, res: &RunResult, notes: &[String]) -> std::io::Result<()> {
     std::fs::create_dir_all(dir)?;
-    super::safe::write_atomic(&dir.join("trajectory.csv"), trajectory_csv(res).as_bytes())?;
+    crate::fs::write_atomic(&dir.join("trajectory.csv"), trajectory_csv(res).as_bytes())?;
     let s = serde_json::to_string_pretty(&summary_with_notes(name, res, notes)).expect("json");
-    super::safe::write_atomic(&dir.join("summary.json"), (s + "\n").as_bytes())
+    crate::fs::write_atomic(&dir.join("summary.json"), (s + "\n").as_bytes())
 }

@@ -4,6 +4,5 @@ pub mod animate;
 pub mod files;
 pub mod plot;
 pub mod report;
-pub mod safe;
 
 pub use files::*;

@@ -9,9 +9,9 @@ use crate::control::{
     lqr::{steady_school, LqrError, TurnLqr},
     Advance, Controller, HeadingController, JointBand, Law, SchoolController, Target,
 };
-use crate::integrator::Tolerances;
-use crate::sim::RunOptions;
-use crate::system::{Gait, Platform, Robot, System};
+use crate::dynamics::driver::RunOptions;
+use crate::dynamics::integrator::Tolerances;
+use crate::dynamics::system::{Gait, Platform, Robot, System};
 
 pub mod shorthand;
 pub mod validate;
@@ -36,8 +36,8 @@ pub struct Scenario {
     #[serde(default = "default_atol")]
     pub atol: f64,
     /// The integration method (default: whichever is faster at `rtol`,
-    /// [`crate::integrator::Method::default_for`]).
-    pub method: Option<crate::integrator::Method>,
+    /// [`crate::dynamics::integrator::Method::default_for`]).
+    pub method: Option<crate::dynamics::integrator::Method>,
     pub platform: PlatformSpec,
     pub robots: Vec<RobotSpec>,
     pub controller: Option<ControllerSpec>,
@@ -46,7 +46,7 @@ pub struct Scenario {
     pub description: String,
     /// Defaults for `shoal sweep` (ignored by `shoal run`).
     pub sweep: Option<SweepSpec>,
-    /// Most accepted integration steps (default [`crate::sim::DEFAULT_MAX_STEPS`]).
+    /// Most accepted integration steps (default [`crate::dynamics::driver::DEFAULT_MAX_STEPS`]).
     pub max_steps: Option<u64>,
     /// Most wall-clock seconds for the run (default: no limit, so runs stay deterministic).
     pub wall_limit: Option<f64>,
@@ -106,7 +106,7 @@ fn default_residual_check() -> f64 {
 
 impl ChecksSpec {
     /// The diagnostics of `res` that exceed a threshold, one message each.
-    pub fn exceeded(&self, res: &crate::sim::RunResult) -> Vec<String> {
+    pub fn exceeded(&self, res: &crate::dynamics::driver::RunResult) -> Vec<String> {
         let d = &res.diagnostics;
         let mut out = Vec::new();
         if let Some(m) = d
@@ -148,6 +148,13 @@ pub enum PlatformSpec {
     Fixed {},
     Free {
         mass: f64,
+        /// The platform's velocity at t = 0 [m/s] (default at rest). The robots start with
+        /// it too (their velocities are relative to the platform), so the whole school moves
+        /// at `v`: its total linear momentum is `(M + sum of the robots' masses) v` plus the
+        /// robots' momentum relative to the platform, and the relative motion is that of the
+        /// school started at rest (Galilean invariance).
+        #[serde(default, deserialize_with = "validate::pair")]
+        velocity: Option<[f64; 2]>,
     },
     Driven {
         /// Largest |platform acceleration| [m/s^2].
@@ -584,6 +591,9 @@ pub struct Setup {
     /// under `warnings` in `summary.json`.
     pub warnings: Vec<String>,
     pub checks: ChecksSpec,
+    /// `controller.start = "plan"` and the spin-up not planned yet: [`Scenario::plan_start`]
+    /// (or [`Scenario::setup_planned`]) plans it. Setting up never simulates; planning does.
+    pub needs_plan: bool,
 }
 
 /// Line and column of a byte offset.
@@ -610,11 +620,26 @@ impl Scenario {
         let mut sc: Scenario = toml::from_str(src).map_err(|e| {
             let off = e.span().map(|s| s.start).unwrap_or(0).min(src.len());
             let before = &src[..off];
-            ScenarioError::Parse {
-                path: path.to_string(),
-                line: before.matches('\n').count() + 1,
-                column: off - before.rfind('\n').map(|i| i + 1).unwrap_or(0) + 1,
-                message: e.message().to_string(),
+            let (line, column) = (
+                before.matches('\n').count() + 1,
+                off - before.rfind('\n').map(|i| i + 1).unwrap_or(0) + 1,
+            );
+            let message = e.message().to_string();
+            // name the key the error is in where the text shows it (`robots[0].position`)
+            match validate::key_at(src, off) {
+                Some(key) if e.span().is_some() => ScenarioError::InvalidAt {
+                    path: path.to_string(),
+                    line,
+                    column,
+                    key,
+                    message,
+                },
+                _ => ScenarioError::Parse {
+                    path: path.to_string(),
+                    line,
+                    column,
+                    message,
+                },
             }
         })?;
         sc.source = src.to_string();
@@ -1090,13 +1115,98 @@ impl Scenario {
         })
     }
 
+    /// Bind the scenario to its models: the system, the controller and the run's options,
+    /// each value validated (every error names the file, the key and its line). Setting up
+    /// simulates nothing; a planned start (`controller.start = "plan"`) is left pending
+    /// ([`Setup::needs_plan`]) for [`Scenario::plan_start`].
     pub fn setup(&self, path: &str) -> Result<Setup, ScenarioError> {
         let bad = |m: String| ScenarioError::Invalid {
             path: path.to_string(),
             message: m,
         };
+        self.check_run(path)?;
+        let platform = self.platform(path)?;
+        let limits = self.platform_limits(path)?;
+        let mut robots = Vec::new();
+        let mut notes = Vec::new();
+        let mut bands = Vec::new();
+        for i in 0..self.robots.len() {
+            robots.push(self.robot(path, i, &mut notes, &mut bands)?);
+        }
+        let mut transient = 0.0;
+        let mut control_period = None;
+        let mut controller = match &self.controller {
+            None => None,
+            Some(c) => {
+                let (built, period) =
+                    self.controller(path, c, platform, &robots, &bands, limits)?;
+                transient = c.transient;
+                control_period = period;
+                Some(built)
+            }
+        };
+        if !bands.is_empty() && !matches!(controller, Some(Controller::School(_))) {
+            return Err(bad("actuated joints need a [controller] with kind = \"school\" to set their accelerations".into()));
+        }
+        if platform == Platform::Driven && controller.is_none() {
+            return Err(bad("platform.kind = \"driven\" needs a [controller]".into()));
+        }
+        let mut system = System::try_new(platform, robots).map_err(|e| bad(e.to_string()))?;
+        if let PlatformSpec::Driven {
+            velocity: Some(v), ..
+        }
+        | PlatformSpec::Free {
+            velocity: Some(v), ..
+        } = self.platform
+        {
+            system = system.with_platform_velocity(v);
+        }
+        if let Some(Controller::Heading(hc)) = controller.as_mut() {
+            self.drift_model(path, &system, hc)?;
+        }
+        let start = self.controller.as_ref().and_then(|c| c.start.as_deref());
+        if let Some(start) = start.filter(|s| *s != "plan") {
+            let note = self.steady_start(path, start, &mut system, controller.as_mut())?;
+            notes.push(note);
+        }
+        self.school_and_circles(path, &system, &mut controller, &mut notes)?;
+        if let Some(Controller::School(sc)) = controller.as_mut() {
+            for (j, &(ri, _)) in system.inputs().iter().enumerate() {
+                let coord = system.input_coordinate(j);
+                let band = bands
+                    .iter()
+                    .rev()
+                    .find(|b| b.0 == ri && b.1 == coord)
+                    .map(|b| b.2)
+                    .expect("every actuated coordinate was given a band");
+                sc.bands.push(band);
+            }
+        }
+        let options = self.run_options(transient, control_period);
+        let needs_plan = start == Some("plan");
+        if needs_plan {
+            self.check_plan(path, controller.as_ref())?;
+        }
+        let warnings = self.warnings(&system);
+        Ok(Setup {
+            notes,
+            warnings,
+            checks: self.checks,
+            system,
+            controller,
+            options,
+            needs_plan,
+        })
+    }
+
+    /// The run's own keys: the name, the times, the tolerances, the budgets and the checks.
+    fn check_run(&self, path: &str) -> Result<(), ScenarioError> {
+        let bad = |m: String| ScenarioError::Invalid {
+            path: path.to_string(),
+            message: m,
+        };
         let at_key = |key: &str, message: String| self.invalid_at(path, key, message);
-        if let Some(why) = crate::output::safe::unsafe_name_reason(&self.name) {
+        if let Some(why) = crate::fs::unsafe_name_reason(&self.name) {
             return Err(at_key(
                 "name",
                 format!(
@@ -1124,14 +1234,14 @@ impl Scenario {
             ));
         }
         let rows = self.duration / self.output_interval;
-        if rows.is_nan() || rows > crate::sim::MAX_ROWS as f64 {
+        if rows.is_nan() || rows > crate::dynamics::driver::MAX_ROWS as f64 {
             return Err(at_key(
                 "output_interval",
                 format!(
                     "{} gives {rows:.3e} rows over duration = {}; at most {} rows are written (raise output_interval)",
                     self.output_interval,
                     self.duration,
-                    crate::sim::MAX_ROWS
+                    crate::dynamics::driver::MAX_ROWS
                 ),
             ));
         }
@@ -1177,374 +1287,433 @@ impl Scenario {
         if self.robots.is_empty() {
             return Err(bad("at least one [[robots]] entry is needed".into()));
         }
-        let platform = match self.platform {
+        Ok(())
+    }
+
+    /// `[platform]` as the system's platform.
+    fn platform(&self, path: &str) -> Result<Platform, ScenarioError> {
+        let at_key = |key: &str, message: String| self.invalid_at(path, key, message);
+        Ok(match self.platform {
             PlatformSpec::Fixed {} => Platform::Fixed,
-            PlatformSpec::Free { mass } if mass > 0.0 => Platform::Free { mass },
-            PlatformSpec::Free { mass } => {
+            PlatformSpec::Free { mass, .. } if mass > 0.0 => Platform::Free { mass },
+            PlatformSpec::Free { mass, .. } => {
                 return Err(at_key(
                     "platform.mass",
                     format!("must be a positive mass [kg], got {mass}"),
                 ))
             }
             PlatformSpec::Driven { .. } => Platform::Driven,
+        })
+    }
+
+    /// Which robot the controller steers, and whether it is a school controller (a free
+    /// platform whose active robots' joints steer a passive one) or a heading controller.
+    fn steered_robot(
+        &self,
+        path: &str,
+        c: &ControllerSpec,
+        platform: Platform,
+        robots: &[Robot],
+        bands: &[(usize, usize, JointBand)],
+    ) -> Result<(bool, usize), ScenarioError> {
+        let bad = |m: String| ScenarioError::Invalid {
+            path: path.to_string(),
+            message: m,
         };
-        let limits = self.platform_limits(path)?;
-        let mut robots = Vec::new();
-        let mut notes = Vec::new();
-        let mut bands = Vec::new();
-        for i in 0..self.robots.len() {
-            robots.push(self.robot(path, i, &mut notes, &mut bands)?);
-        }
-        let mut transient = 0.0;
-        let mut control_period = None;
-        let mut controller = match &self.controller {
-            None => None,
-            Some(c) => {
-                let school = match c.kind.as_str() {
-                    "heading" => false,
-                    "school" => true,
-                    other => {
-                        return Err(at_key(
-                            "controller.kind",
-                            format!("`{other}` is unknown (use \"heading\" for a driven platform, \"school\" for a mixed school on a free platform)"),
-                        ))
-                    }
-                };
-                let steered = if school {
-                    if !matches!(platform, Platform::Free { .. }) {
-                        return Err(bad("controller.kind = \"school\" needs platform.kind = \"free\" (the active robots' joints move the platform)".into()));
-                    }
-                    let free: Vec<usize> = (0..robots.len())
-                        .filter(|&i| {
-                            robots[i].prescribed.is_empty() && robots[i].actuated.is_empty()
-                        })
-                        .collect();
-                    let p = match c.passive {
-                        Some(p) if p < robots.len() => p,
-                        Some(p) => {
-                            return Err(at_key(
-                                "controller.passive",
-                                format!("robot {p} does not exist ({} robots)", robots.len()),
-                            ))
-                        }
-                        None if free.len() == 1 => free[0],
-                        None => {
-                            return Err(bad(format!(
-                                "controller.passive is needed: {} robots have no prescribed or actuated joint (give the index of the one to steer)",
-                                free.len()
-                            )))
-                        }
-                    };
-                    if !free.contains(&p) {
-                        return Err(at_key(
-                            "controller.passive",
-                            format!("robot {p} has a prescribed or actuated joint; the steered robot must be passive"),
-                        ));
-                    }
-                    if bands.is_empty() {
-                        return Err(bad("controller.kind = \"school\" needs at least one active robot (joint = { kind = \"actuated\", ... } or an `actuated` table)".into()));
-                    }
-                    p
-                } else {
-                    if platform != Platform::Driven {
-                        return Err(bad(
-                            "a heading [controller] needs platform.kind = \"driven\"".into(),
-                        ));
-                    }
-                    if robots.len() != 1
-                        || !robots[0].prescribed.is_empty()
-                        || !robots[0].actuated.is_empty()
-                    {
-                        return Err(bad(
-                            "the heading controller drives exactly one robot whose joints are all free (a spring joint, nothing prescribed)"
-                                .into(),
-                        ));
-                    }
-                    0
-                };
-                let d = robots[steered].descriptor();
-                let Some(ci) = d.control else {
+        let at_key = |key: &str, message: String| self.invalid_at(path, key, message);
+        let school = match c.kind.as_str() {
+            "heading" => false,
+            "school" => true,
+            other => {
+                return Err(at_key(
+                    "controller.kind",
+                    format!("`{other}` is unknown (use \"heading\" for a driven platform, \"school\" for a mixed school on a free platform)"),
+                ))
+            }
+        };
+        let steered = if school {
+            if !matches!(platform, Platform::Free { .. }) {
+                return Err(bad("controller.kind = \"school\" needs platform.kind = \"free\" (the active robots' joints move the platform)".into()));
+            }
+            let free: Vec<usize> = (0..robots.len())
+                .filter(|&i| robots[i].prescribed.is_empty() && robots[i].actuated.is_empty())
+                .collect();
+            let p = match c.passive {
+                Some(p) if p < robots.len() => p,
+                Some(p) => {
+                    return Err(at_key(
+                        "controller.passive",
+                        format!("robot {p} does not exist ({} robots)", robots.len()),
+                    ))
+                }
+                None if free.len() == 1 => free[0],
+                None => {
                     return Err(bad(format!(
-                        "model `{}` has no [runtime.control] section (heading, turn, joint and speed): it cannot be steered by the heading controller",
-                        d.name
-                    )));
-                };
-                if !(c.alpha_max > 0.0 && c.alpha_max < std::f64::consts::PI) {
-                    return Err(at_key(
-                        "controller.alpha_max",
-                        format!("must lie in (0, pi) rad, got {}", c.alpha_max),
-                    ));
-                }
-                if c.alpha_min.is_nan() || c.alpha_min.abs() >= std::f64::consts::PI {
-                    return Err(at_key(
-                        "controller.alpha_min",
-                        format!("must lie in (-pi, pi) rad, got {}", c.alpha_min),
-                    ));
-                }
-                // "lqr" is the school controller's own law (its outer heading law is not used)
-                let law = match c.law.as_str() {
-                    "paper" => Law::Paper,
-                    "lqr" if school => Law::Paper,
-                    "task_priority" => Law::TaskPriority {
-                        v_ref: c.v_ref.unwrap_or(DEFAULT_V_REF),
-                        alpha_max: c.alpha_max,
-                        k_alpha: c.k_alpha,
-                        d_alpha: c.d_alpha,
-                        gait_amplitude: c.gait_amplitude,
-                        gait_frequency: c.gait_frequency,
-                    },
-                    "pursuit" => Law::Pursuit {
-                        v_ref: c.v_ref.unwrap_or(DEFAULT_V_REF),
-                        alpha_min: c.alpha_min,
-                        alpha_max: c.alpha_max,
-                        k_alpha: c.k_alpha,
-                        d_alpha: c.d_alpha,
-                        k_v: c.k_v,
-                        heading_gain: c.heading_gain,
-                    },
-                    "heading_by_speed" => {
-                        let a0 = robots[steered].initial[ci.joint];
-                        let hold = c.alpha_hold.unwrap_or(a0);
-                        if !(hold.abs() >= 1e-2 && hold.abs() < 3.0) {
-                            return Err(bad(format!(
-                                "controller.alpha_hold = {hold}: the heading-by-speed law holds the joint away from 0 (|alpha_hold| between 0.01 and 3 rad); set alpha_hold or start the joint bent"
-                            )));
-                        }
-                        Law::HeadingBySpeed {
-                            alpha_hold: hold,
-                            k_alpha: c.k_alpha,
-                            d_alpha: c.d_alpha,
-                        }
-                    }
-                    "drift_steering" => {
-                        let hold = c
-                            .alpha_hold
-                            .unwrap_or(robots[steered].initial[ci.joint]);
-                        if !(hold.abs() >= 1e-2 && hold.abs() < 3.0) {
-                            return Err(at_key(
-                                "controller.alpha_hold",
-                                format!("= {hold}: the drift-steering law holds the joint away from 0 (|alpha_hold| between 0.01 and 3 rad); set alpha_hold or start the joint bent"),
-                            ));
-                        }
-                        for (key, v) in [
-                            ("controller.drift_gain", c.drift_gain),
-                            ("controller.drift_position_gain", c.drift_position_gain),
-                        ] {
-                            if !(v >= 0.0 && v.is_finite()) {
-                                return Err(at_key(key, format!("must be >= 0, got {v}")));
-                            }
-                        }
-                        let [lo, hi] = c.drift_band;
-                        if !(lo <= 0.0 && hi >= 0.0 && (hold + lo) * (hold + hi) > 0.0) {
-                            return Err(at_key(
-                                "controller.drift_band",
-                                format!("= [{lo}, {hi}]: it must contain 0 and keep alpha_hold + offset on the side of 0 of alpha_hold = {hold}"),
-                            ));
-                        }
-                        if !c.drift_phase.is_finite() {
-                            return Err(at_key(
-                                "controller.drift_phase",
-                                format!("must be finite, got {}", c.drift_phase),
-                            ));
-                        }
-                        Law::DriftSteering {
-                            alpha_hold: hold,
-                            k_alpha: c.k_alpha,
-                            d_alpha: c.d_alpha,
-                            drift_gain: c.drift_gain,
-                            drift_position_gain: c.drift_position_gain,
-                            drift_band: c.drift_band,
-                            drift_phase: c.drift_phase,
-                            // from the generated kernels once the system is built, below
-                            turn_accel: [0.0; 2],
-                            turn_slope: [0.0; 2],
-                        }
-                    }
-                    other => {
-                        return Err(bad(format!(
-                        "controller.law `{other}` is unknown (use \"paper\", \"task_priority\", \"heading_by_speed\", \"pursuit\" or \"drift_steering\")"
+                        "controller.passive is needed: {} robots have no prescribed or actuated joint (give the index of the one to steer)",
+                        free.len()
                     )))
-                    }
-                };
-                let target = match &c.target {
-                    TargetSpec::Ramp { rate, offset, rise } => {
-                        if rise.is_nan() || *rise < 0.0 {
-                            return Err(at_key(
-                                "controller.target.rise",
-                                format!("must be >= 0 s, got {rise}"),
-                            ));
-                        }
-                        Target::Ramp {
-                            rate: *rate,
-                            offset: *offset,
-                            rise: *rise,
-                        }
-                    }
-                    TargetSpec::Sinusoid {
-                        amplitude,
-                        frequency,
-                        offset,
-                    } => Target::Sinusoid {
-                        amplitude: *amplitude,
-                        frequency: *frequency,
-                        offset: *offset,
-                    },
-                    TargetSpec::Waypoints {
-                        points,
-                        advance,
-                        tolerance,
-                        radius,
-                        undulation_amplitude,
-                        undulation_frequency,
-                    } => {
-                        if points.is_empty() {
-                            return Err(bad("waypoints target needs at least one point".into()));
-                        }
-                        let advance = match advance.as_str() {
-                            "heading" => Advance::Heading,
-                            "reach" => Advance::Reach,
-                            other => return Err(bad(format!("target.advance `{other}` is unknown (use \"heading\" or \"reach\")"))),
-                        };
-                        Target::Waypoints {
-                            points: points.clone(),
-                            advance,
-                            tolerance: *tolerance,
-                            radius: *radius,
-                            undulation_amplitude: *undulation_amplitude,
-                            undulation_frequency: *undulation_frequency,
-                        }
-                    }
-                };
-                transient = c.transient;
-                if let Some(p) = c.period {
-                    if !(p > 0.0 && p.is_finite()) {
-                        return Err(at_key(
-                            "controller.period",
-                            format!("must be a positive number of seconds, got {p}"),
-                        ));
-                    }
-                    if self.duration / p > crate::sim::MAX_ROWS as f64 {
-                        return Err(at_key(
-                            "controller.period",
-                            format!(
-                                "{p} s gives {:.3e} control periods over duration = {} s; at most {} (raise period)",
-                                self.duration / p,
-                                self.duration,
-                                crate::sim::MAX_ROWS
-                            ),
-                        ));
-                    }
-                    control_period = Some(p);
                 }
-                // with limits, the platform is regulated unless the file says otherwise (the
-                // drift-steering law regulates the platform through the joint instead)
-                let default_reg = if limits.any() && c.law != "drift_steering" {
-                    [0.25, 1.0]
-                } else {
-                    [0.0, 0.0]
-                };
-                let k = c.platform_stiffness.unwrap_or(default_reg[0]);
-                let d = c.platform_damping.unwrap_or(default_reg[1]);
+            };
+            if !free.contains(&p) {
+                return Err(at_key(
+                    "controller.passive",
+                    format!("robot {p} has a prescribed or actuated joint; the steered robot must be passive"),
+                ));
+            }
+            if bands.is_empty() {
+                return Err(bad("controller.kind = \"school\" needs at least one active robot (joint = { kind = \"actuated\", ... } or an `actuated` table)".into()));
+            }
+            p
+        } else {
+            if platform != Platform::Driven {
+                return Err(bad(
+                    "a heading [controller] needs platform.kind = \"driven\"".into(),
+                ));
+            }
+            if robots.len() != 1
+                || !robots[0].prescribed.is_empty()
+                || !robots[0].actuated.is_empty()
+            {
+                return Err(bad(
+                    "the heading controller drives exactly one robot whose joints are all free (a spring joint, nothing prescribed)"
+                        .into(),
+                ));
+            }
+            0
+        };
+        Ok((school, steered))
+    }
+
+    /// The heading law `controller.law` names, with its gains, validated.
+    fn law(
+        &self,
+        path: &str,
+        c: &ControllerSpec,
+        school: bool,
+        steered: &Robot,
+    ) -> Result<Law, ScenarioError> {
+        let bad = |m: String| ScenarioError::Invalid {
+            path: path.to_string(),
+            message: m,
+        };
+        let at_key = |key: &str, message: String| self.invalid_at(path, key, message);
+        let d = steered.descriptor();
+        let Some(ci) = d.control else {
+            return Err(bad(format!(
+                "model `{}` has no [runtime.control] section (heading, turn, joint and speed): it cannot be steered by the heading controller",
+                d.name
+            )));
+        };
+        if !(c.alpha_max > 0.0 && c.alpha_max < std::f64::consts::PI) {
+            return Err(at_key(
+                "controller.alpha_max",
+                format!("must lie in (0, pi) rad, got {}", c.alpha_max),
+            ));
+        }
+        if c.alpha_min.is_nan() || c.alpha_min.abs() >= std::f64::consts::PI {
+            return Err(at_key(
+                "controller.alpha_min",
+                format!("must lie in (-pi, pi) rad, got {}", c.alpha_min),
+            ));
+        }
+        // "lqr" is the school controller's own law (its outer heading law is not used)
+        Ok(match c.law.as_str() {
+            "paper" => Law::Paper,
+            "lqr" if school => Law::Paper,
+            "task_priority" => Law::TaskPriority {
+                v_ref: c.v_ref.unwrap_or(DEFAULT_V_REF),
+                alpha_max: c.alpha_max,
+                k_alpha: c.k_alpha,
+                d_alpha: c.d_alpha,
+                gait_amplitude: c.gait_amplitude,
+                gait_frequency: c.gait_frequency,
+            },
+            "pursuit" => Law::Pursuit {
+                v_ref: c.v_ref.unwrap_or(DEFAULT_V_REF),
+                alpha_min: c.alpha_min,
+                alpha_max: c.alpha_max,
+                k_alpha: c.k_alpha,
+                d_alpha: c.d_alpha,
+                k_v: c.k_v,
+                heading_gain: c.heading_gain,
+            },
+            "heading_by_speed" => {
+                let a0 = steered.initial[ci.joint];
+                let hold = c.alpha_hold.unwrap_or(a0);
+                if !(hold.abs() >= 1e-2 && hold.abs() < 3.0) {
+                    return Err(bad(format!(
+                        "controller.alpha_hold = {hold}: the heading-by-speed law holds the joint away from 0 (|alpha_hold| between 0.01 and 3 rad); set alpha_hold or start the joint bent"
+                    )));
+                }
+                Law::HeadingBySpeed {
+                    alpha_hold: hold,
+                    k_alpha: c.k_alpha,
+                    d_alpha: c.d_alpha,
+                }
+            }
+            "drift_steering" => {
+                let hold = c
+                    .alpha_hold
+                    .unwrap_or(steered.initial[ci.joint]);
+                if !(hold.abs() >= 1e-2 && hold.abs() < 3.0) {
+                    return Err(at_key(
+                        "controller.alpha_hold",
+                        format!("= {hold}: the drift-steering law holds the joint away from 0 (|alpha_hold| between 0.01 and 3 rad); set alpha_hold or start the joint bent"),
+                    ));
+                }
                 for (key, v) in [
-                    ("controller.platform_stiffness", k),
-                    ("controller.platform_damping", d),
+                    ("controller.drift_gain", c.drift_gain),
+                    ("controller.drift_position_gain", c.drift_position_gain),
                 ] {
-                    if v.is_nan() || v < 0.0 {
+                    if !(v >= 0.0 && v.is_finite()) {
                         return Err(at_key(key, format!("must be >= 0, got {v}")));
                     }
                 }
-                let regulation = (k > 0.0 || d > 0.0).then_some([k, d]);
-                let epsilon = match (c.epsilon, school) {
-                    (Some(e), _) => e,
-                    (None, true) => 0.0,
-                    (None, false) => {
-                        return Err(bad(
-                            "controller.epsilon is required for kind = \"heading\" (the regularization of |c|^2, e.g. 1e-3)"
-                                .into(),
-                        ))
-                    }
-                };
-                let mut outer = HeadingController::new(law, c.d1, c.d2, epsilon, target);
-                outer.robot = steered;
-                if school {
-                    for (key, v) in [
-                        ("controller.barrier", c.barrier),
-                        ("controller.rate_gain", c.rate_gain),
-                        ("controller.mu", c.mu),
-                        ("controller.authority_min", c.authority_min),
-                        ("controller.max_saturated", c.max_saturated),
-                    ] {
-                        if !(v > 0.0 && v.is_finite()) {
-                            return Err(at_key(key, format!("must be positive, got {v}")));
-                        }
-                    }
-                    if c.rate_gain < 0.5 * c.barrier {
-                        return Err(at_key(
-                            "controller.rate_gain",
-                            format!(
-                                "must be at least controller.barrier / 2 = {} (so that the joints' box is never empty inside its safe set), got {}",
-                                0.5 * c.barrier,
-                                c.rate_gain
-                            ),
-                        ));
-                    }
-                    for (key, v) in [
-                        ("controller.centre_stiffness", c.centre_stiffness),
-                        ("controller.centre_damping", c.centre_damping),
-                    ] {
-                        if !(v >= 0.0 && v.is_finite()) {
-                            return Err(at_key(key, format!("must be >= 0, got {v}")));
-                        }
-                    }
-                    Some(Controller::School(SchoolController {
-                        outer,
-                        bands: Vec::new(), // in the system's input order, below
-                        barrier: c.barrier,
-                        rate_gain: c.rate_gain,
-                        period: control_period,
-                        centre_stiffness: c.centre_stiffness,
-                        centre_damping: c.centre_damping,
-                        mu: c.mu,
-                        v_ref: c.v_ref.unwrap_or(DEFAULT_V_REF),
-                        alpha_max: c.alpha_max,
-                        k_alpha: c.k_alpha,
-                        d_alpha: c.d_alpha,
-                        authority_min: c.authority_min,
-                        max_saturated: c.max_saturated,
-                        hold_passive_joint: c.hold_passive_joint,
-                        lqr: None,    // designed around the initial state, below
-                        circle: None, // with the lqr law, below
-                    }))
-                } else {
-                    let limits = crate::control::Limits {
-                        period: control_period,
-                        ..limits
-                    };
-                    Some(Controller::Heading(outer.with_limits(limits, regulation)))
+                let [lo, hi] = c.drift_band;
+                if !(lo <= 0.0 && hi >= 0.0 && (hold + lo) * (hold + hi) > 0.0) {
+                    return Err(at_key(
+                        "controller.drift_band",
+                        format!("= [{lo}, {hi}]: it must contain 0 and keep alpha_hold + offset on the side of 0 of alpha_hold = {hold}"),
+                    ));
+                }
+                if !c.drift_phase.is_finite() {
+                    return Err(at_key(
+                        "controller.drift_phase",
+                        format!("must be finite, got {}", c.drift_phase),
+                    ));
+                }
+                Law::DriftSteering {
+                    alpha_hold: hold,
+                    k_alpha: c.k_alpha,
+                    d_alpha: c.d_alpha,
+                    drift_gain: c.drift_gain,
+                    drift_position_gain: c.drift_position_gain,
+                    drift_band: c.drift_band,
+                    drift_phase: c.drift_phase,
+                    // from the generated kernels once the system is built, below
+                    turn_accel: [0.0; 2],
+                    turn_slope: [0.0; 2],
                 }
             }
+            other => {
+                return Err(bad(format!(
+                "controller.law `{other}` is unknown (use \"paper\", \"task_priority\", \"heading_by_speed\", \"pursuit\" or \"drift_steering\")"
+            )))
+            }
+        })
+    }
+
+    /// The heading target, `controller.target`.
+    fn target(&self, path: &str, c: &ControllerSpec) -> Result<Target, ScenarioError> {
+        let bad = |m: String| ScenarioError::Invalid {
+            path: path.to_string(),
+            message: m,
         };
-        if !bands.is_empty() && !matches!(controller, Some(Controller::School(_))) {
-            return Err(bad("actuated joints need a [controller] with kind = \"school\" to set their accelerations".into()));
+        let at_key = |key: &str, message: String| self.invalid_at(path, key, message);
+        Ok(match &c.target {
+            TargetSpec::Ramp { rate, offset, rise } => {
+                if rise.is_nan() || *rise < 0.0 {
+                    return Err(at_key(
+                        "controller.target.rise",
+                        format!("must be >= 0 s, got {rise}"),
+                    ));
+                }
+                Target::Ramp {
+                    rate: *rate,
+                    offset: *offset,
+                    rise: *rise,
+                }
+            }
+            TargetSpec::Sinusoid {
+                amplitude,
+                frequency,
+                offset,
+            } => Target::Sinusoid {
+                amplitude: *amplitude,
+                frequency: *frequency,
+                offset: *offset,
+            },
+            TargetSpec::Waypoints {
+                points,
+                advance,
+                tolerance,
+                radius,
+                undulation_amplitude,
+                undulation_frequency,
+            } => {
+                if points.is_empty() {
+                    return Err(bad("waypoints target needs at least one point".into()));
+                }
+                let advance =
+                    match advance.as_str() {
+                        "heading" => Advance::Heading,
+                        "reach" => Advance::Reach,
+                        other => return Err(bad(format!(
+                            "target.advance `{other}` is unknown (use \"heading\" or \"reach\")"
+                        ))),
+                    };
+                Target::Waypoints {
+                    points: points.clone(),
+                    advance,
+                    tolerance: *tolerance,
+                    radius: *radius,
+                    undulation_amplitude: *undulation_amplitude,
+                    undulation_frequency: *undulation_frequency,
+                }
+            }
+        })
+    }
+
+    /// `controller.period`: a digital controller's period, validated.
+    fn control_period(&self, path: &str, c: &ControllerSpec) -> Result<Option<f64>, ScenarioError> {
+        let at_key = |key: &str, message: String| self.invalid_at(path, key, message);
+        if let Some(p) = c.period {
+            if !(p > 0.0 && p.is_finite()) {
+                return Err(at_key(
+                    "controller.period",
+                    format!("must be a positive number of seconds, got {p}"),
+                ));
+            }
+            if self.duration / p > crate::dynamics::driver::MAX_ROWS as f64 {
+                return Err(at_key(
+                    "controller.period",
+                    format!(
+                        "{p} s gives {:.3e} control periods over duration = {} s; at most {} (raise period)",
+                        self.duration / p,
+                        self.duration,
+                        crate::dynamics::driver::MAX_ROWS
+                    ),
+                ));
+            }
+            return Ok(Some(p));
         }
-        if platform == Platform::Driven && controller.is_none() {
-            return Err(bad("platform.kind = \"driven\" needs a [controller]".into()));
+        Ok(None)
+    }
+
+    /// The controller of `[controller]`: the steered robot, its law and target, the platform's
+    /// regulation and limits, and for a school the joints' barriers.
+    #[allow(clippy::too_many_arguments)]
+    fn controller(
+        &self,
+        path: &str,
+        c: &ControllerSpec,
+        platform: Platform,
+        robots: &[Robot],
+        bands: &[(usize, usize, JointBand)],
+        limits: crate::control::Limits,
+    ) -> Result<(Controller, Option<f64>), ScenarioError> {
+        let bad = |m: String| ScenarioError::Invalid {
+            path: path.to_string(),
+            message: m,
+        };
+        let at_key = |key: &str, message: String| self.invalid_at(path, key, message);
+        let (school, steered) = self.steered_robot(path, c, platform, robots, bands)?;
+        let law = self.law(path, c, school, &robots[steered])?;
+        let target = self.target(path, c)?;
+        let control_period = self.control_period(path, c)?;
+        // with limits, the platform is regulated unless the file says otherwise (the
+        // drift-steering law regulates the platform through the joint instead)
+        let default_reg = if limits.any() && c.law != "drift_steering" {
+            [0.25, 1.0]
+        } else {
+            [0.0, 0.0]
+        };
+        let k = c.platform_stiffness.unwrap_or(default_reg[0]);
+        let d = c.platform_damping.unwrap_or(default_reg[1]);
+        for (key, v) in [
+            ("controller.platform_stiffness", k),
+            ("controller.platform_damping", d),
+        ] {
+            if v.is_nan() || v < 0.0 {
+                return Err(at_key(key, format!("must be >= 0, got {v}")));
+            }
         }
-        let mut system = System::try_new(platform, robots).map_err(|e| bad(e.to_string()))?;
-        if let PlatformSpec::Driven {
-            velocity: Some(v), ..
-        } = self.platform
-        {
-            system = system.with_platform_velocity(v);
-        }
-        if let Some(Controller::Heading(hc)) = controller.as_mut() {
-            self.drift_model(path, &system, hc)?;
-        }
-        let start = self.controller.as_ref().and_then(|c| c.start.as_deref());
-        if let Some(start) = start.filter(|s| *s != "plan") {
-            let note = self.steady_start(path, start, &mut system, controller.as_mut())?;
-            notes.push(note);
-        }
+        let regulation = (k > 0.0 || d > 0.0).then_some([k, d]);
+        let epsilon = match (c.epsilon, school) {
+            (Some(e), _) => e,
+            (None, true) => 0.0,
+            (None, false) => {
+                return Err(bad(
+                    "controller.epsilon is required for kind = \"heading\" (the regularization of |c|^2, e.g. 1e-3)"
+                        .into(),
+                ))
+            }
+        };
+        let mut outer = HeadingController::new(law, c.d1, c.d2, epsilon, target);
+        outer.robot = steered;
+        let built = if school {
+            for (key, v) in [
+                ("controller.barrier", c.barrier),
+                ("controller.rate_gain", c.rate_gain),
+                ("controller.mu", c.mu),
+                ("controller.authority_min", c.authority_min),
+                ("controller.max_saturated", c.max_saturated),
+            ] {
+                if !(v > 0.0 && v.is_finite()) {
+                    return Err(at_key(key, format!("must be positive, got {v}")));
+                }
+            }
+            if c.rate_gain < 0.5 * c.barrier {
+                return Err(at_key(
+                    "controller.rate_gain",
+                    format!(
+                        "must be at least controller.barrier / 2 = {} (so that the joints' box is never empty inside its safe set), got {}",
+                        0.5 * c.barrier,
+                        c.rate_gain
+                    ),
+                ));
+            }
+            for (key, v) in [
+                ("controller.centre_stiffness", c.centre_stiffness),
+                ("controller.centre_damping", c.centre_damping),
+            ] {
+                if !(v >= 0.0 && v.is_finite()) {
+                    return Err(at_key(key, format!("must be >= 0, got {v}")));
+                }
+            }
+            Controller::School(SchoolController {
+                outer,
+                bands: Vec::new(), // in the system's input order, below
+                barrier: c.barrier,
+                rate_gain: c.rate_gain,
+                period: control_period,
+                centre_stiffness: c.centre_stiffness,
+                centre_damping: c.centre_damping,
+                mu: c.mu,
+                v_ref: c.v_ref.unwrap_or(DEFAULT_V_REF),
+                alpha_max: c.alpha_max,
+                k_alpha: c.k_alpha,
+                d_alpha: c.d_alpha,
+                authority_min: c.authority_min,
+                max_saturated: c.max_saturated,
+                hold_passive_joint: c.hold_passive_joint,
+                lqr: None,    // designed around the initial state, below
+                circle: None, // with the lqr law, below
+            })
+        } else {
+            let limits = crate::control::Limits {
+                period: control_period,
+                ..limits
+            };
+            Controller::Heading(outer.with_limits(limits, regulation))
+        };
+        Ok((built, control_period))
+    }
+
+    /// What a controller needs once the system is built: a school's LQR about its steady
+    /// turn, and the circle waypoints of either kind.
+    fn school_and_circles(
+        &self,
+        path: &str,
+        system: &System,
+        controller: &mut Option<Controller>,
+        notes: &mut Vec<String>,
+    ) -> Result<(), ScenarioError> {
+        let bad = |m: String| ScenarioError::Invalid {
+            path: path.to_string(),
+            message: m,
+        };
+        let at_key = |key: &str, message: String| self.invalid_at(path, key, message);
         if let (Some(Controller::School(sc)), Some(c)) = (controller.as_mut(), &self.controller) {
             if c.law == "lqr" {
                 for (key, v) in [
@@ -1564,7 +1733,7 @@ impl Scenario {
                     _ => return Err(at_key("controller.target", LqrError::Target.to_string())),
                 };
                 let lqr = TurnLqr::design(
-                    &system,
+                    system,
                     &system.initial_state(),
                     sc.outer.robot,
                     omega,
@@ -1622,19 +1791,12 @@ impl Scenario {
                 format!("steers the circle of a steady turn: it needs kind = \"school\" with law = \"lqr\", or kind = \"heading\" with a ramp target (kind = {:?})", c.kind),
             ));
         }
-        if let Some(Controller::School(sc)) = controller.as_mut() {
-            for (j, &(ri, _)) in system.inputs().iter().enumerate() {
-                let coord = system.input_coordinate(j);
-                let band = bands
-                    .iter()
-                    .rev()
-                    .find(|b| b.0 == ri && b.1 == coord)
-                    .map(|b| b.2)
-                    .expect("every actuated coordinate was given a band");
-                sc.bands.push(band);
-            }
-        }
-        let options = RunOptions {
+        Ok(())
+    }
+
+    /// The run's options: times, tolerances, method, budget and the controller's period.
+    fn run_options(&self, transient: f64, control_period: Option<f64>) -> RunOptions {
+        RunOptions {
             duration: self.duration,
             output_interval: self.output_interval,
             tol: Tolerances {
@@ -1644,30 +1806,17 @@ impl Scenario {
             },
             method: self
                 .method
-                .unwrap_or_else(|| crate::integrator::Method::default_for(self.rtol)),
+                .unwrap_or_else(|| crate::dynamics::integrator::Method::default_for(self.rtol)),
             transient,
-            budget: crate::sim::Budget {
+            budget: crate::dynamics::driver::Budget {
                 max_steps: self
                     .max_steps
                     .map(|m| usize::try_from(m).unwrap_or(usize::MAX))
-                    .unwrap_or(crate::sim::DEFAULT_MAX_STEPS),
+                    .unwrap_or(crate::dynamics::driver::DEFAULT_MAX_STEPS),
                 wall_limit: self.wall_limit,
             },
             control_period,
-        };
-        if start == Some("plan") {
-            let note = self.planned_start(path, &mut system, controller.as_mut(), &options)?;
-            notes.push(note);
         }
-        let warnings = self.warnings(&system);
-        Ok(Setup {
-            notes,
-            warnings,
-            checks: self.checks,
-            system,
-            controller,
-            options,
-        })
     }
 
     /// `controller.circle_waypoints` with `circle_gain`, `circle_phase`, `circle_tolerance`,
@@ -1762,17 +1911,23 @@ impl Scenario {
         Ok(())
     }
 
-    /// `start = "plan"`: plan the spin-up from rest and the platform's start
-    /// ([`crate::dynamics::plan`]); progress on stderr (a terminal), one line per iteration.
-    fn planned_start(
+    /// As [`Scenario::setup`], then [`Scenario::plan_start`] where the scenario asks for a
+    /// planned start: the setup that runs as the file means. `progress` is called once per
+    /// iteration of the planner, with the squared excess over its margins.
+    pub fn setup_planned(
         &self,
         path: &str,
-        system: &mut System,
-        controller: Option<&mut Controller>,
-        options: &RunOptions,
-    ) -> Result<String, ScenarioError> {
+        progress: impl FnMut(usize, f64),
+    ) -> Result<Setup, ScenarioError> {
+        let mut setup = self.setup(path)?;
+        self.plan_start(path, &mut setup, progress)?;
+        Ok(setup)
+    }
+
+    /// What `start = "plan"` needs, checked at setup (before anything is simulated).
+    fn check_plan(&self, path: &str, controller: Option<&Controller>) -> Result<(), ScenarioError> {
         let at_key = |key: &str, message: String| self.invalid_at(path, key, message);
-        let Some(Controller::Heading(hc)) = controller else {
+        let Some(Controller::Heading(_)) = controller else {
             return Err(at_key(
                 "controller.start",
                 "\"plan\" needs kind = \"heading\" on a driven platform with law = \"drift_steering\"".into(),
@@ -1801,18 +1956,43 @@ impl Scenario {
                 format!("must be between 1 and 64, got {}", c.plan_knots),
             ));
         }
+        Ok(())
+    }
+
+    /// `start = "plan"`: plan the spin-up from rest and the platform's start
+    /// ([`crate::dynamics::plan`]), which simulates candidate runs; a setup without a pending
+    /// plan ([`Setup::needs_plan`]) is left as it is. `progress` is called once per iteration of
+    /// the planner with the squared excess over its margins. The plan's summary goes to the
+    /// setup's notes.
+    pub fn plan_start(
+        &self,
+        path: &str,
+        setup: &mut Setup,
+        progress: impl FnMut(usize, f64),
+    ) -> Result<(), ScenarioError> {
+        if !setup.needs_plan {
+            return Ok(());
+        }
+        let at_key = |key: &str, message: String| self.invalid_at(path, key, message);
+        let Some(Controller::Heading(hc)) = setup.controller.as_mut() else {
+            unreachable!("check_plan at setup refused a plan without a heading controller")
+        };
+        let c = self
+            .controller
+            .as_ref()
+            .expect("a start needs a controller");
         let spec = crate::dynamics::plan::PlanSpec {
             knots: c.plan_knots,
             window: c.plan_window,
             ..Default::default()
         };
-        // progress only where someone watches (not in sweeps' logs or tests)
-        let watched = std::io::IsTerminal::is_terminal(&std::io::stderr());
-        let plan = crate::dynamics::plan::plan_spin_up(system, hc, options, spec, |k, f| {
-            if watched {
-                eprintln!("{path}: planning the spin-up, iteration {k}: squared excess over the margins {f:.3e}");
-            }
-        })
+        let plan = crate::dynamics::plan::plan_spin_up(
+            &mut setup.system,
+            hc,
+            &setup.options,
+            spec,
+            progress,
+        )
         .map_err(|e| {
             let key = match e {
                 crate::dynamics::plan::PlanError::Window { .. } => "controller.plan_window",
@@ -1828,7 +2008,8 @@ impl Scenario {
                 plan.excess
             )
         };
-        Ok(format!(
+        setup.needs_plan = false;
+        setup.notes.push(format!(
             "controller.start = \"plan\": spin-up planned over {} s ({} knots) in {} iterations ({} runs); the platform starts at [{:.6}, {:.6}] m; {kept} (speed {}, acceleration {}, workspace {} of the limits)",
             spec.window,
             spec.knots,
@@ -1839,7 +2020,8 @@ impl Scenario {
             crate::dynamics::plan::SPEED_MARGIN,
             crate::dynamics::plan::ACCEL_MARGIN,
             crate::dynamics::plan::WORKSPACE_MARGIN,
-        ))
+        ));
+        Ok(())
     }
 
     /// Doubtful but legal values, one message each (with the key's line).

@@ -5,7 +5,7 @@
 //! reference point and heading. Any model that declares a shorthand accepts it.
 
 use super::{JointSpec, LinkSpec, RobotSpec};
-use crate::system::{Gait, Robot, SystemError};
+use crate::dynamics::system::{Gait, Robot, SystemError};
 
 /// One rigid link, in the shorthand's terms.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -62,6 +62,70 @@ pub fn find_key(src: &str, key: &str) -> Option<(usize, usize)> {
     None
 }
 
+/// The dotted key (`robots[0].position`, `robots[1].joint.amplitude`) whose value holds byte
+/// `off` of a TOML text, read from the text: the table headers above it (an array of tables
+/// counts its entries) and the `key =` assignments of its line, inline tables included. `None`
+/// where no assignment precedes `off` on its line (a header, or a value that spans lines).
+pub fn key_at(src: &str, off: usize) -> Option<String> {
+    let off = off.min(src.len());
+    let line_start = src[..off].rfind('\n').map(|i| i + 1).unwrap_or(0);
+    let mut prefix: Vec<String> = Vec::new();
+    let mut arrays: std::collections::BTreeMap<String, usize> = Default::default();
+    for line in src[..line_start].lines() {
+        let t = line.trim();
+        if let Some(rest) = t.strip_prefix("[[") {
+            let name = rest.split("]]").next().unwrap_or("").trim().to_string();
+            let n = arrays.entry(name.clone()).or_insert(0);
+            *n += 1;
+            prefix = vec![format!("{name}[{}]", *n - 1)];
+        } else if let Some(rest) = t.strip_prefix('[') {
+            let name = rest.split(']').next().unwrap_or("").trim();
+            let mut parts = name.split('.');
+            let first = parts.next().unwrap_or("").trim().to_string();
+            prefix = vec![match arrays.get(&first) {
+                Some(n) => format!("{first}[{}]", n - 1),
+                None => first,
+            }];
+            prefix.extend(parts.map(|p| p.trim().to_string()));
+        }
+    }
+    // the assignments on the line up to `off`: `a = { b = 1, c = [` names `a.c`
+    let mut stack: Vec<Option<String>> = Vec::new();
+    let mut current: Option<String> = None;
+    let mut word = String::new();
+    let mut in_string = false;
+    for ch in src[line_start..off].chars() {
+        if in_string {
+            in_string = ch != '"';
+            continue;
+        }
+        match ch {
+            '"' => in_string = true,
+            '#' => break,
+            '=' if !word.is_empty() => current = Some(std::mem::take(&mut word)),
+            '{' => stack.push(current.take()),
+            '}' => current = stack.pop().flatten(),
+            ',' if !stack.is_empty() => current = None,
+            c if c.is_ascii_alphanumeric() || c == '_' || c == '-' => word.push(c),
+            c if c.is_whitespace() => {}
+            _ => word.clear(),
+        }
+        if ch.is_whitespace() || ch == '=' {
+            continue;
+        }
+        if !(ch.is_ascii_alphanumeric() || ch == '_' || ch == '-') {
+            word.clear();
+        }
+    }
+    let mut keys: Vec<String> = stack.into_iter().flatten().collect();
+    keys.extend(current);
+    if keys.is_empty() {
+        return None;
+    }
+    prefix.extend(keys);
+    Some(prefix.join("."))
+}
+
 /// `[x, y]` with exactly two numbers: extra items are an error, not dropped.
 pub fn pair<'de, D: Deserializer<'de>>(d: D) -> Result<Option<[f64; 2]>, D::Error> {
     let v: Option<Vec<f64>> = Option::deserialize(d)?;
@@ -140,5 +204,36 @@ pub fn table<'de, D: Deserializer<'de>, T: serde::de::DeserializeOwned>(
             "expected a table with named keys, e.g. {{ mass = 1.0, length = 2.0, inertia = 0.33 }}, got {}",
             other.type_str()
         ))),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::key_at;
+
+    /// `key_at` at the start of the value `needle`'s occurrence in `src`.
+    fn at(src: &str, needle: &str) -> Option<String> {
+        key_at(src, src.find(needle).expect("needle in the text"))
+    }
+
+    #[test]
+    fn names_keys_of_tables_arrays_of_tables_and_inline_tables() {
+        let src = "name = \"a\"\n[platform]\nkind = \"free\"\nmass = 1.0\n\
+                   [[robots]]\nposition = [0.0, 1.0]\n\
+                   [[robots]]\nposition = [1, 2, 99]\n\
+                   joint = { kind = \"spring\", stiffness = -1.0, alpha0 = X }\n\
+                   [robots.params]\nk = 7.0\n";
+        assert_eq!(at(src, "\"a\"").as_deref(), Some("name"));
+        assert_eq!(at(src, "1.0\n[[").as_deref(), Some("platform.mass"));
+        assert_eq!(at(src, "[0.0").as_deref(), Some("robots[0].position"));
+        assert_eq!(at(src, "99").as_deref(), Some("robots[1].position"));
+        assert_eq!(at(src, "X").as_deref(), Some("robots[1].joint.alpha0"));
+        assert_eq!(
+            at(src, "-1.0").as_deref(),
+            Some("robots[1].joint.stiffness")
+        );
+        assert_eq!(at(src, "7.0").as_deref(), Some("robots[1].params.k"));
+        // a header names no key
+        assert_eq!(at(src, "[platform]"), None);
     }
 }

@@ -10,9 +10,10 @@ use std::path::Path;
 
 use rayon::prelude::*;
 
+use crate::dynamics::driver::{self, RunResult};
 use crate::scenario::Scenario;
-use crate::sim::{self, RunResult};
 
+pub mod figure;
 pub mod shard;
 
 /// The `[sweep]` section's schema lives with the scenario's (so that the scenario module does
@@ -490,8 +491,10 @@ impl Sweep {
 
     fn run_point(&self, values: &[f64]) -> Result<f64, String> {
         let sc = self.scenario_at(values)?;
-        let setup = sc.setup(&self.file).map_err(|e| e.to_string())?;
-        let res = sim::run(
+        let setup = sc
+            .setup_planned(&self.file, |_, _| {})
+            .map_err(|e| e.to_string())?;
+        let res = driver::run(
             &setup.system,
             setup.controller.clone(),
             &setup.options,

@@ -15,7 +15,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use super::{csv_header, csv_row, grid_values, Metric, Param, Point, Sweep, SweepResult};
-use crate::output::safe::write_atomic;
+use crate::fs::write_atomic;
 
 /// Shard `index` of `count`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -138,7 +138,7 @@ pub fn rel(a: f64, b: f64, scale: f64) -> f64 {
 /// The error a scenario's source gives when it is parsed and set up as `path` (it must give one).
 pub fn setup_error(path: &str, src: &str) -> String {
     shoal::scenario::Scenario::parse(path, src)
-        .and_then(|sc| sc.setup(path).map(|_| ()))
+        .and_then(|sc| sc.setup_planned(path, |_, _| {}).map(|_| ()))
         .unwrap_err()
         .to_string()
 }
@@ -149,7 +149,7 @@ pub fn setup_error(path: &str, src: &str) -> String {
 /// from the reported time).
 pub fn assert_points_reached(
     setup: &shoal::scenario::Setup,
-    res: &shoal::sim::RunResult,
+    res: &shoal::dynamics::driver::RunResult,
     points: &[[f64; 2]],
     tolerance: f64,
 ) {

@@ -119,7 +119,7 @@ fn parse_raw(ld: &Loader, src: &str) -> Result<RawModel, ModelError> {
         return Err(ld.err(
             0,
             "",
-            "the model file is empty; see model/README.md for the format",
+            "the model file is empty; see docs/models.md for the format",
         ));
     }
     toml::from_str(src).map_err(|e| {

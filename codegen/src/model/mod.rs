@@ -1,7 +1,7 @@
 //! Model files: TOML holding expression strings. Loading validates everything a user can get
 //! wrong and reports it as a [`ModelError`] naming the file, line, key and cause.
 //!
-//! See `model/README.md` for the format.
+//! The format is described in the user guide, `docs/models.md`.
 
 use std::collections::{BTreeMap, HashMap, HashSet};
 use std::fmt;

@@ -125,9 +125,9 @@ fn main() {
         let text = mutate(&mut rng, &seeds[k]);
         let r = catch_unwind(AssertUnwindSafe(|| {
             if let Ok(sc) = shoal::scenario::Scenario::parse("fuzz.toml", &text) {
-                if let Ok(mut setup) = sc.setup("fuzz.toml") {
+                if let Ok(mut setup) = sc.setup_planned("fuzz.toml", |_, _| {}) {
                     setup.options.budget.max_steps = 300;
-                    let _ = shoal::sim::run(
+                    let _ = shoal::dynamics::driver::run(
                         &setup.system,
                         setup.controller.clone(),
                         &setup.options,

@@ -3,9 +3,9 @@
 use std::hint::black_box;
 use std::time::Instant;
 
+use shoal::dynamics::system::{Platform, Robot, System};
 use shoal::generated::two_link as tl;
 use shoal::scenario::shorthand::{paper, Joint};
-use shoal::system::{Platform, Robot, System};
 
 fn ns_per<F: FnMut(u64) -> f64>(n: u64, mut f: F) -> f64 {
     let mut acc = 0.0;

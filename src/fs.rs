@@ -1,7 +1,7 @@
-//! Safe output: every file is written to a temporary name in its target folder and renamed into
-//! place, so a killed run leaves either the complete file or none; a manifest
-//! (`.shoal-manifest`) lists the files a run owns, so that a rerun into the same folder first
-//! removes what the last run wrote and no stale figure survives.
+//! File writing that cannot leave a half-written file: every file is written to a temporary
+//! name in its target folder and renamed into place, so a killed run leaves either the complete
+//! file or none; a manifest (`.shoal-manifest`) lists the files a run owns, so that a rerun into
+//! the same folder first removes what the last run wrote and no stale figure survives.
 
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
