@@ -20,7 +20,7 @@ pub enum Error {
     Integration(#[from] crate::dynamics::common::IntegrationError),
     /// A planned start that could not be planned.
     #[error(transparent)]
-    Plan(#[from] crate::dynamics::plan::PlanError),
+    Plan(#[from] crate::control::plan::PlanError),
     /// A sweep's parameters, metric or grid.
     #[error(transparent)]
     Sweep(#[from] crate::sweep::SweepError),

@@ -37,6 +37,9 @@
 //! - [`output`]: CSV and JSON, figures, the animation, reports;
 //! - [`sweep`]: parameter grids over scenario keys ([`Sweep`]), shards and their merge.
 
+// The generated docs quote the model files' own text, units in brackets among it
+// (`mass [kg]`), which rustdoc would read as links.
+#[allow(rustdoc::broken_intra_doc_links)]
 pub mod generated {
     //! Kernels generated from `model/*.toml`: one module per model.
     include!(concat!(env!("OUT_DIR"), "/models.rs"));
@@ -53,10 +56,10 @@ pub mod scenario;
 pub mod sweep;
 
 // What a user needs, at the root.
-pub use error::{Error, Result};
 pub use dynamics::driver::{run, run_with, RunOptions, RunResult, Sample, SimError};
 pub use dynamics::integrator::{Method, Tolerances};
 pub use dynamics::system::System;
+pub use error::{Error, Result};
 pub use model::{Descriptor, Model};
 pub use scenario::{Scenario, ScenarioError, Setup};
 pub use sweep::{Metric, Param, Sweep, SweepError, SweepResult};

@@ -108,7 +108,7 @@ enum SweepCmd {
 /// with a note: their files would be hundreds of megabytes.
 const FIGURE_POINT_LIMIT: usize = 2_000_000;
 
-/// Above this distance from the origin [m], figures and the animation are skipped with a note.
+/// Above this distance from the origin \[m\], figures and the animation are skipped with a note.
 const FIGURE_COORD_LIMIT: f64 = 1e9;
 
 /// Most worker threads a sweep may ask for.

@@ -46,16 +46,16 @@ pub struct Limits {
     pub max_acceleration: Option<f64>,
     /// Largest |velocity| [m/s].
     pub max_speed: Option<f64>,
-    /// Half-widths of the rectangle the platform's centre must stay in, around `centre` [m].
+    /// Half-widths of the rectangle the platform's centre must stay in, around `centre` \[m\].
     pub half_workspace: Option<[f64; 2]>,
-    /// Centre of the workspace (the platform's start) [m].
+    /// Centre of the workspace (the platform's start) \[m\].
     pub centre: [f64; 2],
-    /// Width and depth of the platform [m], centred on its origin: every drawn point of every
+    /// Width and depth of the platform \[m\], centred on its origin: every drawn point of every
     /// robot must stay on it (the driver stops a run when one leaves it).
     pub size: Option<[f64; 2]>,
-    /// The controller's period [s] when its command is held between periods (zero-order
+    /// The controller's period \[s\] when its command is held between periods (zero-order
     /// hold): the speed barrier then keeps the speed at the period's end, not only its rate at
-    /// the start (see [`Limits::half_planes`]).
+    /// the start (see `Limits::half_planes`).
     pub period: Option<f64>,
 }
 

@@ -39,7 +39,7 @@ use nalgebra::{DMatrix, DVector};
 
 use crate::dynamics::system::{Platform, System};
 
-/// Sampling interval of the design's discretization [s].
+/// Sampling interval of the design's discretization \[s\].
 const DESIGN_DT: f64 = 0.01;
 
 /// The relative size of a steady-turn residual that is accepted: `|F(z*, 0)|` against the
@@ -459,7 +459,7 @@ impl TurnLqr {
 pub struct SteadySchool {
     /// Per robot: the forward speed of its turn at `omega` (joint rate 0) [m/s].
     pub speed: Vec<f64>,
-    /// Per robot: its heading, the active robots' turned so that the momenta cancel [rad].
+    /// Per robot: its heading, the active robots' turned so that the momenta cancel \[rad\].
     pub heading: Vec<f64>,
 }
 

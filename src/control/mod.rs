@@ -26,6 +26,7 @@
 
 pub mod limits;
 pub mod lqr;
+pub mod plan;
 pub mod school;
 
 pub use limits::Limits;
@@ -193,10 +194,10 @@ pub const DRIFT_MIN_RATE: f64 = 0.3;
 
 /// A planned input along the null direction of `c` during a spin-up from rest: piecewise linear
 /// in time on `[0, window]`, 0 at both ends and at the `knots.len()` interior knots equally
-/// spaced [m/s^2]. It leaves the heading task untouched; `crate::dynamics::plan` finds it.
+/// spaced [m/s^2]. It leaves the heading task untouched; `crate::control::plan` finds it.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct SpinUp {
-    /// Length of the spin-up [s].
+    /// Length of the spin-up \[s\].
     pub window: f64,
     /// Values at the interior knots `k window / (n + 1)`, `k = 1..=n` [m/s^2].
     pub knots: Vec<f64>,
@@ -233,7 +234,7 @@ pub enum Law {
         /// Design forward speed [m/s]: `alpha_ref` is the joint angle that turns at the
         /// commanded rate when rolling at this speed.
         v_ref: f64,
-        /// Largest |alpha_ref| [rad].
+        /// Largest |alpha_ref| \[rad\].
         alpha_max: f64,
         /// Joint task gains (stiffness, damping) [1/s^2, 1/s].
         k_alpha: f64,
@@ -254,7 +255,7 @@ pub enum Law {
     /// `d thetadot / d v != 0` (for the paper's robot, `sin(alpha) != 0`). A turn reverses
     /// through the sign of `v`, so `alpha` never crosses 0.
     HeadingBySpeed {
-        /// Joint angle to hold [rad], away from 0.
+        /// Joint angle to hold \[rad\], away from 0.
         alpha_hold: f64,
         /// Joint task gains [1/s^2, 1/s].
         k_alpha: f64,
@@ -273,7 +274,7 @@ pub enum Law {
     Pursuit {
         /// Forward speed to hold [m/s].
         v_ref: f64,
-        /// Joint angle range on one side of 0 [rad]; `alpha_min`'s sign picks the side.
+        /// Joint angle range on one side of 0 \[rad\]; `alpha_min`'s sign picks the side.
         alpha_min: f64,
         alpha_max: f64,
         /// Joint task gains [1/s^2, 1/s].
@@ -300,7 +301,7 @@ pub enum Law {
     /// `drift_phase` makes up for what the first-order picture leaves out (the joint loop's lag
     /// and the forward speed's own adjustment).
     DriftSteering {
-        /// Joint angle held [rad] (on one side of 0).
+        /// Joint angle held \[rad\] (on one side of 0).
         alpha_hold: f64,
         /// Joint task gains [1/s^2, 1/s].
         k_alpha: f64,
@@ -309,9 +310,9 @@ pub enum Law {
         drift_gain: f64,
         /// Weight of the guiding centre's position in the error [1/s].
         drift_position_gain: f64,
-        /// Bounds of the joint offset `delta` [rad].
+        /// Bounds of the joint offset `delta` \[rad\].
         drift_band: [f64; 2],
-        /// Phase added to the steering direction [rad].
+        /// Phase added to the steering direction \[rad\].
         drift_phase: f64,
         /// The steady turn's platform acceleration at `alpha_hold` in the robot's frame
         /// (heading 0) [m/s^2], and its slope in the joint angle [m/s^2 per rad].
@@ -350,7 +351,7 @@ pub struct HeadingController {
     /// (`controller.circle_waypoints`; see [`HeadingController::desired`]). Their progress is
     /// kept in `waypoint` and `reached`.
     pub circle: Option<CircleWaypoints>,
-    /// When the last circle waypoint was reached [s], and the bearing [rad] and amplitude the
+    /// When the last circle waypoint was reached \[s\], and the bearing \[rad\] and amplitude the
     /// modulation had then: its wave fades out from there (see [`HeadingController::desired`]).
     pub circle_switch: Option<(f64, (f64, f64))>,
 }
@@ -993,7 +994,7 @@ pub struct SteadyTurn {
     /// The platform velocity that makes it circle a fixed centre, `-i a / omega` [m/s]; its
     /// magnitude is `|a| / omega`.
     pub platform_velocity: [f64; 2],
-    /// Radius of the platform's circle, `|a| / omega^2` [m].
+    /// Radius of the platform's circle, `|a| / omega^2` \[m\].
     pub radius: f64,
 }
 

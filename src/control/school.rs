@@ -94,7 +94,7 @@ use crate::dynamics::system::{Platform, System, MAX_INPUTS};
 /// One active joint's band and rate bound.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct JointBand {
-    /// `[alpha_lo, alpha_hi]` [rad], on one side of 0.
+    /// `[alpha_lo, alpha_hi]` \[rad\], on one side of 0.
     pub band: [f64; 2],
     /// Largest |alphadot| [rad/s].
     pub rate_max: f64,
@@ -111,7 +111,7 @@ pub struct SchoolController {
     /// Barrier gain `p` of the angle bands [1/s] and `k_r` of the rate bound [1/s].
     pub barrier: f64,
     pub rate_gain: f64,
-    /// The controller's period [s] under a zero-order hold (`controller.period`): the box is
+    /// The controller's period \[s\] under a zero-order hold (`controller.period`): the box is
     /// then written for the held command (module docs, [`joint_box`]).
     pub period: Option<f64>,
     /// Centring of each joint in its band, `w_c = -k (alpha - mid) - d alphadot` [1/s^2, 1/s].
@@ -120,7 +120,7 @@ pub struct SchoolController {
     /// Damping `mu` of the joint task's step [(rad/s^2 per rad/s^2)^2].
     pub mu: f64,
     /// The passive joint task (as [`crate::control::Law::TaskPriority`]): design speed [m/s],
-    /// largest |alpha_ref| [rad], gains [1/s^2, 1/s].
+    /// largest |alpha_ref| \[rad\], gains [1/s^2, 1/s].
     pub v_ref: f64,
     pub alpha_max: f64,
     /// Whether the joint task holds the passive joint at `alpha_ref` (a second task); without
@@ -130,7 +130,7 @@ pub struct SchoolController {
     pub d_alpha: f64,
     /// Below this authority `|h|` the target is not reachable and the run stops.
     pub authority_min: f64,
-    /// A heading task saturated by the joint limits for this long [s] (consecutive samples)
+    /// A heading task saturated by the joint limits for this long \[s\] (consecutive samples)
     /// is not reachable either: the run stops with a report.
     pub max_saturated: f64,
     /// `law = "lqr"`: the steady turn the run starts on, held by state feedback
@@ -145,15 +145,15 @@ pub struct SchoolController {
 /// ramp target ([`crate::control::HeadingController::circle`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct CircleWaypoints {
-    /// Points on the platform [m].
+    /// Points on the platform \[m\].
     pub points: Vec<[f64; 2]>,
     /// Modulation gain `k` [rad/s]: the heading reference moves by at most `k / omega`.
     pub gain: f64,
-    /// Phase `beta` added to the bearing [rad].
+    /// Phase `beta` added to the bearing \[rad\].
     pub phase: f64,
-    /// A point is reached when the passive robot's reference point is this close [m].
+    /// A point is reached when the passive robot's reference point is this close \[m\].
     pub tolerance: f64,
-    /// When the steering starts [s] (`circle_start`): from then the modulation fades in over a
+    /// When the steering starts \[s\] (`circle_start`): from then the modulation fades in over a
     /// turn; `None` steers from the start.
     pub start: Option<f64>,
 }
@@ -495,7 +495,7 @@ impl SchoolController {
     }
 
     /// Why the target is not reachable at this command, if it is not; `saturated_for` is how
-    /// long the heading task has been saturated without a break [s].
+    /// long the heading task has been saturated without a break \[s\].
     /// Returns the stop's name (`joint_limits` or `authority`) and its message.
     pub fn unreachable(
         &self,

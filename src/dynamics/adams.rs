@@ -349,7 +349,7 @@ impl Adams {
         }
     }
 
-    /// The step size the next step will try [s].
+    /// The step size the next step will try \[s\].
     pub fn step_size(&self) -> f64 {
         self.h
     }

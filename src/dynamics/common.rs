@@ -10,9 +10,9 @@ pub struct Tolerances {
     pub rtol: f64,
     /// Absolute tolerance (typical 1e-12).
     pub atol: f64,
-    /// Largest step [s].
+    /// Largest step \[s\].
     pub h_max: f64,
-    /// Smallest step [s] before the run stops with [`IntegrationError::StepSizeUnderflow`].
+    /// Smallest step \[s\] before the run stops with [`IntegrationError::StepSizeUnderflow`].
     pub h_min: f64,
 }
 

@@ -292,7 +292,7 @@ impl Dop853 {
         }
     }
 
-    /// The step size the next step will try [s].
+    /// The step size the next step will try \[s\].
     pub fn step_size(&self) -> f64 {
         self.h
     }

@@ -1,26 +1,39 @@
-//! The driver: integrates a [`System`] (with an optional [`HeadingController`]), samples it on
-//! a fixed output grid by dense output, and collects diagnostics.
+//! The driver: integrates a [`System`] (with an optional [`Controller`]), samples it on a
+//! fixed output grid by dense output, and collects diagnostics.
+//!
+//! [`run_with`] is the stepping loop; its parts are `Regularity` (the chart check after each
+//! step), the output grid, the diagnostics accumulator and the zero-order hold
+//! (`super::sampling`), and the budget check.
+//!
+//! One arrow runs up a layer: the driver calls [`crate::control`]'s [`Controller`] (its command
+//! before each right-hand side, its supervisor after each step) and reads its [`Command`] into
+//! the samples. The controllers are written against [`System`], so the loop that runs both
+//! sits here, where the system is; a controller trait owned by this layer would remove the
+//! arrow, and is not built yet.
 
-use crate::control::{Command, Controller};
-use crate::dynamics::integrator::{IntegrationError, Integrator, Method, Stats, Tolerances};
+#[cfg(doc)]
+use crate::control::Command;
+use crate::control::Controller;
+use crate::dynamics::integrator::{IntegrationError, Integrator, Method, Tolerances};
+pub use crate::dynamics::result::{Diagnostics, RunResult, Sample, Stopped};
 use crate::dynamics::sampling::{DiagnosticsAcc, Hold};
 use crate::dynamics::system::{Platform, StepEval, System};
 
 /// Run settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RunOptions {
-    /// Simulated time [s].
+    /// Simulated time \[s\].
     pub duration: f64,
-    /// Time between output samples [s].
+    /// Time between output samples \[s\].
     pub output_interval: f64,
     pub tol: Tolerances,
     /// The integration method.
     pub method: Method,
-    /// Heading errors are measured from this time on [s] (after the transient).
+    /// Heading errors are measured from this time on \[s\] (after the transient).
     pub transient: f64,
     /// Limits on the work of one run.
     pub budget: Budget,
-    /// A digital controller's period [s]: the command is computed at `k * period` and held
+    /// A digital controller's period \[s\]: the command is computed at `k * period` and held
     /// until the next (zero-order hold), as a real platform's controller does. `None`: the
     /// command follows the state continuously.
     pub control_period: Option<f64>,
@@ -47,85 +60,6 @@ impl Default for Budget {
             wall_limit: None,
         }
     }
-}
-
-/// Why a run stopped before its end time.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Stopped {
-    /// Which limit: `max_steps` or `wall_limit`.
-    pub limit: &'static str,
-    pub message: String,
-    /// Simulated time reached [s].
-    pub t: f64,
-    /// The state there.
-    pub state: Vec<(String, f64)>,
-}
-
-/// One output sample.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Sample {
-    pub t: f64,
-    /// The state vector (prescribed joints hold their exact values).
-    pub y: Vec<f64>,
-    /// The controller's command, if one runs.
-    pub command: Option<Command>,
-}
-
-/// Diagnostics over the run; `None` where one does not apply.
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct Diagnostics {
-    /// Largest deviation of total linear momentum from its initial value [kg m/s] (free platform).
-    pub max_momentum_error: Option<f64>,
-    /// Largest |E - E0| / |E0| (passive joints, platform not driven).
-    pub max_energy_drift_rel: Option<f64>,
-    /// Largest lateral wheel velocity [m/s].
-    pub max_constraint_residual: f64,
-    /// RMS heading error after the transient [rad] (controlled runs).
-    pub heading_rms_error: Option<f64>,
-    /// Largest heading error after the transient [rad].
-    pub heading_max_error: Option<f64>,
-    /// Time each waypoint was reached, in order.
-    pub waypoints_reached: Option<Vec<Option<f64>>>,
-    /// Largest platform speed [m/s].
-    pub max_platform_speed: f64,
-    /// Largest distance of the platform from its start [m], from the samples.
-    pub max_platform_excursion: f64,
-    /// Largest platform acceleration between consecutive samples [m/s^2]: the change of the
-    /// sampled velocity over the output interval (a mean over each interval, so a lower bound
-    /// of the peak), from the trajectory rather than the controller's command.
-    pub max_platform_acceleration: f64,
-    /// Largest |X| and |Y| [m]: the platform's offsets from the lab origin, which is the
-    /// workspace's centre and, unless a scenario starts it elsewhere, its start; from the
-    /// samples (a workspace is a rectangle).
-    pub max_platform_offset: [f64; 2],
-    /// Time the platform's limits kept the controller's primary task from being met [s]
-    /// (samples where it was, times the output interval; controlled runs).
-    pub saturated_seconds: Option<f64>,
-    /// Largest acceleration the law asked for before the limits [m/s^2] (controlled runs).
-    pub peak_demand: Option<f64>,
-}
-
-/// A finished run.
-#[derive(Debug, Clone)]
-pub struct RunResult {
-    /// Names of the state entries (`platform_x`, ..., `r{i}_<coordinate>`, `r{i}_<velocity>`).
-    pub names: Vec<String>,
-    /// State-vector indices of each robot's reference point (its model's `position`).
-    pub positions: Vec<[usize; 2]>,
-    /// Names of the joint inputs of a mixed school (`r{i}_<coordinate>ddot`), in
-    /// [`System::inputs`] order; empty otherwise.
-    pub inputs: Vec<String>,
-    pub samples: Vec<Sample>,
-    pub stats: Stats,
-    /// The integration method that ran.
-    pub method: Method,
-    pub diagnostics: Diagnostics,
-    pub wall_seconds: f64,
-    /// `Some` when a budget stopped the run early (the samples end there).
-    pub stopped: Option<Stopped>,
-    /// What the run changed or assumed (initial chart velocities made consistent with a
-    /// prescribed coordinate outside the chart); `summary.json` lists them under `notes`.
-    pub notes: Vec<String>,
 }
 
 /// A run that had to stop.
@@ -280,7 +214,8 @@ pub fn run_with(
             });
             acc.sample(
                 sys,
-                opts,
+                opts.output_interval,
+                opts.transient,
                 t_out,
                 &y,
                 samples.last(),

@@ -77,7 +77,7 @@ pub struct Dopri5 {
 }
 
 impl Dopri5 {
-    /// The step size the next step will try [s].
+    /// The step size the next step will try \[s\].
     pub fn step_size(&self) -> f64 {
         self.h
     }

@@ -59,6 +59,6 @@ pub mod common;
 pub mod dop853;
 pub mod driver;
 pub mod integrator;
-pub mod plan;
+pub mod result;
 mod sampling;
 pub mod system;

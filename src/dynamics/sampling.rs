@@ -3,8 +3,8 @@
 //! Both are written against the [`System`] and the [`Controller`] the driver runs.
 
 use crate::control::{Command, Controller};
-use crate::dynamics::driver::{Diagnostics, RunOptions, Sample};
 use crate::dynamics::integrator::Integrator;
+use crate::dynamics::result::{Diagnostics, Sample};
 use crate::dynamics::system::{Platform, System};
 
 /// Diagnostics over the samples of a run, updated at each sample in output order.
@@ -18,7 +18,7 @@ pub(crate) struct DiagnosticsAcc {
     diag: Diagnostics,
     /// Heading errors after the transient (controlled runs).
     herr: Vec<f64>,
-    /// How long the controller's primary task has been saturated without a break [s].
+    /// How long the controller's primary task has been saturated without a break \[s\].
     pub(crate) saturated_for: f64,
 }
 
@@ -44,12 +44,14 @@ impl DiagnosticsAcc {
     }
 
     /// The sample `(t_out, y)` with its command; `prev` is the sample before it, `first` says
-    /// whether this is the run's first sample.
+    /// whether this is the run's first sample. `output_interval` is the samples' spacing \[s\],
+    /// and heading errors count from `transient` \[s\] on.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn sample(
         &mut self,
         sys: &System,
-        opts: &RunOptions,
+        output_interval: f64,
+        transient: f64,
         t_out: f64,
         y: &[f64],
         prev: Option<&Sample>,
@@ -93,14 +95,14 @@ impl DiagnosticsAcc {
                     .max(c.demand[0].hypot(c.demand[1])),
             );
             if c.saturated && !first {
-                *diag.saturated_seconds.get_or_insert(0.0) += opts.output_interval;
+                *diag.saturated_seconds.get_or_insert(0.0) += output_interval;
             } else {
                 diag.saturated_seconds.get_or_insert(0.0);
             }
         }
         if let (Some(c), Some(ctrl)) = (command, controller) {
             let ir = ctrl.heading().robot;
-            if t_out >= opts.transient {
+            if t_out >= transient {
                 if let Some(h) = sys.descriptor(ir).heading {
                     self.herr.push(y[sys.offset(ir) + h] - c.theta_des);
                 }
@@ -108,7 +110,7 @@ impl DiagnosticsAcc {
         }
         if let Some(c) = command {
             self.saturated_for = if c.saturated && !first {
-                self.saturated_for + opts.output_interval
+                self.saturated_for + output_interval
             } else {
                 0.0
             };

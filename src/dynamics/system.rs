@@ -407,7 +407,7 @@ impl Robot {
 pub enum Platform {
     /// Stationary.
     Fixed,
-    /// Free to translate, mass [kg]; coupled to the robots by conservation of linear momentum.
+    /// Free to translate, mass \[kg\]; coupled to the robots by conservation of linear momentum.
     Free { mass: f64 },
     /// Its acceleration is an input (the controller's).
     Driven,
@@ -519,7 +519,7 @@ pub struct System {
     lanes: bool,
     /// The platform's velocity at t = 0 (a driven platform that is already moving) [m/s].
     platform_velocity0: [f64; 2],
-    /// The platform's position at t = 0 [m] (default the origin, the workspace's centre).
+    /// The platform's position at t = 0 \[m\] (default the origin, the workspace's centre).
     platform_position0: [f64; 2],
     /// Scratch of the parallel right-hand side's chunks.
     pool: ScratchPool,
@@ -684,7 +684,7 @@ impl System {
         self.platform_velocity0 = v;
     }
 
-    /// Set the platform's position at t = 0 [m] (default the origin; ignored for a fixed
+    /// Set the platform's position at t = 0 \[m\] (default the origin; ignored for a fixed
     /// platform).
     pub fn set_platform_position(&mut self, x: [f64; 2]) {
         self.platform_position0 = x;
@@ -1412,7 +1412,7 @@ impl System {
         self.robot_rates_given(&s, i, vel, [0.0; 2]).0
     }
 
-    /// Total energy: kinetic (inertial frame) of robots and platform plus potential energy [J];
+    /// Total energy: kinetic (inertial frame) of robots and platform plus potential energy \[J\];
     /// `None` if a robot's model has no energy kernel.
     pub fn energy(&self, t: f64, y: &[f64]) -> Option<f64> {
         let vel = self.platform_velocity(y);

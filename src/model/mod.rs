@@ -191,9 +191,9 @@ impl Descriptor {
 pub struct Coupling {
     /// `dL/dXdot, dL/dYdot` [kg m/s].
     pub momentum: [f64; 2],
-    /// Momentum rate at `a = 0` [N].
+    /// Momentum rate at `a = 0` \[N\].
     pub dp0: [f64; 2],
-    /// `dp_dot[i] / d a[j]` [kg].
+    /// `dp_dot[i] / d a[j]` \[kg\].
     pub dp_da: [[f64; 2]; 2],
     /// `dp_dot[i] / d udot[k]` for each prescribed chart velocity `k` (zero for the free
     /// ones): the momentum rate is affine in the prescribed accelerations too, which is how

@@ -27,9 +27,9 @@ pub struct Scenario {
     pub name: String,
     /// The model of every robot that does not name its own (default `two_link`).
     pub model: Option<Spanned<String>>,
-    /// Simulated time [s].
+    /// Simulated time \[s\].
     pub duration: f64,
-    /// Time between rows of `trajectory.csv` [s].
+    /// Time between rows of `trajectory.csv` \[s\].
     pub output_interval: f64,
     #[serde(default = "default_rtol")]
     pub rtol: f64,
@@ -164,11 +164,11 @@ pub enum PlatformSpec {
         #[serde(default)]
         max_speed: Option<f64>,
         /// `[width, depth]` of the rectangle the platform's centre stays in, centred on the
-        /// lab's origin [m], or one number for a square (needs `max_acceleration`: the
+        /// lab's origin \[m\], or one number for a square (needs `max_acceleration`: the
         /// platform brakes before its edges).
         #[serde(default, deserialize_with = "validate::square_or_pair")]
         workspace: Option<[f64; 2]>,
-        /// `[width, depth]` of the platform itself, centred on its origin [m]: a robot whose
+        /// `[width, depth]` of the platform itself, centred on its origin \[m\]: a robot whose
         /// drawn points leave it stops the run.
         #[serde(default, deserialize_with = "validate::pair")]
         size: Option<[f64; 2]>,
@@ -206,10 +206,10 @@ pub struct RobotSpec {
     /// Coordinates whose acceleration a school controller sets (mixed schools).
     #[serde(default)]
     pub actuated: BTreeMap<Spanned<String>, ActuatedSpec>,
-    /// two_link shorthand: tail wheel `(x, y)` on the platform [m].
+    /// two_link shorthand: tail wheel `(x, y)` on the platform \[m\].
     #[serde(default, deserialize_with = "validate::pair")]
     pub position: Option<[f64; 2]>,
-    /// two_link shorthand: `theta` [rad].
+    /// two_link shorthand: `theta` \[rad\].
     pub heading: Option<f64>,
     #[serde(default, deserialize_with = "validate::table")]
     pub head: Option<LinkSpec>,
@@ -239,7 +239,7 @@ pub enum JointSpec {
         frequency: f64,
         #[serde(default)]
         phase: f64,
-        /// The angle the gait swings about [rad] (default 0).
+        /// The angle the gait swings about \[rad\] (default 0).
         #[serde(default)]
         offset: f64,
     },
@@ -289,11 +289,11 @@ pub struct ControllerSpec {
     /// controller).
     pub epsilon: Option<f64>,
     pub target: TargetSpec,
-    /// Heading errors are measured after this time [s].
+    /// Heading errors are measured after this time \[s\].
     #[serde(default = "default_transient")]
     pub transient: f64,
     /// Task-priority law: design speed [m/s] (default 1.5, or the steady turn's speed under
-    /// `start = "steady_turn"`), bound of |alpha_ref| [rad], joint-task gains.
+    /// `start = "steady_turn"`), bound of |alpha_ref| \[rad\], joint-task gains.
     pub v_ref: Option<f64>,
     #[serde(default = "default_alpha_max")]
     pub alpha_max: f64,
@@ -306,9 +306,9 @@ pub struct ControllerSpec {
     pub gait_amplitude: f64,
     #[serde(default = "default_gait_frequency")]
     pub gait_frequency: f64,
-    /// Pursuit law: smallest joint angle [rad] (its sign picks the turning side) and the
+    /// Pursuit law: smallest joint angle \[rad\] (its sign picks the turning side) and the
     /// speed-task gain [1/s]; `v_ref`, `alpha_max`, `k_alpha`, `d_alpha` as above.
-    /// Heading-by-speed law: the joint angle to hold [rad]; default the spring's `alpha0`.
+    /// Heading-by-speed law: the joint angle to hold \[rad\]; default the spring's `alpha0`.
     pub alpha_hold: Option<f64>,
     #[serde(default = "default_alpha_min")]
     pub alpha_min: f64,
@@ -323,7 +323,7 @@ pub struct ControllerSpec {
     /// platform has limits, else off.
     pub platform_stiffness: Option<f64>,
     pub platform_damping: Option<f64>,
-    /// A digital controller's period [s]: the command is computed every `period` seconds and
+    /// A digital controller's period \[s\]: the command is computed every `period` seconds and
     /// held in between (zero-order hold). Default: none, the command follows the state.
     pub period: Option<f64>,
     /// School controller (`kind = "school"`): index of the passive robot it steers (default:
@@ -347,7 +347,7 @@ pub struct ControllerSpec {
     /// target is not reachable and the run stops with a report.
     #[serde(default = "default_authority_min")]
     pub authority_min: f64,
-    /// School controller: the heading task saturated by the joint limits this long [s] on end
+    /// School controller: the heading task saturated by the joint limits this long \[s\] on end
     /// means the target is not reachable; the run stops with a report.
     #[serde(default = "default_max_saturated")]
     pub max_saturated: f64,
@@ -357,16 +357,16 @@ pub struct ControllerSpec {
     #[serde(default)]
     pub hold_passive_joint: bool,
     /// School controller with `law = "lqr"`, or heading controller with a ramp target: points
-    /// on the platform the (passive) robot's circle is steered through, in order [m] (see
-    /// `control::school`), with the modulation gain [rad/s], its phase [rad] (default -pi/2 for
-    /// the school's lqr loop, 0 for a heading law) and the distance that counts as reached [m].
+    /// on the platform the (passive) robot's circle is steered through, in order \[m\] (see
+    /// `control::school`), with the modulation gain [rad/s], its phase \[rad\] (default -pi/2 for
+    /// the school's lqr loop, 0 for a heading law) and the distance that counts as reached \[m\].
     pub circle_waypoints: Option<Vec<[f64; 2]>>,
     #[serde(default = "default_circle_gain")]
     pub circle_gain: f64,
     pub circle_phase: Option<f64>,
     #[serde(default = "default_circle_tolerance")]
     pub circle_tolerance: f64,
-    /// When the circle's steering starts [s] (it fades in over a turn from then; default: at
+    /// When the circle's steering starts \[s\] (it fades in over a turn from then; default: at
     /// once). A start from rest plans its spin-up without it.
     pub circle_start: Option<f64>,
     /// School controller, `law = "lqr"`: weight of the passive heading's error against the
@@ -382,12 +382,12 @@ pub struct ControllerSpec {
     /// `kind = "school"` it puts every robot on its own circle at that rate and turns the two
     /// active robots so that the momenta cancel (`control::lqr::steady_school`); `"plan"`
     /// (driven platform with limits, `law = "drift_steering"`) starts from the scenario's
-    /// state at rest and plans the spin-up and the platform's start (`dynamics::plan`); default the
+    /// state at rest and plans the spin-up and the platform's start (`control::plan`); default the
     /// scenario's own initial state.
     pub start: Option<String>,
     /// Drift-steering law (`control::Law::DriftSteering`): joint offset per guiding-centre
     /// velocity error [rad per m/s], weight of the guiding centre's position [1/s], bounds of
-    /// the offset [rad] and the steering direction's phase [rad].
+    /// the offset \[rad\] and the steering direction's phase \[rad\].
     #[serde(default = "default_drift_gain")]
     pub drift_gain: f64,
     #[serde(default = "default_drift_position_gain")]
@@ -399,7 +399,7 @@ pub struct ControllerSpec {
     pub drift_band: [f64; 2],
     #[serde(default = "default_drift_phase")]
     pub drift_phase: f64,
-    /// `start = "plan"`: length of the planned spin-up [s] and its interior knots.
+    /// `start = "plan"`: length of the planned spin-up \[s\] and its interior knots.
     #[serde(default = "default_plan_window")]
     pub plan_window: f64,
     #[serde(default = "default_plan_knots")]
@@ -419,10 +419,10 @@ fn default_drift_phase() -> f64 {
     std::f64::consts::FRAC_PI_2
 }
 fn default_plan_window() -> f64 {
-    crate::dynamics::plan::PlanSpec::default().window
+    crate::control::plan::PlanSpec::default().window
 }
 fn default_plan_knots() -> usize {
-    crate::dynamics::plan::PlanSpec::default().knots
+    crate::control::plan::PlanSpec::default().knots
 }
 
 fn default_lqr_heading_weight() -> f64 {
@@ -511,7 +511,7 @@ pub enum TargetSpec {
         rate: f64,
         #[serde(default)]
         offset: f64,
-        /// Time over which the rate rises from 0 [s] (0: at once).
+        /// Time over which the rate rises from 0 \[s\] (0: at once).
         #[serde(default)]
         rise: f64,
     },
@@ -1544,14 +1544,15 @@ impl Scenario {
                 if points.is_empty() {
                     return Err(bad("waypoints target needs at least one point".into()));
                 }
-                let advance =
-                    match advance.as_str() {
-                        "heading" => Advance::Heading,
-                        "reach" => Advance::Reach,
-                        other => return Err(bad(format!(
+                let advance = match advance.as_str() {
+                    "heading" => Advance::Heading,
+                    "reach" => Advance::Reach,
+                    other => {
+                        return Err(bad(format!(
                             "target.advance `{other}` is unknown (use \"heading\" or \"reach\")"
-                        ))),
-                    };
+                        )))
+                    }
+                };
                 Target::Waypoints {
                     points: points.clone(),
                     advance,
@@ -1960,7 +1961,7 @@ impl Scenario {
     }
 
     /// `start = "plan"`: plan the spin-up from rest and the platform's start
-    /// ([`crate::dynamics::plan`]), which simulates candidate runs; a setup without a pending
+    /// ([`crate::control::plan`]), which simulates candidate runs; a setup without a pending
     /// plan ([`Setup::needs_plan`]) is left as it is. `progress` is called once per iteration of
     /// the planner with the squared excess over its margins. The plan's summary goes to the
     /// setup's notes.
@@ -1981,12 +1982,12 @@ impl Scenario {
             .controller
             .as_ref()
             .expect("a start needs a controller");
-        let spec = crate::dynamics::plan::PlanSpec {
+        let spec = crate::control::plan::PlanSpec {
             knots: c.plan_knots,
             window: c.plan_window,
             ..Default::default()
         };
-        let plan = crate::dynamics::plan::plan_spin_up(
+        let plan = crate::control::plan::plan_spin_up(
             &mut setup.system,
             hc,
             &setup.options,
@@ -1995,7 +1996,7 @@ impl Scenario {
         )
         .map_err(|e| {
             let key = match e {
-                crate::dynamics::plan::PlanError::Window { .. } => "controller.plan_window",
+                crate::control::plan::PlanError::Window { .. } => "controller.plan_window",
                 _ => "controller.start",
             };
             at_key(key, e.to_string())
@@ -2017,9 +2018,9 @@ impl Scenario {
             plan.runs,
             plan.start[0],
             plan.start[1],
-            crate::dynamics::plan::SPEED_MARGIN,
-            crate::dynamics::plan::ACCEL_MARGIN,
-            crate::dynamics::plan::WORKSPACE_MARGIN,
+            crate::control::plan::SPEED_MARGIN,
+            crate::control::plan::ACCEL_MARGIN,
+            crate::control::plan::WORKSPACE_MARGIN,
         ));
         Ok(())
     }

@@ -10,9 +10,9 @@ use crate::dynamics::system::{Gait, Robot, SystemError};
 /// One rigid link, in the shorthand's terms.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Link {
-    /// Mass [kg].
+    /// Mass \[kg\].
     pub mass: f64,
-    /// Length [m].
+    /// Length \[m\].
     pub length: f64,
     /// Inertia about the midpoint [kg m^2].
     pub inertia: f64,

@@ -64,8 +64,8 @@ pub fn find_key(src: &str, key: &str) -> Option<(usize, usize)> {
 
 /// The dotted key (`robots[0].position`, `robots[1].joint.amplitude`) whose value holds byte
 /// `off` of a TOML text, read from the text: the table headers above it (an array of tables
-/// counts its entries) and the `key =` assignments of its line, inline tables included. `None`
-/// where no assignment precedes `off` on its line (a header, or a value that spans lines).
+/// counts its entries) and the `key =` assignments of its line, inline tables included; at a
+/// table header, that table. `None` where neither is there (a value that spans lines).
 pub fn key_at(src: &str, off: usize) -> Option<String> {
     let off = off.min(src.len());
     let line_start = src[..off].rfind('\n').map(|i| i + 1).unwrap_or(0);
@@ -120,6 +120,25 @@ pub fn key_at(src: &str, off: usize) -> Option<String> {
     let mut keys: Vec<String> = stack.into_iter().flatten().collect();
     keys.extend(current);
     if keys.is_empty() {
+        // a table header: the error is in that table (a tagged table such as `[platform]`
+        // is read whole, so the text shows no finer key)
+        let here = src[line_start..].lines().next().unwrap_or("").trim_start();
+        if here.starts_with('[') {
+            let mut header = Vec::new();
+            let inner = here.trim_start_matches('[');
+            let name = inner.split(']').next().unwrap_or("").trim();
+            let first = name.split('.').next().unwrap_or("").trim();
+            let n = arrays.get(first).copied().unwrap_or(0);
+            if here.starts_with("[[") {
+                header.push(format!("{first}[{n}]"));
+            } else if n > 0 {
+                header.push(format!("{first}[{}]", n - 1));
+            } else {
+                header.push(first.to_string());
+            }
+            header.extend(name.split('.').skip(1).map(|p| p.trim().to_string()));
+            return (!first.is_empty()).then(|| header.join("."));
+        }
         return None;
     }
     prefix.extend(keys);
@@ -233,7 +252,12 @@ mod tests {
             Some("robots[1].joint.stiffness")
         );
         assert_eq!(at(src, "7.0").as_deref(), Some("robots[1].params.k"));
-        // a header names no key
-        assert_eq!(at(src, "[platform]"), None);
+        // a header names its table
+        assert_eq!(at(src, "[platform]").as_deref(), Some("platform"));
+        assert_eq!(at(src, "[[robots]]\npos").as_deref(), Some("robots[0]"));
+        assert_eq!(
+            at(src, "[robots.params]").as_deref(),
+            Some("robots[1].params")
+        );
     }
 }

@@ -116,15 +116,15 @@ impl Param {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Metric {
     /// `r{i}_displacement`: distance between robot i's tail wheel at the end and at the start,
-    /// relative to the platform [m].
+    /// relative to the platform \[m\].
     Displacement(usize),
-    /// `platform_displacement`: the platform's inertial displacement [m].
+    /// `platform_displacement`: the platform's inertial displacement \[m\].
     PlatformDisplacement,
-    /// `heading_rms_error` [rad] (controlled runs).
+    /// `heading_rms_error` \[rad\] (controlled runs).
     HeadingRms,
     /// `max_momentum_error` [kg m/s] (free platform).
     MaxMomentumError,
-    /// `last_waypoint_time`: when the last waypoint was reached [s] (a point that does not
+    /// `last_waypoint_time`: when the last waypoint was reached \[s\] (a point that does not
     /// reach every waypoint has no value, and says how many it reached).
     LastWaypointTime,
 }

@@ -33,7 +33,7 @@ pub const PLAN_MAX_STEPS: usize = 20_000;
 pub struct PlanSpec {
     /// Interior knots of the null-direction input.
     pub knots: usize,
-    /// Length of the spin-up [s].
+    /// Length of the spin-up \[s\].
     pub window: f64,
     /// Most Levenberg-Marquardt iterations.
     pub max_iterations: usize,
@@ -53,7 +53,7 @@ impl Default for PlanSpec {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Plan {
     pub spin_up: SpinUp,
-    /// The platform's start, relative to the workspace's centre [m].
+    /// The platform's start, relative to the workspace's centre \[m\].
     pub start: [f64; 2],
     /// Squared excess over the margins left (0: every margin kept along the planned run).
     pub excess: f64,
