@@ -167,18 +167,18 @@ pub fn run_with(
     let n_inputs = sys.inputs().len();
     let start = std::time::Instant::now();
     let names = sys.state_names();
-    let mut y0 = sys.initial_state();
-    sys.apply_prescribed(0.0, &mut y0);
-    let notes = sys.make_consistent(0.0, &mut y0);
+    let (y0, notes) = start_state(sys);
     let regularity = Regularity::at_start(sys, &y0);
     regularity.check(sys, &names, 0.0, &y0)?;
     let mut integ = Integrator::new(opts.method, 0.0, y0.clone(), opts.tol);
-    let grid = OutputGrid::new(opts)?;
-    let mut samples = Vec::new();
-    let mut next_out = 0usize;
-    let mut buf = vec![0.0; sys.dim()];
+    let mut outputs = Outputs {
+        grid: OutputGrid::new(opts)?,
+        next: 0,
+        buf: vec![0.0; sys.dim()],
+        samples: Vec::new(),
+    };
     let mut acc = DiagnosticsAcc::new(sys, &y0);
-    let mut stopped: Option<Stopped> = None;
+    let mut stopped: Option<Stopped>;
     let platform_size = controller
         .as_ref()
         .and_then(|c| c.limits())
@@ -194,58 +194,19 @@ pub fn run_with(
     // y (written by each evaluation before it is read, so one for the whole run)
     let mut ev = StepEval::default();
     loop {
-        // emit every sample that the last accepted step covers
-        while next_out <= grid.n_out {
-            let t_out = grid.time(next_out);
-            if t_out > integ.t() + 1e-12 {
-                break;
-            }
-            if next_out == 0 {
-                buf.copy_from_slice(integ.y());
-            } else {
-                integ.dense(t_out, &mut buf);
-            }
-            let mut y = buf.clone();
-            sys.apply_prescribed(t_out, &mut y);
-            let command = controller.as_ref().map(|c| {
-                let mut cmd = c.command(t_out, sys, &y);
-                hold.apply(t_out, &mut cmd);
-                cmd
-            });
-            acc.sample(
-                sys,
-                opts.output_interval,
-                opts.transient,
-                t_out,
-                &y,
-                samples.last(),
-                command.as_ref(),
-                controller.as_ref(),
-                next_out == 0,
-            );
-            let unreachable = match (&controller, &command) {
-                (Some(Controller::School(sc)), Some(c)) => {
-                    sc.unreachable(t_out, c, acc.saturated_for)
-                }
-                _ => None,
-            };
-            check_sample(&names, t_out, &y)?;
-            samples.push(Sample {
-                t: t_out,
-                y,
-                command,
-            });
-            next_out += 1;
-            if let Some((limit, message)) = unreachable {
-                let last = samples.last().expect("just pushed");
-                stopped = Some(stopped_at(limit, message, t_out, &names, &last.y));
-                break;
-            }
-        }
+        stopped = outputs.emit(
+            sys,
+            &integ,
+            controller.as_ref(),
+            &hold,
+            &mut acc,
+            opts,
+            &names,
+        )?;
         if stopped.is_some() {
             break;
         }
-        if integ.t() >= opts.duration || next_out > grid.n_out {
+        if integ.t() >= opts.duration || !outputs.pending() {
             break;
         }
         // under a hold, steps end at the next period's start
@@ -271,7 +232,7 @@ pub fn run_with(
             break;
         }
         integ.step(&mut rhs, t_end).map_err(to_err)?;
-        if next_out <= grid.n_out && grid.time(next_out) <= integ.t() + 1e-12 {
+        if outputs.due_by(integ.t()) {
             // a sample falls in this step: its dense output, with this step's right-hand side
             integ.prepare_dense(&mut rhs).map_err(to_err)?;
         }
@@ -306,7 +267,7 @@ pub fn run_with(
         names,
         positions,
         inputs,
-        samples,
+        samples: outputs.samples,
         stats: integ.stats(),
         method: integ.method(),
         diagnostics,
@@ -314,6 +275,15 @@ pub fn run_with(
         stopped,
         notes,
     })
+}
+
+/// The state at t = 0: the prescribed coordinates on their gaits, the chart velocities made
+/// consistent with them, and what that changed (the run's notes).
+fn start_state(sys: &System) -> (Vec<f64>, Vec<String>) {
+    let mut y0 = sys.initial_state();
+    sys.apply_prescribed(0.0, &mut y0);
+    let notes = sys.make_consistent(0.0, &mut y0);
+    (y0, notes)
 }
 
 /// What a run needs of its system, controller and options, checked before it starts.
@@ -427,6 +397,91 @@ impl OutputGrid {
         } else {
             k as f64 * self.interval
         }
+    }
+}
+
+/// The samples taken so far on the output grid, and the buffer dense output is read into.
+struct Outputs {
+    grid: OutputGrid,
+    /// The next sample's index.
+    next: usize,
+    buf: Vec<f64>,
+    samples: Vec<Sample>,
+}
+
+impl Outputs {
+    /// Samples are still to come.
+    fn pending(&self) -> bool {
+        self.next <= self.grid.n_out
+    }
+
+    /// The next sample falls at or before `t`.
+    fn due_by(&self, t: f64) -> bool {
+        self.pending() && self.grid.time(self.next) <= t + 1e-12
+    }
+
+    /// Take every sample that the last accepted step covers: the state by dense output (the
+    /// prescribed coordinates exact), the controller's command (under a hold, the one in
+    /// force), the diagnostics. `Some` where a school controller reports that its target is
+    /// out of reach: the run stops at that sample.
+    #[allow(clippy::too_many_arguments)]
+    fn emit(
+        &mut self,
+        sys: &System,
+        integ: &Integrator,
+        controller: Option<&Controller>,
+        hold: &Hold,
+        acc: &mut DiagnosticsAcc,
+        opts: &RunOptions,
+        names: &[String],
+    ) -> Result<Option<Stopped>, SimError> {
+        while self.pending() {
+            let t_out = self.grid.time(self.next);
+            if t_out > integ.t() + 1e-12 {
+                break;
+            }
+            if self.next == 0 {
+                self.buf.copy_from_slice(integ.y());
+            } else {
+                integ.dense(t_out, &mut self.buf);
+            }
+            let mut y = self.buf.clone();
+            sys.apply_prescribed(t_out, &mut y);
+            let command = controller.map(|c| {
+                let mut cmd = c.command(t_out, sys, &y);
+                hold.apply(t_out, &mut cmd);
+                cmd
+            });
+            acc.sample(
+                sys,
+                opts.output_interval,
+                opts.transient,
+                t_out,
+                &y,
+                self.samples.last(),
+                command.as_ref(),
+                controller,
+                self.next == 0,
+            );
+            let unreachable = match (controller, &command) {
+                (Some(Controller::School(sc)), Some(c)) => {
+                    sc.unreachable(t_out, c, acc.saturated_for)
+                }
+                _ => None,
+            };
+            check_sample(names, t_out, &y)?;
+            self.samples.push(Sample {
+                t: t_out,
+                y,
+                command,
+            });
+            self.next += 1;
+            if let Some((limit, message)) = unreachable {
+                let last = self.samples.last().expect("just pushed");
+                return Ok(Some(stopped_at(limit, message, t_out, names, &last.y)));
+            }
+        }
+        Ok(None)
     }
 }
 
