@@ -412,3 +412,24 @@ fn last_waypoint_time_is_the_reported_time_or_says_how_many() {
     assert!(matches!(e, SweepError::MetricDoesNotApply { .. }), "{e}");
     assert!(e.to_string().contains("needs waypoints"), "{e}");
 }
+
+/// A model key's unit comes from the model's descriptor (the model file's `unit`), not from
+/// the key's name: `k2` of `three_link` is "N m/rad", `l1` is "m", `a1`'s amplitude "rad".
+#[test]
+fn a_model_keys_unit_comes_from_its_model_file() {
+    let sw = shoal::sweep::Sweep::load(
+        std::path::Path::new("scenarios/models/three_link_gait.toml"),
+        &[
+            "robots.0.params.k2=0.5:1.5:2".to_string(),
+            "robots.0.prescribed.a1.amplitude=0.3:0.5:2".to_string(),
+        ],
+        Some("r0_displacement"),
+    )
+    .unwrap();
+    assert_eq!(sw.params[0].unit(), "N m/rad");
+    assert_eq!(sw.params[0].label(), "robots.0.params.k2 [N m/rad]");
+    assert_eq!(sw.params[1].unit(), "rad");
+    // the scenario's own keys keep their units
+    let p = shoal::sweep::Param::parse("duration=1:2:2").unwrap();
+    assert_eq!(p.unit(), "s");
+}

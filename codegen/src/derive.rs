@@ -332,7 +332,7 @@ fn reduced_equations(
     }
 }
 
-/// Up to this many free chart accelerations, [`solve_free`] uses Cramer's rule (a closed form
+/// Up to this many free chart accelerations, `solve_free` uses Cramer's rule (a closed form
 /// per acceleration, which the trigonometric normal form can simplify); above it, a symbolic
 /// LDL^T elimination ([`crate::linalg::solve_ldl`]). Cramer's rule costs m! products of m
 /// entries per determinant; the elimination grows like 4^m in tree size before CSE, and the

@@ -61,7 +61,7 @@ pub struct Generated {
     /// With one, its `(coordinates, runtime chart velocities)`: the runtime dispatches its
     /// batched glue on these constant sizes (`batch_sizes!` in `models.rs`).
     pub sizes: Option<(usize, usize)>,
-    /// Wall time of the whole pipeline for this model [s] (reported, never used for a choice).
+    /// Wall time of the whole pipeline for this model \[s\] (reported, never used for a choice).
     pub seconds: f64,
     /// What the build should tell the user (kernels over the normal-form budget).
     pub notes: Vec<String>,

@@ -4,7 +4,7 @@
 //! function and converts the result. The Python classes (`Scenario`, `Result`) live in
 //! `shoal/__init__.py` and hold no more than these functions return. Long work (a run, a sweep,
 //! a kernel over many points) releases the GIL; a run checks for Ctrl-C every
-//! [`SIGNAL_CHECK`] of wall time.
+//! `SIGNAL_CHECK` of wall time.
 
 use std::collections::HashMap;
 use std::ops::ControlFlow;

@@ -27,6 +27,10 @@ pub struct Param {
     pub lo: f64,
     pub hi: f64,
     pub n: usize,
+    /// The unit the model's descriptor gives the swept key, where it is one of the model's own
+    /// (`robots.N.params.NAME`, `robots.N.initial.NAME`, `robots.N.prescribed.NAME.amplitude`
+    /// or `.offset`); [`Sweep::from_source`] sets it.
+    pub model_unit: Option<&'static str>,
 }
 
 impl Param {
@@ -63,11 +67,16 @@ impl Param {
             lo,
             hi,
             n,
+            model_unit: None,
         })
     }
 
-    /// The unit of the swept key, from its name (empty if unknown).
+    /// The unit of the swept key: the model's, for the model's own keys; for the scenario's
+    /// own keys and the two-link shorthand, from the key's name (empty if unknown).
     pub fn unit(&self) -> &'static str {
+        if let Some(u) = self.model_unit {
+            return u;
+        }
         let keys: Vec<&str> = self.path.split('.').collect();
         let last = keys.last().copied().unwrap_or("");
         let parent = if keys.len() >= 2 {
@@ -335,6 +344,37 @@ pub struct SweepResult {
     pub points: Vec<Point>,
 }
 
+/// The unit `sc`'s robot's model gives a model key (`robots.N.params.NAME`, `.initial.NAME`,
+/// `.prescribed.NAME.amplitude` or `.offset`), from its descriptor.
+fn model_unit(sc: &Scenario, path: &str) -> Option<&'static str> {
+    let keys: Vec<&str> = path.split('.').collect();
+    let ["robots", i, table, name, rest @ ..] = keys.as_slice() else {
+        return None;
+    };
+    let spec = sc.robots.get(i.parse::<usize>().ok()?)?;
+    let model = spec
+        .model
+        .as_ref()
+        .or(sc.model.as_ref())
+        .map(|m| m.get_ref().as_str())
+        .unwrap_or(crate::scenario::DEFAULT_MODEL);
+    let d = crate::model::find(model)?.descriptor();
+    let quantity = |n: &str| {
+        d.coordinates
+            .iter()
+            .chain(d.velocities)
+            .find(|q| q.name == n)
+            .map(|q| q.unit)
+    };
+    match (*table, rest) {
+        ("params", []) => d.params.iter().find(|p| p.name == *name).map(|p| p.unit),
+        ("initial", []) => quantity(name),
+        ("prescribed", ["amplitude" | "offset"]) => quantity(name),
+        _ => None,
+    }
+    .filter(|u| !u.is_empty())
+}
+
 /// Most points a sweep grid may have (the product of the counts).
 pub const MAX_POINTS: usize = 1_000_000;
 
@@ -390,10 +430,13 @@ impl Sweep {
                 file: file.to_string(),
             });
         }
-        let params = params
+        let mut params = params
             .iter()
             .map(|p| Param::parse(p))
             .collect::<Result<Vec<_>, _>>()?;
+        for p in &mut params {
+            p.model_unit = model_unit(&sc, &p.path);
+        }
         for (i, p) in params.iter().enumerate() {
             if params[..i].iter().any(|q| q.path == p.path) {
                 return Err(SweepError::Param {
