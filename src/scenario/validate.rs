@@ -69,24 +69,12 @@ pub fn find_key(src: &str, key: &str) -> Option<(usize, usize)> {
 pub fn key_at(src: &str, off: usize) -> Option<String> {
     let off = off.min(src.len());
     let line_start = src[..off].rfind('\n').map(|i| i + 1).unwrap_or(0);
-    let mut prefix: Vec<String> = Vec::new();
+    // the table the line is in: the last header above it (an array of tables counts entries)
     let mut arrays: std::collections::BTreeMap<String, usize> = Default::default();
+    let mut prefix: Vec<String> = Vec::new();
     for line in src[..line_start].lines() {
-        let t = line.trim();
-        if let Some(rest) = t.strip_prefix("[[") {
-            let name = rest.split("]]").next().unwrap_or("").trim().to_string();
-            let n = arrays.entry(name.clone()).or_insert(0);
-            *n += 1;
-            prefix = vec![format!("{name}[{}]", *n - 1)];
-        } else if let Some(rest) = t.strip_prefix('[') {
-            let name = rest.split(']').next().unwrap_or("").trim();
-            let mut parts = name.split('.');
-            let first = parts.next().unwrap_or("").trim().to_string();
-            prefix = vec![match arrays.get(&first) {
-                Some(n) => format!("{first}[{}]", n - 1),
-                None => first,
-            }];
-            prefix.extend(parts.map(|p| p.trim().to_string()));
+        if let Some(path) = header_path(line.trim(), &mut arrays) {
+            prefix = path;
         }
     }
     // the assignments on the line up to `off`: `a = { b = 1, c = [` names `a.c`
@@ -100,21 +88,20 @@ pub fn key_at(src: &str, off: usize) -> Option<String> {
             continue;
         }
         match ch {
-            '"' => in_string = true,
-            '#' => break,
-            '=' if !word.is_empty() => current = Some(std::mem::take(&mut word)),
-            '{' => stack.push(current.take()),
-            '}' => current = stack.pop().flatten(),
-            ',' if !stack.is_empty() => current = None,
             c if c.is_ascii_alphanumeric() || c == '_' || c == '-' => word.push(c),
             c if c.is_whitespace() => {}
-            _ => word.clear(),
-        }
-        if ch.is_whitespace() || ch == '=' {
-            continue;
-        }
-        if !(ch.is_ascii_alphanumeric() || ch == '_' || ch == '-') {
-            word.clear();
+            '=' if !word.is_empty() => current = Some(std::mem::take(&mut word)),
+            '#' => break,
+            c => {
+                word.clear();
+                match c {
+                    '"' => in_string = true,
+                    '{' => stack.push(current.take()),
+                    '}' => current = stack.pop().flatten(),
+                    ',' if !stack.is_empty() => current = None,
+                    _ => {}
+                }
+            }
         }
     }
     let mut keys: Vec<String> = stack.into_iter().flatten().collect();
@@ -122,27 +109,41 @@ pub fn key_at(src: &str, off: usize) -> Option<String> {
     if keys.is_empty() {
         // a table header: the error is in that table (a tagged table such as `[platform]`
         // is read whole, so the text shows no finer key)
-        let here = src[line_start..].lines().next().unwrap_or("").trim_start();
-        if here.starts_with('[') {
-            let mut header = Vec::new();
-            let inner = here.trim_start_matches('[');
-            let name = inner.split(']').next().unwrap_or("").trim();
-            let first = name.split('.').next().unwrap_or("").trim();
-            let n = arrays.get(first).copied().unwrap_or(0);
-            if here.starts_with("[[") {
-                header.push(format!("{first}[{n}]"));
-            } else if n > 0 {
-                header.push(format!("{first}[{}]", n - 1));
-            } else {
-                header.push(first.to_string());
-            }
-            header.extend(name.split('.').skip(1).map(|p| p.trim().to_string()));
-            return (!first.is_empty()).then(|| header.join("."));
-        }
-        return None;
+        let here = src[line_start..].lines().next().unwrap_or("").trim();
+        return header_path(here, &mut arrays).map(|p| p.join("."));
     }
     prefix.extend(keys);
     Some(prefix.join("."))
+}
+
+/// The key path of a table header line (`[platform]`, `[[robots]]`, `[robots.params]`), with
+/// the entry of an array of tables that it opens or continues; `arrays` counts the entries
+/// seen so far. `None` for a line that is no header.
+fn header_path(
+    line: &str,
+    arrays: &mut std::collections::BTreeMap<String, usize>,
+) -> Option<Vec<String>> {
+    let (inner, opens) = match line.strip_prefix("[[") {
+        Some(rest) => (rest.split("]]").next()?, true),
+        None => (line.strip_prefix('[')?.split(']').next()?, false),
+    };
+    let mut parts = inner.split('.').map(str::trim);
+    let first = parts.next().filter(|f| !f.is_empty())?;
+    let head = if opens {
+        let n = arrays.entry(first.to_string()).or_insert(0);
+        *n += 1;
+        format!("{first}[{}]", *n - 1)
+    } else {
+        match arrays.get(first) {
+            Some(n) => format!("{first}[{}]", n - 1),
+            None => first.to_string(),
+        }
+    };
+    Some(
+        std::iter::once(head)
+            .chain(parts.map(str::to_string))
+            .collect(),
+    )
 }
 
 /// `[x, y]` with exactly two numbers: extra items are an error, not dropped.
