@@ -409,13 +409,25 @@ fn paper(dir: &Path, out: &Path, flags: Flags) -> Result<(), Failure> {
     }
     let mut top = shoal::fs::OutDir::open(out).map_err(|e| e.to_string())?;
     let mut all = Vec::new();
-    let mut hh = Vec::new();
+    // `[overlay]`: the runs that name the same figure, in the set's order
+    let mut overlays: Vec<(String, String, Vec<(String, driver::RunResult)>)> = Vec::new();
     let mut worst: Option<Failure> = None;
     for p in &prepared {
         let (s, res, ending) = run_prepared(p, &out.join(&p.sc.name), flags)?;
         eprintln!("{:>24}: done ({} steps)", p.sc.name, s["stats"]["steps"]);
-        if p.sc.name.starts_with("hh-") {
-            hh.push((p.sc.name.clone(), res));
+        if let Some(o) = &p.sc.overlay {
+            let file = o.file.get_ref();
+            match overlays.iter_mut().find(|(f, ..)| f == file) {
+                Some((_, title, runs)) if *title == o.title => runs.push((p.sc.name.clone(), res)),
+                Some((_, title, _)) => {
+                    return Err(Failure::Error(format!(
+                        "{}: overlay.title = {:?}, but an earlier scenario gives {file} the title {title:?}",
+                        p.file.display(),
+                        o.title
+                    )))
+                }
+                None => overlays.push((file.clone(), o.title.clone(), vec![(p.sc.name.clone(), res)])),
+            }
         }
         all.push(s);
         if let Some(e) = ending {
@@ -430,19 +442,15 @@ fn paper(dir: &Path, out: &Path, flags: Flags) -> Result<(), Failure> {
             }
         }
     }
-    if !hh.is_empty() && !flags.no_figures {
-        let runs: Vec<(String, &driver::RunResult)> = hh
+    for (file, title, runs) in overlays.iter().filter(|_| !flags.no_figures) {
+        let runs: Vec<(String, &driver::RunResult)> = runs
             .iter()
             .map(|(n, r)| (format!("robot 0, {n}"), r))
             .collect();
         let tmp = out.join(format!(".figures-tmp-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&tmp);
         std::fs::create_dir_all(&tmp).map_err(|e| e.to_string())?;
-        shoal::output::plot::overlay(
-            &tmp.join("help_or_hinder.svg"),
-            "help or hinder: robot 0 over 8 cycles",
-            &runs,
-        )?;
+        shoal::output::plot::overlay(&tmp.join(file), title, &runs)?;
         adopt(&mut top, &tmp)?;
     }
     let table = shoal::output::report::results_table(&all);

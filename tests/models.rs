@@ -9,7 +9,8 @@
 //!   is `(|e0| + (|e0'| + 2|e0|) t) exp(-2 t)`, about 1e-11; we assert 1e-6 (the integrator's
 //!   tolerance is the floor);
 //! - the same run with the paper's wheel place (`d_h = lambda_h / 2`) equals the two_link run;
-//! - bad model names, parameters, coordinates and gaits are errors naming the key and line;
+//! - bad model names, parameters, coordinates and gaits are errors naming the key and line, and
+//!   so is a parameter outside the range its model file declares;
 //! - a kernel called by name (`model::call_kernel`, what the Python bindings use) gives the
 //!   typed kernel's outputs bit for bit, in its descriptor's input and output order, and wrong
 //!   names or lengths are errors naming them.
@@ -190,6 +191,19 @@ fn bad_names_are_located_errors() {
         (
             "[[robots]]\nprescribed = { alpha = { amplitude = 0.5, frequency = 1.0 } }\ninitial = { alpha = 0.1 }\n",
             "`alpha` is prescribed",
+        ),
+        // the ranges model/three_link.toml declares: masses and lengths positive
+        (
+            "model = \"three_link\"\n[[robots]]\nparams = { m1 = -2.0 }\n",
+            "test.toml:8:12: in `robots[0].params.m1`: model `three_link`: parameter `m1`: -2 is outside the range the model declares (positive = true)",
+        ),
+        (
+            "model = \"three_link\"\n[[robots]]\nparams = { l1 = 0.0 }\n",
+            "in `robots[0].params.l1`: model `three_link`: parameter `l1`: 0 is outside the range the model declares (positive = true)",
+        ),
+        (
+            "model = \"two_link\"\n[[robots]]\nparams = { J_t = -0.25 }\n",
+            "parameter `J_t`: -0.25 is outside the range the model declares (min = 0)",
         ),
     ];
     for (body, want) in cases {

@@ -325,3 +325,68 @@ fn chart_velocities_start_consistent_with_a_prescribed_joint_outside_the_chart()
     assert!(res.diagnostics.max_constraint_residual <= 1e-9);
     assert_eq!(res.notes, notes, "the run carries the same notes");
 }
+
+/// Both joints prescribed: the snake `a1 = 0.5 cos t`, `a2 = 0.5 cos(t + phase)`. With equal
+/// links the constraints do not fix the forward speed where `a1 = a2` (the wheel axles'
+/// geometry is symmetric there), so a run that starts or arrives there must say so.
+fn snake(phase: f64) -> System {
+    let mut r = robot(0.0, 0.0, 0.0, 0.0);
+    for (c, ph) in [("a1", 0.0), ("a2", phase)] {
+        let g = Gait {
+            amplitude: 0.5,
+            frequency: 1.0,
+            phase: ph,
+            offset: 0.0,
+        };
+        r.prescribe(c, g).unwrap();
+    }
+    System::try_new(Platform::Fixed, vec![r]).unwrap()
+}
+
+/// Claim: in phase (`a1 = a2` at t = 0) the run refuses to start and names the shape; with a
+/// phase of 1 rad it stops where `a1 = a2` first holds, `t* = pi - 1/2`, naming it. The bound
+/// on the stopping time: the run stops once `System::mode_regularity` (smooth, zero at `t*`)
+/// falls below `SINGULAR_RATIO`, so to first order `|t - t*| <= SINGULAR_RATIO / |r'(t*)|`,
+/// with `r'` measured here by a central difference; we allow twice that for the linearization.
+#[test]
+fn a_singular_shape_is_named_at_the_start_and_where_it_is_reached() {
+    use shoal::dynamics::driver::{SimError, SINGULAR_RATIO};
+    let sys = snake(0.0);
+    match run(&sys, None, &opts(1.0), |_| {}) {
+        Err(SimError::SingularShape {
+            t,
+            regularity,
+            shape,
+            prescribed,
+            ..
+        }) => {
+            assert_eq!(t, 0.0);
+            assert!(regularity < SINGULAR_RATIO, "{regularity}");
+            assert_eq!(prescribed, "a1, a2");
+            let a: Vec<f64> = shape.iter().map(|(_, v)| *v).collect();
+            assert_eq!(shape[0].0, "a1");
+            assert_eq!(a, vec![0.5, 0.5]);
+        }
+        other => panic!("expected a singular shape at t = 0, got {other:?}"),
+    }
+    let sys = snake(1.0);
+    let t_star = PI - 0.5;
+    let y0 = sys.initial_state();
+    let h = 1e-4;
+    let slope = (sys.mode_regularity(t_star + h, &y0, 0).unwrap()
+        - sys.mode_regularity(t_star - h, &y0, 0).unwrap())
+    .abs()
+        / (2.0 * h);
+    assert!(slope > 0.0);
+    match run(&sys, None, &opts(10.0), |_| {}) {
+        Err(e @ SimError::SingularShape { t, .. }) => {
+            let bound = 2.0 * SINGULAR_RATIO / slope;
+            assert!(
+                (t - t_star).abs() <= bound,
+                "stopped at t = {t}, t* = {t_star}, bound {bound:e}: {e}"
+            );
+            assert!(e.to_string().contains("singular shape"), "{e}");
+        }
+        other => panic!("expected a singular shape near t = {t_star}, got {other:?}"),
+    }
+}

@@ -110,15 +110,15 @@ pub fn model_text_with_modes(
     for i in 0..n {
         let _ = writeln!(
             s,
-            "m{i} = {{ doc = \"link {i} mass\", unit = \"kg\", typical = 1.0 }}"
+            "m{i} = {{ doc = \"link {i} mass\", unit = \"kg\", typical = 1.0, positive = true }}"
         );
         let _ = writeln!(
             s,
-            "l{i} = {{ doc = \"link {i} length\", unit = \"m\", typical = 1.0 }}"
+            "l{i} = {{ doc = \"link {i} length\", unit = \"m\", typical = 1.0, positive = true }}"
         );
         let _ = writeln!(
             s,
-            "J{i} = {{ doc = \"link {i} inertia about its centre of mass\", unit = \"kg m^2\", typical = 0.0833333333333333 }}"
+            "J{i} = {{ doc = \"link {i} inertia about its centre of mass\", unit = \"kg m^2\", typical = 0.0833333333333333, min = 0.0 }}"
         );
         let _ = writeln!(
             s,

@@ -790,7 +790,15 @@ pub fn emit_runtime(
         let p = &model.parameters[i];
         let (n, d, u) = (&p.name, &p.doc, &p.unit);
         let t = lit(p.typical).unwrap_or_else(|_| quote!(0.0));
-        quote!(crate::model::ParamInfo { name: #n, doc: #d, unit: #u, typical: #t },)
+        let bound = |v: f64| match v {
+            f64::INFINITY => quote!(f64::INFINITY),
+            f64::NEG_INFINITY => quote!(f64::NEG_INFINITY),
+            v => lit(v).unwrap_or_else(|_| quote!(f64::NAN)),
+        };
+        let (lo, hi, pos) = (bound(p.min), bound(p.max), p.positive);
+        quote!(crate::model::ParamInfo {
+            name: #n, doc: #d, unit: #u, typical: #t, min: #lo, max: #hi, positive: #pos
+        },)
     });
     let inputs = model.inputs.iter().map(|i| {
         let (n, u, d) = (&i.name, &i.unit, &i.doc);

@@ -48,6 +48,12 @@ const CASES: &[(&str, usize, &str)] = &[
     ("fused_unknown_part", 33, "no kernel `later` above this one"),
     ("fused_one_part", 30, "at least two kernels to fuse"),
     (
+        "typical_out_of_range",
+        6,
+        "typical = -0.5 is outside the declared range",
+    ),
+    ("empty_range", 5, "admits no value"),
+    (
         "drawing_unknown_point",
         30,
         "`d` is not a point of [drawing.points]",

@@ -165,6 +165,7 @@ fn run<'py>(py: Python<'py>, label: &str, text: &str) -> PyResult<RunOut<'py>> {
             let t = match &e {
                 shoal::dynamics::driver::SimError::Integration { t, .. }
                 | shoal::dynamics::driver::SimError::Singular { t, .. }
+                | shoal::dynamics::driver::SimError::SingularShape { t, .. }
                 | shoal::dynamics::driver::SimError::Interrupted { t } => Some(*t),
                 shoal::dynamics::driver::SimError::Setup(_) => None,
             };

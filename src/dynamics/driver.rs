@@ -84,6 +84,18 @@ pub enum SimError {
         det0: f64,
         state: Vec<(String, f64)>,
     },
+    #[error("robot {robot} (model `{model}`) is on a singular shape at t = {t} ({}): with {prescribed} prescribed, the constraints do not fix its other chart velocities there (regularity {regularity:.3e}, below {SINGULAR_RATIO:e} is singular; see System::mode_regularity)", fmt_state(shape))]
+    SingularShape {
+        t: f64,
+        robot: usize,
+        model: &'static str,
+        /// [`System::mode_regularity`] at `t`.
+        regularity: f64,
+        /// The prescribed coordinates.
+        prescribed: String,
+        /// The robot's coordinates other than its position and heading, by name.
+        shape: Vec<(String, f64)>,
+    },
 }
 
 /// Most rows a run writes (`duration / output_interval`).
@@ -170,6 +182,7 @@ pub fn run_with(
     let (y0, notes) = start_state(sys);
     let regularity = Regularity::at_start(sys, &y0);
     regularity.check(sys, &names, 0.0, &y0)?;
+    check_shapes(sys, 0.0, &y0)?;
     let mut integ = Integrator::new(opts.method, 0.0, y0.clone(), opts.tol);
     let mut outputs = Outputs {
         grid: OutputGrid::new(opts)?,
@@ -188,7 +201,7 @@ pub fn run_with(
             return Err(SimError::Setup(format!("at t = 0: {m}")));
         }
     }
-    let to_err = |e: IntegrationError| integration_error(&names, e);
+    let to_err = |e: IntegrationError| integration_error(sys, &names, &y0, e);
     let mut hold = Hold::start(opts.control_period, controller.as_ref(), sys, &y0);
     // the controller's evaluation of its robot, reused by the right-hand side at the same t and
     // y (written by each evaluation before it is read, so one for the whole run)
@@ -359,6 +372,40 @@ impl Regularity {
         }
         Ok(())
     }
+}
+
+/// `Err(SingularShape)` naming the first robot whose prescription is singular at `(t, y)`
+/// ([`System::mode_regularity`] below [`SINGULAR_RATIO`]).
+fn check_shapes(sys: &System, t: f64, y: &[f64]) -> Result<(), SimError> {
+    for i in 0..sys.robots.len() {
+        let Some(reg) = sys.mode_regularity(t, y, i) else {
+            continue;
+        };
+        if reg.is_nan() || reg < SINGULAR_RATIO {
+            let d = sys.descriptor(i);
+            let s = sys.robot_state(t, y, i);
+            let placement: Vec<usize> = d.position.iter().copied().chain(d.heading).collect();
+            let shape = (0..d.coordinates.len())
+                .filter(|j| !placement.contains(j))
+                .map(|j| (d.coordinates[j].name.to_string(), s.q()[j]))
+                .collect();
+            let prescribed = sys.robots[i]
+                .prescribed
+                .iter()
+                .map(|p| d.coordinates[p.coordinate].name)
+                .collect::<Vec<_>>()
+                .join(", ");
+            return Err(SimError::SingularShape {
+                t,
+                robot: i,
+                model: d.name,
+                regularity: reg,
+                prescribed,
+                shape,
+            });
+        }
+    }
+    Ok(())
 }
 
 /// The output grid: `k * output_interval`, plus the final time if it is off the grid.
@@ -552,15 +599,35 @@ fn stopped_at(
     }
 }
 
-fn integration_error(names: &[String], e: IntegrationError) -> SimError {
+/// An integration failure as a [`SimError`]: at a singular shape, [`SimError::SingularShape`];
+/// elsewhere the failure, with each bordered prescription's regularity there and at t = 0
+/// where it has fallen below 1% of its start (a shape approaching a singular one makes the
+/// steps stall before it reaches it).
+fn integration_error(sys: &System, names: &[String], y0: &[f64], e: IntegrationError) -> SimError {
     let (t, state) = match &e {
         IntegrationError::NonFinite { t, state, .. } => (*t, state.clone()),
         IntegrationError::StepSizeUnderflow { t, state, .. } => (*t, state.clone()),
         IntegrationError::Rhs { t, state, .. } => (*t, state.clone()),
     };
+    if let Err(singular) = check_shapes(sys, t, &state) {
+        return singular;
+    }
+    let mut cause = e.to_string();
+    for i in 0..sys.robots.len() {
+        if let (Some(now), Some(start)) = (
+            sys.mode_regularity(t, &state, i),
+            sys.mode_regularity(0.0, y0, i),
+        ) {
+            if now < 1e-2 * start {
+                cause.push_str(&format!(
+                    "; robot {i}'s shape regularity has fallen to {now:.3e} here from {start:.3e} at t = 0: a singular shape is near (see System::mode_regularity)"
+                ));
+            }
+        }
+    }
     SimError::Integration {
         t,
-        cause: e.to_string(),
+        cause,
         state: names.iter().cloned().zip(state).collect(),
     }
 }

@@ -203,6 +203,12 @@ pub enum SystemError {
     },
     #[error("{got} actuated joints; at most {max} are supported")]
     TooManyInputs { got: usize, max: usize },
+    #[error("model `{model}`: parameter `{name}`: {why}")]
+    ParamRange {
+        model: &'static str,
+        name: &'static str,
+        why: String,
+    },
     #[error("robot {robot} has {got} parameters, model `{model}` needs {want}")]
     ParamCount {
         robot: usize,
@@ -210,6 +216,14 @@ pub enum SystemError {
         got: usize,
         want: usize,
     },
+}
+
+/// [`System::bordered`]'s result.
+struct Bordered {
+    cols: Vec<[f64; MAX_Q]>,
+    /// `(coordinate, gait rate)` of each bordered coordinate.
+    rows: Vec<(usize, f64)>,
+    free: Vec<usize>,
 }
 
 /// One robot: a model, its parameters (declaration order), its initial state and its gaits.
@@ -291,7 +305,28 @@ impl Robot {
             name: name.to_string(),
             have: names(d.params.iter().map(|p| p.name)),
         })?;
+        d.params[i]
+            .check(value)
+            .map_err(|why| SystemError::ParamRange {
+                model: d.name,
+                name: d.params[i].name,
+                why,
+            })?;
         self.params[i] = value;
+        Ok(())
+    }
+
+    /// Every parameter inside the range its model file declares ([`crate::model::ParamInfo::check`]); the
+    /// first that is not, as an error.
+    pub fn check_params(&self) -> Result<(), SystemError> {
+        let d = self.descriptor();
+        for (p, &v) in d.params.iter().zip(&self.params) {
+            p.check(v).map_err(|why| SystemError::ParamRange {
+                model: d.name,
+                name: p.name,
+                why,
+            })?;
+        }
         Ok(())
     }
 
@@ -584,6 +619,7 @@ impl System {
                     want: d.params.len(),
                 });
             }
+            r.check_params()?;
             if platform != Platform::Fixed && !d.platform {
                 return Err(SystemError::NoPlatform { model: d.name });
             }
@@ -773,45 +809,12 @@ impl System {
         for (i, r) in self.robots.iter().enumerate() {
             let d = r.descriptor();
             let mode = &d.modes[r.mode];
-            if mode.bordered.is_empty() {
+            let Some(Bordered { cols, rows, free }) = self.bordered(t, y, i) else {
                 continue;
-            }
+            };
             let (nq, nu) = (d.coordinates.len(), d.velocities.len());
             let o = self.offsets[i];
             let s = self.robot_state(t, y, i);
-            let free: Vec<usize> = (0..nu).filter(|k| !mode.velocities.contains(k)).collect();
-            // columns of S: the reconstruction at unit chart velocities
-            let mut cols = vec![[0.0; MAX_Q]; nu];
-            for (k, col) in cols.iter_mut().enumerate() {
-                let mut e = [0.0; MAX_U];
-                e[k] = 1.0;
-                let mut ud = [0.0; MAX_U];
-                r.model.rates(
-                    r.mode,
-                    &r.params,
-                    s.q(),
-                    &e[..nu],
-                    &[0.0; MAX_U][..nu],
-                    &[0.0; MAX_Q][..nq],
-                    [0.0; 2],
-                    [0.0; 2],
-                    &mut col[..nq],
-                    &mut ud[..nu],
-                );
-            }
-            let rows: Vec<(usize, f64)> = mode
-                .bordered
-                .iter()
-                .map(|&j| {
-                    let rate = r
-                        .prescribed
-                        .iter()
-                        .find(|p| p.coordinate == j)
-                        .map(|p| p.gait.at(t).1)
-                        .unwrap_or(0.0);
-                    (j, rate)
-                })
-                .collect();
             let nb = rows.len();
             let a = nalgebra::DMatrix::from_fn(nb, free.len(), |b, c| cols[free[c]][rows[b].0]);
             let resid = nalgebra::DVector::from_fn(nb, |b, _| {
@@ -841,6 +844,82 @@ impl System {
             }
         }
         changed
+    }
+
+    /// Robot `i`'s bordered prescription at `(t, y)`: the reconstruction `S` at unit chart
+    /// velocities, one column per chart velocity, the bordered coordinates with their gait
+    /// rates, and the chart velocities no gait sets. `None` for a mode without bordered
+    /// coordinates.
+    fn bordered(&self, t: f64, y: &[f64], i: usize) -> Option<Bordered> {
+        let r = &self.robots[i];
+        let d = r.descriptor();
+        let mode = &d.modes[r.mode];
+        if mode.bordered.is_empty() {
+            return None;
+        }
+        let (nq, nu) = (d.coordinates.len(), d.velocities.len());
+        let s = self.robot_state(t, y, i);
+        let free: Vec<usize> = (0..nu).filter(|k| !mode.velocities.contains(k)).collect();
+        // columns of S: the reconstruction at unit chart velocities
+        let mut cols = vec![[0.0; MAX_Q]; nu];
+        for (k, col) in cols.iter_mut().enumerate() {
+            let mut e = [0.0; MAX_U];
+            e[k] = 1.0;
+            let mut ud = [0.0; MAX_U];
+            r.model.rates(
+                r.mode,
+                &r.params,
+                s.q(),
+                &e[..nu],
+                &[0.0; MAX_U][..nu],
+                &[0.0; MAX_Q][..nq],
+                [0.0; 2],
+                [0.0; 2],
+                &mut col[..nq],
+                &mut ud[..nu],
+            );
+        }
+        let rows = mode
+            .bordered
+            .iter()
+            .map(|&j| {
+                let rate = r
+                    .prescribed
+                    .iter()
+                    .find(|p| p.coordinate == j)
+                    .map(|p| p.gait.at(t).1)
+                    .unwrap_or(0.0);
+                (j, rate)
+            })
+            .collect();
+        Some(Bordered { cols, rows, free })
+    }
+
+    /// How far robot `i`'s prescription is from a singular shape at `(t, y)`, scale-free:
+    /// the smallest singular value of `A` (the bordered coordinates' rates per free chart
+    /// velocity, which the run solves for those velocities) over the largest norm of a
+    /// bordered coordinate's row of `S`. 0 where the constraints do not fix the free chart
+    /// velocities from the gait (the three-link snake with both joints in phase); `None` for a
+    /// mode without bordered coordinates, whose chart's regularity is the model's
+    /// `regularity` kernel.
+    pub fn mode_regularity(&self, t: f64, y: &[f64], i: usize) -> Option<f64> {
+        let Bordered { cols, rows, free } = self.bordered(t, y, i)?;
+        let nu = cols.len();
+        let a = nalgebra::DMatrix::from_fn(rows.len(), free.len(), |b, c| cols[free[c]][rows[b].0]);
+        let scale = rows
+            .iter()
+            .map(|&(j, _)| (0..nu).map(|k| cols[k][j].powi(2)).sum::<f64>().sqrt())
+            .fold(0.0, f64::max);
+        let smin = a
+            .singular_values()
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min);
+        Some(if scale > 0.0 && smin.is_finite() {
+            smin / scale
+        } else {
+            0.0
+        })
     }
 
     /// Robot `i`'s state; prescribed coordinates take their exact value at `t`, actuated ones

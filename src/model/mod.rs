@@ -54,6 +54,40 @@ pub struct ParamInfo {
     pub doc: &'static str,
     pub unit: &'static str,
     pub typical: f64,
+    /// The admissible range the model file declares: `min <= value <= max` (infinite where
+    /// it declares none) ...
+    pub min: f64,
+    pub max: f64,
+    /// ... and `value > 0` where it says `positive = true`.
+    pub positive: bool,
+}
+
+impl ParamInfo {
+    /// `Err` with the range, in the model file's terms, if `value` lies outside it (NaN does).
+    pub fn check(&self, value: f64) -> Result<(), String> {
+        let ok = value >= self.min && value <= self.max && (!self.positive || value > 0.0);
+        if ok {
+            return Ok(());
+        }
+        let mut parts = Vec::new();
+        if self.positive {
+            parts.push("positive = true".to_string());
+        }
+        if self.min > f64::NEG_INFINITY {
+            parts.push(format!("min = {}", self.min));
+        }
+        if self.max < f64::INFINITY {
+            parts.push(format!("max = {}", self.max));
+        }
+        Err(if parts.is_empty() {
+            format!("must be a number, got {value}")
+        } else {
+            format!(
+                "{value} is outside the range the model declares ({})",
+                parts.join(", ")
+            )
+        })
+    }
 }
 
 /// A generated kernel.

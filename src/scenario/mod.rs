@@ -54,6 +54,8 @@ pub struct Scenario {
     /// `--strict` fails.
     #[serde(default)]
     pub checks: ChecksSpec,
+    /// A figure that `shoal paper` draws over several scenarios (ignored by `shoal run`).
+    pub overlay: Option<OverlaySpec>,
     /// The file's text, for locating errors (not a key).
     #[serde(skip)]
     pub source: String,
@@ -67,6 +69,17 @@ pub struct SweepSpec {
     pub params: Vec<String>,
     /// A metric name (see `crate::sweep::Metric`).
     pub metric: String,
+}
+
+/// `[overlay]`: `shoal paper` draws robot 0's path of every scenario in its set that names the
+/// same `file` into one figure, `<out>/<file>`, in the set's order, under `title`.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct OverlaySpec {
+    /// The figure's file name in the set's output directory, ending in `.svg`.
+    pub file: Spanned<String>,
+    /// The figure's title.
+    pub title: String,
 }
 
 /// `[checks]`: diagnostic thresholds. The defaults sit a little above what the shipped paper
@@ -715,6 +728,9 @@ impl Scenario {
         // two_link shorthand first; the model's own names override it
         shorthand::apply(r, &mut robot, &mut given)
             .map_err(|m| bad(format!("robots[{i}]: {m}")))?;
+        robot
+            .check_params()
+            .map_err(|e| bad(format!("robots[{i}] (its shorthand): {e}")))?;
         for (n, v) in &r.params {
             let k = key(&format!("params.{}", n.get_ref()));
             if !v.is_finite() {
@@ -1263,6 +1279,17 @@ impl Scenario {
         }
         if self.max_steps == Some(0) {
             return Err(at_key("max_steps", "must be at least 1, got 0".into()));
+        }
+        if let Some(o) = &self.overlay {
+            let f = o.file.get_ref();
+            let why = crate::fs::unsafe_name_reason(f)
+                .or((!f.ends_with(".svg")).then_some("it does not end in .svg"));
+            if let Some(why) = why {
+                return Err(at_key(
+                    "overlay.file",
+                    format!("{f:?} cannot name the overlay's figure: {why}"),
+                ));
+            }
         }
         if let Some(w) = self.wall_limit {
             if w.is_nan() || w <= 0.0 {

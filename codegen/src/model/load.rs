@@ -237,11 +237,40 @@ fn load_parameters(
             NameKind::Parameter(i),
             &format!("parameters.{}", n.get_ref()),
         )?;
+        let key = format!("parameters.{}", n.get_ref());
+        let at = n.span().start;
+        let (min, max) = (
+            p.min.unwrap_or(f64::NEG_INFINITY),
+            p.max.unwrap_or(f64::INFINITY),
+        );
+        let positive = p.positive.unwrap_or(false);
+        let typical = p.typical.unwrap_or(1.0);
+        if min.is_nan() || max.is_nan() || min > max || (positive && max <= 0.0) {
+            return Err(ld.err(
+                at,
+                &key,
+                format!(
+                    "the range min = {min}, max = {max}, positive = {positive} admits no value"
+                ),
+            ));
+        }
+        if !(min <= typical && typical <= max && (!positive || typical > 0.0)) {
+            return Err(ld.err(
+                at,
+                &key,
+                format!(
+                    "typical = {typical} is outside the declared range (min = {min}, max = {max}, positive = {positive})"
+                ),
+            ));
+        }
         parameters.push(Param {
             name: n.get_ref().clone(),
             doc: p.doc.unwrap_or_default(),
             unit: p.unit.unwrap_or_default(),
-            typical: p.typical.unwrap_or(1.0),
+            typical,
+            min,
+            max,
+            positive,
         });
     }
     Ok((parameters, param_order))

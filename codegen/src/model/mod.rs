@@ -126,6 +126,9 @@ struct RawParam {
     doc: Option<String>,
     unit: Option<String>,
     typical: Option<f64>,
+    min: Option<f64>,
+    max: Option<f64>,
+    positive: Option<bool>,
 }
 
 #[derive(Deserialize)]
@@ -202,6 +205,11 @@ pub struct Param {
     pub doc: String,
     pub unit: String,
     pub typical: f64,
+    /// Admissible range: `min <= value <= max` (infinite where the model states none)...
+    pub min: f64,
+    pub max: f64,
+    /// ... and `value > 0` where it says `positive = true`.
+    pub positive: bool,
 }
 
 #[derive(Debug, Clone)]
