@@ -360,6 +360,9 @@ fn main() -> ExitCode {
     }
 }
 
+/// Runs by scenario name, in the set's order.
+type NamedRuns = Vec<(String, driver::RunResult)>;
+
 fn paper(dir: &Path, out: &Path, flags: Flags) -> Result<(), Failure> {
     let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
         .map_err(|e| format!("{}: {e}", dir.display()))?
@@ -410,7 +413,7 @@ fn paper(dir: &Path, out: &Path, flags: Flags) -> Result<(), Failure> {
     let mut top = shoal::fs::OutDir::open(out).map_err(|e| e.to_string())?;
     let mut all = Vec::new();
     // `[overlay]`: the runs that name the same figure, in the set's order
-    let mut overlays: Vec<(String, String, Vec<(String, driver::RunResult)>)> = Vec::new();
+    let mut overlays: Vec<(String, String, NamedRuns)> = Vec::new();
     let mut worst: Option<Failure> = None;
     for p in &prepared {
         let (s, res, ending) = run_prepared(p, &out.join(&p.sc.name), flags)?;
