@@ -234,103 +234,18 @@ impl TurnLqr {
         let mut dy = vec![0.0; y_star.len()];
         sys.rhs_with(0.0, &y_star, &mut dy, [0.0; 2], &zero);
         let scale = dy.iter().fold(omega.abs(), |s, v| s.max(v.abs())).max(1.0);
-        if let Some((k, r)) = f0
-            .iter()
-            .enumerate()
-            .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
-        {
-            if r.abs() > STEADY_TOL * scale {
-                return Err(LqrError::NotSteady {
-                    omega,
-                    name: names[red.idx[k]].clone(),
-                    residual: r / scale,
-                    tol: STEADY_TOL,
-                });
-            }
-        }
+        check_steady(&red, &names, &f0, omega, scale)?;
         // the symmetry the reduction relies on: turning every robot (headings, positions
         // about the origin) and the platform velocity leaves the reduced rates unchanged
-        {
-            let turn = 0.3_f64;
-            let (s, c) = turn.sin_cos();
-            let mut yr = y_star.clone();
-            for i in 0..sys.robots.len() {
-                let d = sys.descriptor(i);
-                let o = sys.offset(i);
-                let [px, py] = d.position;
-                let (x, y) = (yr[o + px], yr[o + py]);
-                yr[o + px] = c * x - s * y;
-                yr[o + py] = s * x + c * y;
-                if let Some(h) = d.heading {
-                    yr[o + h] += turn;
-                }
-            }
-            let (vx, vy) = (yr[2], yr[3]);
-            yr[2] = c * vx - s * vy;
-            yr[3] = s * vx + c * vy;
-            let mut dyr = vec![0.0; yr.len()];
-            sys.rhs_with(0.0, &yr, &mut dyr, [0.0; 2], &zero);
-            for (&k, _) in red.idx.iter().zip(&red.heading) {
-                let diff = (dyr[k] - dy[k]).abs();
-                if diff > 1e-9 * scale {
-                    return Err(LqrError::NotSymmetric {
-                        name: names[k].clone(),
-                        diff,
-                    });
-                }
-            }
-        }
+        check_symmetric(sys, &red, &names, &y_star, &dy, scale)?;
         // A and B by central differences
-        let mut a = DMatrix::<f64>::zeros(n, n);
-        for j in 0..n {
-            let e = 1e-6 * (1.0 + z_star[j].abs());
-            let (mut zp, mut zm) = (z_star.clone(), z_star.clone());
-            zp[j] += e;
-            zm[j] -= e;
-            let (fp, fm) = (red.rates(&zp, &zero), red.rates(&zm, &zero));
-            for i in 0..n {
-                a[(i, j)] = (fp[i] - fm[i]) / (2.0 * e);
-            }
-        }
-        let mut b = DMatrix::<f64>::zeros(n, m);
-        for j in 0..m {
-            let e = 1e-6;
-            let (mut wp, mut wm) = (zero.clone(), zero.clone());
-            wp[j] = e;
-            wm[j] = -e;
-            let (fp, fm) = (red.rates(&z_star, &wp), red.rates(&z_star, &wm));
-            for i in 0..n {
-                b[(i, j)] = (fp[i] - fm[i]) / (2.0 * e);
-            }
-        }
-        // the controllable subspace (Kalman): its orthonormal basis T, from the SVD of
-        // [B, AB, ..., A^(n-1) B], each block scaled to unit size so that no power dominates
-        let mut blocks = Vec::with_capacity(n * m);
-        let mut blk = b.clone();
-        for _ in 0..n {
-            let s = blk.norm();
-            if s > 0.0 {
-                blk /= s;
-            }
-            blocks.extend(blk.column_iter().map(|c| c.into_owned()));
-            blk = &a * blk;
-        }
-        let svd = DMatrix::from_columns(&blocks).svd(true, false);
-        let sv = &svd.singular_values;
-        let top = sv.iter().fold(0.0_f64, |s, v| s.max(*v));
-        let mut order: Vec<usize> = (0..sv.len()).collect();
-        order.sort_by(|i, j| sv[*j].total_cmp(&sv[*i]));
-        let rank = order
-            .iter()
-            .filter(|&&k| sv[k] > CONTROLLABLE_TOL * top)
-            .count();
-        let u = svd.u.expect("asked for U");
-        let t_basis = DMatrix::from_columns(
-            &order[..rank]
-                .iter()
-                .map(|&k| u.column(k).into_owned())
-                .collect::<Vec<_>>(),
-        );
+        let (a, b) = jacobians(&red, &z_star, m);
+        // the controllable subspace (Kalman)
+        let Controllable {
+            t_basis,
+            rank,
+            n_basis,
+        } = controllable(&a, &b);
         let a_full = a.clone();
         let b_full = b.clone();
         let a = t_basis.transpose() * &a_full * &t_basis;
@@ -374,19 +289,13 @@ impl TurnLqr {
         // to the steady turn with the same eta and no heading error: xi_ref = L eta, from
         // [A_c; e_h' T] xi_ref = -[T' A N; e_h' N] eta (least squares). The law
         // w = -K_c (xi - xi_ref) = -K_c (T' - L N') dz.
-        let gain = if uncontrollable > 0 {
-            let n_basis = DMatrix::from_columns(
-                &order[rank..]
-                    .iter()
-                    .map(|&k| u.column(k).into_owned())
-                    .collect::<Vec<_>>(),
-            );
+        let gain = if let (true, Some(n_basis)) = (uncontrollable > 0, &n_basis) {
             let mut lhs = DMatrix::<f64>::zeros(rank + 1, rank);
             lhs.view_mut((0, 0), (rank, rank)).copy_from(&a);
             lhs.row_mut(rank).copy_from(&t_basis.row(hk));
             let mut rhs = DMatrix::<f64>::zeros(rank + 1, uncontrollable);
             rhs.view_mut((0, 0), (rank, uncontrollable))
-                .copy_from(&(-(t_basis.transpose() * &a_full * &n_basis)));
+                .copy_from(&(-(t_basis.transpose() * &a_full * n_basis)));
             rhs.row_mut(rank).copy_from(&(-n_basis.row(hk)));
             let l = lhs
                 .svd(true, true)
@@ -530,6 +439,157 @@ pub fn steady_school(sys: &System, passive: usize, omega: f64) -> Result<SteadyS
         heading[k] += towards + g - p[k][1].atan2(p[k][0]);
     }
     Ok(SteadySchool { speed, heading })
+}
+
+/// The steady turn: the reduced rates `f0` at it vanish, relative to `scale` (the largest
+/// rate it is made of), within [`STEADY_TOL`].
+fn check_steady(
+    red: &Reduction,
+    names: &[String],
+    f0: &[f64],
+    omega: f64,
+    scale: f64,
+) -> Result<(), LqrError> {
+    if let Some((k, r)) = f0
+        .iter()
+        .enumerate()
+        .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
+    {
+        if r.abs() > STEADY_TOL * scale {
+            return Err(LqrError::NotSteady {
+                omega,
+                name: names[red.idx[k]].clone(),
+                residual: r / scale,
+                tol: STEADY_TOL,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// The symmetry [`Reduction`] relies on: turning every robot (headings, positions about the
+/// origin) and the platform velocity by 0.3 rad leaves the reduced rates `dy` at `y_star`
+/// unchanged.
+fn check_symmetric(
+    sys: &System,
+    red: &Reduction,
+    names: &[String],
+    y_star: &[f64],
+    dy: &[f64],
+    scale: f64,
+) -> Result<(), LqrError> {
+    let zero = vec![0.0; sys.inputs().len()];
+    let turn = 0.3_f64;
+    let (s, c) = turn.sin_cos();
+    let mut yr = y_star.to_vec();
+    for i in 0..sys.robots.len() {
+        let d = sys.descriptor(i);
+        let o = sys.offset(i);
+        let [px, py] = d.position;
+        let (x, y) = (yr[o + px], yr[o + py]);
+        yr[o + px] = c * x - s * y;
+        yr[o + py] = s * x + c * y;
+        if let Some(h) = d.heading {
+            yr[o + h] += turn;
+        }
+    }
+    let (vx, vy) = (yr[2], yr[3]);
+    yr[2] = c * vx - s * vy;
+    yr[3] = s * vx + c * vy;
+    let mut dyr = vec![0.0; yr.len()];
+    sys.rhs_with(0.0, &yr, &mut dyr, [0.0; 2], &zero);
+    for (&k, _) in red.idx.iter().zip(&red.heading) {
+        let diff = (dyr[k] - dy[k]).abs();
+        if diff > 1e-9 * scale {
+            return Err(LqrError::NotSymmetric {
+                name: names[k].clone(),
+                diff,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// `A = dF/dz` and `B = dF/dw` of the reduced rates at `(z_star, 0)` by central differences
+/// (steps `1e-6 (1 + |z_j|)` and `1e-6`).
+fn jacobians(red: &Reduction, z_star: &[f64], m: usize) -> (DMatrix<f64>, DMatrix<f64>) {
+    let n = z_star.len();
+    let zero = vec![0.0; m];
+    let mut a = DMatrix::<f64>::zeros(n, n);
+    for j in 0..n {
+        let e = 1e-6 * (1.0 + z_star[j].abs());
+        let (mut zp, mut zm) = (z_star.to_vec(), z_star.to_vec());
+        zp[j] += e;
+        zm[j] -= e;
+        let (fp, fm) = (red.rates(&zp, &zero), red.rates(&zm, &zero));
+        for i in 0..n {
+            a[(i, j)] = (fp[i] - fm[i]) / (2.0 * e);
+        }
+    }
+    let mut b = DMatrix::<f64>::zeros(n, m);
+    for j in 0..m {
+        let e = 1e-6;
+        let (mut wp, mut wm) = (zero.clone(), zero.clone());
+        wp[j] = e;
+        wm[j] = -e;
+        let (fp, fm) = (red.rates(z_star, &wp), red.rates(z_star, &wm));
+        for i in 0..n {
+            b[(i, j)] = (fp[i] - fm[i]) / (2.0 * e);
+        }
+    }
+    (a, b)
+}
+
+/// [`TurnLqr::design`]'s controllable subspace: orthonormal bases of it and of the rest.
+struct Controllable {
+    t_basis: DMatrix<f64>,
+    rank: usize,
+    /// The directions no joint reaches (left singular vectors past `rank`), if any.
+    n_basis: Option<DMatrix<f64>>,
+}
+
+/// The controllable subspace of `(A, B)` (Kalman).
+fn controllable(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Controllable {
+    let n = a.nrows();
+    let m = b.ncols();
+    // the controllable subspace (Kalman): its orthonormal basis T, from the SVD of
+    // [B, AB, ..., A^(n-1) B], each block scaled to unit size so that no power dominates
+    let mut blocks = Vec::with_capacity(n * m);
+    let mut blk = b.clone();
+    for _ in 0..n {
+        let s = blk.norm();
+        if s > 0.0 {
+            blk /= s;
+        }
+        blocks.extend(blk.column_iter().map(|c| c.into_owned()));
+        blk = a * blk;
+    }
+    let svd = DMatrix::from_columns(&blocks).svd(true, false);
+    let sv = &svd.singular_values;
+    let top = sv.iter().fold(0.0_f64, |s, v| s.max(*v));
+    let mut order: Vec<usize> = (0..sv.len()).collect();
+    order.sort_by(|i, j| sv[*j].total_cmp(&sv[*i]));
+    let rank = order
+        .iter()
+        .filter(|&&k| sv[k] > CONTROLLABLE_TOL * top)
+        .count();
+    let u = svd.u.expect("asked for U");
+    let t_basis = DMatrix::from_columns(
+        &order[..rank]
+            .iter()
+            .map(|&k| u.column(k).into_owned())
+            .collect::<Vec<_>>(),
+    );
+    let rest: Vec<_> = order[rank..]
+        .iter()
+        .map(|&k| u.column(k).into_owned())
+        .collect();
+    let n_basis = (!rest.is_empty()).then(|| DMatrix::from_columns(&rest));
+    Controllable {
+        t_basis,
+        rank,
+        n_basis,
+    }
 }
 
 #[cfg(test)]

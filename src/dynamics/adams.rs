@@ -423,6 +423,66 @@ impl Adams {
     /// Take one accepted step towards `t_end` (never past it). Returns the new time.
     pub fn step<R: Rhs>(&mut self, f: &mut R, t_end: f64) -> Result<f64, IntegrationError> {
         check_finite(self.t, &self.y, &self.y)?;
+        self.begin(f)?;
+        if self.h == 0.0 {
+            self.h = self.initial_step(f, t_end)?;
+        }
+        loop {
+            let (h, last) = trial_step(self.h, self.t, t_end, &self.tol, &self.y)?;
+            let t = self.t;
+            let k = self.k;
+            debug_assert!(k >= 1 && k <= self.hist && k <= MAX_ORDER);
+            // differences with a known beta: those the predictor, the corrector and the
+            // estimate at order k + 1 use
+            let m = self.hist.min(k + 1);
+            // the step's coefficients (kept while the step and the order stay: a constant step
+            // reuses them)
+            let reuse = self.prev.fits(h, k, m, &self.psi);
+            if !reuse {
+                self.coef.compute(h, k, m, &self.psi);
+            }
+            let ns = if h != self.h_old {
+                1
+            } else if self.ns <= self.k_old {
+                self.ns + 1
+            } else {
+                self.ns
+            };
+            let est = self.trial(f, t, h, k, reuse)?;
+            if !est.err.is_finite() {
+                return Err(IntegrationError::NonFinite {
+                    t,
+                    index: 0,
+                    value: est.err,
+                    state: self.yp.clone(),
+                });
+            }
+            if est.err > 1.0 {
+                self.reject(t, h, est)?;
+                continue;
+            }
+            let t_new = if last { t_end } else { t + h };
+            self.accept(
+                f,
+                Trial {
+                    t,
+                    t_new,
+                    h,
+                    k,
+                    m,
+                    ns,
+                    reuse,
+                },
+                est,
+            )?;
+            return Ok(self.t);
+        }
+    }
+
+    /// The start of a step: `f` at the current point, and the differences brought up to it
+    /// (a fresh start has one point and order 1; otherwise the last step's differences are
+    /// advanced with the `f` at its end).
+    fn begin<R: Rhs>(&mut self, f: &mut R) -> Result<(), IntegrationError> {
         if !self.f_valid {
             Self::eval(&mut self.stats, f, self.t, &self.y, &mut self.f)?;
             self.f_valid = true;
@@ -445,192 +505,201 @@ impl Adams {
             self.psi = self.prev.psi;
         }
         self.pending = false;
-        if self.h == 0.0 {
-            self.h = self.initial_step(f, t_end)?;
+        Ok(())
+    }
+
+    /// Predict a step of `h` at order `k`, evaluate there, and estimate the local error at
+    /// orders `k`, `k - 1` and `k - 2` (the order the step would drop to, `knew`).
+    fn trial<R: Rhs>(
+        &mut self,
+        f: &mut R,
+        t: f64,
+        h: f64,
+        k: usize,
+        reuse: bool,
+    ) -> Result<Estimates, IntegrationError> {
+        let c: &Coefficients = if reuse { &self.prev } else { &self.coef };
+        let (g, beta, sigma) = (&c.g, &c.beta, &c.sigma);
+        // predict: yp = y + h sum_(j<k) g_j beta_j phi_j; sum = sum_(j<k) beta_j phi_j
+        let mut hgb = [0.0; NPHI];
+        for j in 0..k {
+            hgb[j] = h * g[j] * beta[j];
         }
-        loop {
-            let (h, last) = trial_step(self.h, self.t, t_end, &self.tol, &self.y)?;
-            let t = self.t;
-            let k = self.k;
-            debug_assert!(k >= 1 && k <= self.hist && k <= MAX_ORDER);
-            // differences with a known beta: those the predictor, the corrector and the
-            // estimate at order k + 1 use
-            let m = self.hist.min(k + 1);
-            // the step's coefficients (kept while the step and the order stay: a constant step
-            // reuses them)
-            let reuse = self.prev.fits(h, k, m, &self.psi);
-            if !reuse {
-                self.coef.compute(h, k, m, &self.psi);
+        predict(
+            &mut self.yp,
+            &mut self.sum,
+            &self.y,
+            &self.phi[..k],
+            &hgb[..k],
+            &beta[..k],
+        );
+        Self::eval(&mut self.stats, f, t + h, &self.yp, &mut self.fp)?;
+        difference_and_weights(
+            &mut self.corr,
+            &mut self.sc,
+            &self.fp,
+            &self.sum,
+            &self.y,
+            &self.yp,
+            self.tol.atol,
+            self.tol.rtol,
+        );
+        // (inverse weights)
+        let sc = &self.sc;
+        // the differences at orders k, k - 1 and k - 2 in one pass (those below order 1
+        // are not used)
+        let (p1, p2) = (
+            &self.phi[k.saturating_sub(1)],
+            &self.phi[k.saturating_sub(2)],
+        );
+        let (b1, b2) = (beta[k.saturating_sub(1)], beta[k.saturating_sub(2)]);
+        let (ek, ekm1, ekm2) = norms3(&self.corr, p1, p2, b1, b2, sc);
+        let err = h * (g[k] - g[k - 1]).abs() * ek;
+        let erk = h * sigma[k + 1] * self.gstar[k] * ek;
+        let erkm1 = if k >= 2 {
+            h * sigma[k] * self.gstar[k - 1] * ekm1
+        } else {
+            0.0
+        };
+        let erkm2 = if k >= 3 {
+            h * sigma[k - 1] * self.gstar[k - 2] * ekm2
+        } else {
+            0.0
+        };
+        let mut knew = k;
+        if k >= 3 {
+            if erkm1.max(erkm2) <= erk {
+                knew = k - 1;
             }
-            let c: &Coefficients = if reuse { &self.prev } else { &self.coef };
-            let (g, beta, sigma) = (&c.g, &c.beta, &c.sigma);
-            let ns = if h != self.h_old {
-                1
-            } else if self.ns <= self.k_old {
-                self.ns + 1
-            } else {
-                self.ns
-            };
+        } else if k == 2 && erkm1 <= 0.5 * erk {
+            knew = 1;
+        }
+        Ok(Estimates {
+            err,
+            erk,
+            erkm1,
+            knew,
+        })
+    }
 
-            // predict: yp = y + h sum_(j<k) g_j beta_j phi_j; sum = sum_(j<k) beta_j phi_j
-            let mut hgb = [0.0; NPHI];
-            for j in 0..k {
-                hgb[j] = h * g[j] * beta[j];
-            }
-            predict(
-                &mut self.yp,
-                &mut self.sum,
-                &self.y,
-                &self.phi[..k],
-                &hgb[..k],
-                &beta[..k],
-            );
-            Self::eval(&mut self.stats, f, t + h, &self.yp, &mut self.fp)?;
-            difference_and_weights(
-                &mut self.corr,
-                &mut self.sc,
-                &self.fp,
-                &self.sum,
-                &self.y,
-                &self.yp,
-                self.tol.atol,
-                self.tol.rtol,
-            );
-            // (inverse weights)
-            let sc = &self.sc;
-            // the differences at orders k, k - 1 and k - 2 in one pass (those below order 1
-            // are not used)
-            let (p1, p2) = (
-                &self.phi[k.saturating_sub(1)],
-                &self.phi[k.saturating_sub(2)],
-            );
-            let (b1, b2) = (beta[k.saturating_sub(1)], beta[k.saturating_sub(2)]);
-            let (ek, ekm1, ekm2) = norms3(&self.corr, p1, p2, b1, b2, sc);
-            let err = h * (g[k] - g[k - 1]).abs() * ek;
-            let erk = h * sigma[k + 1] * self.gstar[k] * ek;
-            let erkm1 = if k >= 2 {
-                h * sigma[k] * self.gstar[k - 1] * ekm1
-            } else {
-                0.0
-            };
-            let erkm2 = if k >= 3 {
-                h * sigma[k - 1] * self.gstar[k - 2] * ekm2
-            } else {
-                0.0
-            };
-            let mut knew = k;
-            if k >= 3 {
-                if erkm1.max(erkm2) <= erk {
-                    knew = k - 1;
-                }
-            } else if k == 2 && erkm1 <= 0.5 * erk {
-                knew = 1;
-            }
-            if !err.is_finite() {
-                return Err(IntegrationError::NonFinite {
-                    t,
-                    index: 0,
-                    value: err,
-                    state: self.yp.clone(),
-                });
-            }
-            if err > 1.0 {
-                // rejected: halve the step; order 1 from the third failure in a row, and from
-                // the fourth the step the estimate asks for
-                self.stats.rejected_steps += 1;
-                self.phase1 = false;
-                self.fails += 1;
-                let mut r = 0.5;
-                if self.fails >= 3 {
-                    knew = 1;
-                }
-                if self.fails > 3 && 0.5 < 0.25 * erk {
-                    r = (0.5 / erk).sqrt();
-                }
-                self.k = knew;
-                self.h = r * h;
-                if self.h < self.tol.h_min {
-                    return Err(IntegrationError::StepSizeUnderflow {
-                        t,
-                        h: self.h,
-                        state: self.y.clone(),
-                    });
-                }
-                continue;
-            }
-            // accepted: correct (order k + 1) and evaluate there
-            let hg = h * g[k];
-            std::mem::swap(&mut self.y_prev, &mut self.y);
-            correct(&mut self.y, &self.yp, &self.corr, hg);
-            let t_new = if last { t_end } else { t + h };
-            Self::eval(&mut self.stats, f, t_new, &self.y, &mut self.f)?;
-            self.stats.steps += 1;
-            self.fails = 0;
-            self.t_prev = t;
-            self.h_prev = h;
-            self.k_prev = k;
-            self.m_prev = m;
-            self.pending = true;
-            self.t = t_new;
-            self.ns = ns;
-            self.h_old = h;
-            self.k_old = k;
+    /// A rejected trial: halve the step; order 1 from the third failure in a row, and from
+    /// the fourth the step the estimate asks for.
+    fn reject(&mut self, t: f64, h: f64, est: Estimates) -> Result<(), IntegrationError> {
+        let Estimates { erk, mut knew, .. } = est;
+        self.stats.rejected_steps += 1;
+        self.phase1 = false;
+        self.fails += 1;
+        let mut r = 0.5;
+        if self.fails >= 3 {
+            knew = 1;
+        }
+        if self.fails > 3 && 0.5 < 0.25 * erk {
+            r = (0.5 / erk).sqrt();
+        }
+        self.k = knew;
+        self.h = r * h;
+        if self.h < self.tol.h_min {
+            return Err(IntegrationError::StepSizeUnderflow {
+                t,
+                h: self.h,
+                state: self.y.clone(),
+            });
+        }
+        Ok(())
+    }
 
-            // the order of the next step
-            let mut erk = erk;
-            if knew == k - 1 || k == MAX_ORDER {
-                self.phase1 = false;
-            }
-            if self.phase1 {
-                self.k = k + 1;
-            } else if knew == k - 1 {
-                self.k = k - 1;
-                erk = erkm1;
-            } else if k < m && k < ns {
-                // the estimate at order k + 1 (steps constant long enough for it to hold):
-                // phi_(k+1)(n+1) = phi_k(n+1) - beta_k phi_k(n), phi_k(n+1) with the corrected f
-                let b = beta[k];
-                let pk = &self.phi[k];
-                let erkp1 = h
-                    * self.gstar[k + 1]
-                    * rms_w(
-                        self.corr
-                            .iter()
-                            .zip(self.f.iter().zip(&self.fp))
-                            .zip(pk)
-                            .map(|((c, (f, p)), v)| c + (f - p) - b * v),
-                        &self.sc,
-                    );
-                if k == 1 {
-                    if erkp1 < 0.5 * erk {
-                        self.k = 2;
-                        erk = erkp1;
-                    }
-                } else if erkm1 <= erk.min(erkp1) {
-                    self.k = k - 1;
-                    erk = erkm1;
-                } else if erkp1 < erk && k < MAX_ORDER {
-                    self.k = k + 1;
+    /// An accepted trial: correct (order k + 1), evaluate there, and choose the next step's
+    /// order and size.
+    fn accept<R: Rhs>(
+        &mut self,
+        f: &mut R,
+        tr: Trial,
+        est: Estimates,
+    ) -> Result<(), IntegrationError> {
+        let Trial {
+            t,
+            t_new,
+            h,
+            k,
+            m,
+            ns,
+            reuse,
+        } = tr;
+        let Estimates {
+            erk, erkm1, knew, ..
+        } = est;
+        let c: &Coefficients = if reuse { &self.prev } else { &self.coef };
+        let (g, beta) = (&c.g, &c.beta);
+        let hg = h * g[k];
+        std::mem::swap(&mut self.y_prev, &mut self.y);
+        correct(&mut self.y, &self.yp, &self.corr, hg);
+        Self::eval(&mut self.stats, f, t_new, &self.y, &mut self.f)?;
+        self.stats.steps += 1;
+        self.fails = 0;
+        self.t_prev = t;
+        self.h_prev = h;
+        self.k_prev = k;
+        self.m_prev = m;
+        self.pending = true;
+        self.t = t_new;
+        self.ns = ns;
+        self.h_old = h;
+        self.k_old = k;
+
+        // the order of the next step
+        let mut erk = erk;
+        if knew == k - 1 || k == MAX_ORDER {
+            self.phase1 = false;
+        }
+        if self.phase1 {
+            self.k = k + 1;
+        } else if knew == k - 1 {
+            self.k = k - 1;
+            erk = erkm1;
+        } else if k < m && k < ns {
+            // the estimate at order k + 1 (steps constant long enough for it to hold):
+            // phi_(k+1)(n+1) = phi_k(n+1) - beta_k phi_k(n), phi_k(n+1) with the corrected f
+            let b = beta[k];
+            let pk = &self.phi[k];
+            let erkp1 = h
+                * self.gstar[k + 1]
+                * rms_w(
+                    self.corr
+                        .iter()
+                        .zip(self.f.iter().zip(&self.fp))
+                        .zip(pk)
+                        .map(|((c, (f, p)), v)| c + (f - p) - b * v),
+                    &self.sc,
+                );
+            if k == 1 {
+                if erkp1 < 0.5 * erk {
+                    self.k = 2;
                     erk = erkp1;
                 }
+            } else if erkm1 <= erk.min(erkp1) {
+                self.k = k - 1;
+                erk = erkm1;
+            } else if erkp1 < erk && k < MAX_ORDER {
+                self.k = k + 1;
+                erk = erkp1;
             }
-            // the next step: doubled, kept, or cut to what the estimate at the new order asks
-            let kn = self.k;
-            self.h = if self.phase1 || 0.5 >= erk * 2f64.powi(kn as i32 + 1) {
-                2.0 * h
-            } else if 0.5 >= erk {
-                h
-            } else {
-                let r = (0.5 / erk).powf(1.0 / (kn as f64 + 1.0));
-                h * r.clamp(0.5, 0.9)
-            };
-            if !reuse {
-                // the step's coefficients become the last step's (for its dense output and
-                // the next step's update)
-                std::mem::swap(&mut self.prev, &mut self.coef);
-            }
-            return Ok(self.t);
         }
+        // the next step: doubled, kept, or cut to what the estimate at the new order asks
+        let kn = self.k;
+        self.h = if self.phase1 || 0.5 >= erk * 2f64.powi(kn as i32 + 1) {
+            2.0 * h
+        } else if 0.5 >= erk {
+            h
+        } else {
+            let r = (0.5 / erk).powf(1.0 / (kn as f64 + 1.0));
+            h * r.clamp(0.5, 0.9)
+        };
+        if !reuse {
+            // the step's coefficients become the last step's (for its dense output and
+            // the next step's update)
+            std::mem::swap(&mut self.prev, &mut self.coef);
+        }
+        Ok(())
     }
 
     /// Dense output inside the last accepted step, `t` in `[t_prev, t]`: the corrector's
@@ -687,6 +756,30 @@ impl Adams {
     pub fn last_order(&self) -> usize {
         self.k_prev
     }
+}
+
+/// A trial step's error estimates (Shampine and Gordon): at order `k` (`err`, the step's
+/// test, and `erk`) and `k - 1` (`erkm1`), and the order the estimates would drop to.
+#[derive(Debug, Clone, Copy)]
+struct Estimates {
+    err: f64,
+    erk: f64,
+    erkm1: f64,
+    knew: usize,
+}
+
+/// What an accepted trial step needs from [`Adams::step`]: its start, end and size, its order
+/// `k` and differences `m`, the steps `ns` taken at this size, and whether it reused the last
+/// step's coefficients.
+#[derive(Debug, Clone, Copy)]
+struct Trial {
+    t: f64,
+    t_new: f64,
+    h: f64,
+    k: usize,
+    m: usize,
+    ns: usize,
+    reuse: bool,
 }
 
 #[cfg(test)]

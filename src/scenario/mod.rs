@@ -703,6 +703,67 @@ impl Scenario {
             path: path.to_string(),
             message: m,
         };
+        let model = self.robot_model(path, i)?;
+        let d = model.descriptor();
+        let mut robot = Robot::new(model).map_err(|e| bad(format!("robots[{i}]: {e}")))?;
+        let mut given: Vec<String> = Vec::new();
+        let key = |k: &str| format!("robots[{i}].{k}");
+        // two_link shorthand first; the model's own names override it
+        shorthand::apply(r, &mut robot, &mut given)
+            .map_err(|m| bad(format!("robots[{i}]: {m}")))?;
+        robot
+            .check_params()
+            .map_err(|e| bad(format!("robots[{i}] (its shorthand): {e}")))?;
+        self.robot_params(path, i, &mut robot, &mut given)?;
+        self.robot_prescribed(path, i, &mut robot)?;
+        if let Some(JointSpec::Actuated { band, rate_max, .. }) = &r.joint {
+            let sh = d.shorthand.expect("the shorthand was applied");
+            let joint = d.coordinates[sh.joint].name;
+            let b = self.joint_band(path, &robot, &key("joint"), None, joint, *band, *rate_max)?;
+            bands.push((i, b.0, b.1));
+        }
+        for (n, a) in &r.actuated {
+            let k = key(&format!("actuated.{}", n.get_ref()));
+            if !(a.initial.is_finite() && a.rate.is_finite()) {
+                return Err(self.at(path, n.span(), &k, "initial and rate must be finite".into()));
+            }
+            robot
+                .actuate(n.get_ref(), a.initial, a.rate)
+                .map_err(|e| self.at(path, n.span(), &k, e.to_string()))?;
+            let b = self.joint_band(
+                path,
+                &robot,
+                &k,
+                Some(n.span()),
+                n.get_ref(),
+                a.band,
+                a.rate_max,
+            )?;
+            bands.push((i, b.0, b.1));
+        }
+        self.robot_initial(path, i, &mut robot)?;
+        for p in d.params {
+            if !given.iter().any(|g| g == p.name) {
+                notes.push(format!(
+                    "robots[{i}]: parameter `{}` ({}) not given; typical value {} used",
+                    p.name, p.doc, p.typical
+                ));
+            }
+        }
+        Ok(robot)
+    }
+
+    /// Robot `i`'s model: its own `model`, else the scenario's, else [`DEFAULT_MODEL`].
+    fn robot_model(
+        &self,
+        path: &str,
+        i: usize,
+    ) -> Result<&'static dyn crate::model::Model, ScenarioError> {
+        let r = &self.robots[i];
+        let bad = |m: String| ScenarioError::Invalid {
+            path: path.to_string(),
+            message: m,
+        };
         let (mname, mspan) = match (&r.model, &self.model) {
             (Some(m), _) | (None, Some(m)) => (m.get_ref().clone(), Some(m.span())),
             (None, None) => (DEFAULT_MODEL.to_string(), None),
@@ -721,17 +782,19 @@ impl Scenario {
                 None => bad(msg),
             }
         })?;
-        let d = model.descriptor();
-        let mut robot = Robot::new(model).map_err(|e| bad(format!("robots[{i}]: {e}")))?;
-        let mut given: Vec<String> = Vec::new();
+        Ok(model)
+    }
+
+    /// `robots[i].params`: each finite and in its model's range.
+    fn robot_params(
+        &self,
+        path: &str,
+        i: usize,
+        robot: &mut Robot,
+        given: &mut Vec<String>,
+    ) -> Result<(), ScenarioError> {
         let key = |k: &str| format!("robots[{i}].{k}");
-        // two_link shorthand first; the model's own names override it
-        shorthand::apply(r, &mut robot, &mut given)
-            .map_err(|m| bad(format!("robots[{i}]: {m}")))?;
-        robot
-            .check_params()
-            .map_err(|e| bad(format!("robots[{i}] (its shorthand): {e}")))?;
-        for (n, v) in &r.params {
+        for (n, v) in &self.robots[i].params {
             let k = key(&format!("params.{}", n.get_ref()));
             if !v.is_finite() {
                 return Err(self.at(
@@ -746,7 +809,18 @@ impl Scenario {
                 .map_err(|e| self.at(path, n.span(), &k, e.to_string()))?;
             given.push(n.get_ref().clone());
         }
-        for (n, g) in &r.prescribed {
+        Ok(())
+    }
+
+    /// `robots[i].prescribed`: each gait finite, on a coordinate of the model.
+    fn robot_prescribed(
+        &self,
+        path: &str,
+        i: usize,
+        robot: &mut Robot,
+    ) -> Result<(), ScenarioError> {
+        let key = |k: &str| format!("robots[{i}].{k}");
+        for (n, g) in &self.robots[i].prescribed {
             let k = key(&format!("prescribed.{}", n.get_ref()));
             if ![g.amplitude, g.frequency, g.phase, g.offset]
                 .iter()
@@ -771,66 +845,14 @@ impl Scenario {
                 )
                 .map_err(|e| self.at(path, n.span(), &k, e.to_string()))?;
         }
-        let mut band_of = |robot: &Robot,
-                           k: String,
-                           span: Option<std::ops::Range<usize>>,
-                           name: &str,
-                           band: [f64; 2],
-                           rate_max: f64|
-         -> Result<(), ScenarioError> {
-            let err = |m: String| match &span {
-                Some(sp) => self.at(path, sp.clone(), &k, m),
-                None => bad(format!("{k}: {m}")),
-            };
-            let c = d.coordinate(name).expect("actuate checked the name");
-            let (a0, v0) = (robot.initial[c], {
-                let (_, kv) = *robot.actuated.iter().find(|a| a.0 == c).expect("actuated");
-                robot.initial[d.coordinates.len() + kv]
-            });
-            let [lo, hi] = band;
-            if !(lo.is_finite()
-                && hi.is_finite()
-                && lo < hi
-                && lo.abs() < std::f64::consts::PI
-                && hi.abs() < std::f64::consts::PI)
-            {
-                return Err(err(format!(
-                    "band must be [lo, hi] with lo < hi inside (-pi, pi) rad, got [{lo}, {hi}]"
-                )));
-            }
-            if !(rate_max > 0.0 && rate_max.is_finite()) {
-                return Err(err(format!(
-                    "rate_max must be a positive rate [rad/s], got {rate_max}"
-                )));
-            }
-            if !(lo <= a0 && a0 <= hi && v0.abs() <= rate_max) {
-                return Err(err(format!("the joint must start inside its limits: `{name}` = {a0} in [{lo}, {hi}] and |rate| = {} <= rate_max = {rate_max}", v0.abs())));
-            }
-            bands.push((i, c, JointBand { band, rate_max }));
-            Ok(())
-        };
-        if let Some(JointSpec::Actuated { band, rate_max, .. }) = &r.joint {
-            let sh = d.shorthand.expect("the shorthand was applied");
-            band_of(
-                &robot,
-                key("joint"),
-                None,
-                d.coordinates[sh.joint].name,
-                *band,
-                *rate_max,
-            )?;
-        }
-        for (n, a) in &r.actuated {
-            let k = key(&format!("actuated.{}", n.get_ref()));
-            if !(a.initial.is_finite() && a.rate.is_finite()) {
-                return Err(self.at(path, n.span(), &k, "initial and rate must be finite".into()));
-            }
-            robot
-                .actuate(n.get_ref(), a.initial, a.rate)
-                .map_err(|e| self.at(path, n.span(), &k, e.to_string()))?;
-            band_of(&robot, k, Some(n.span()), n.get_ref(), a.band, a.rate_max)?;
-        }
-        for (n, v) in &r.initial {
+        Ok(())
+    }
+
+    /// `robots[i].initial`: each finite, and none on a prescribed coordinate or velocity.
+    fn robot_initial(&self, path: &str, i: usize, robot: &mut Robot) -> Result<(), ScenarioError> {
+        let d = robot.descriptor();
+        let key = |k: &str| format!("robots[{i}].{k}");
+        for (n, v) in &self.robots[i].initial {
             let k = key(&format!("initial.{}", n.get_ref()));
             if !v.is_finite() {
                 return Err(self.at(
@@ -859,15 +881,56 @@ impl Scenario {
                 .set_initial(n.get_ref(), *v)
                 .map_err(|e| self.at(path, n.span(), &k, e.to_string()))?;
         }
-        for p in d.params {
-            if !given.iter().any(|g| g == p.name) {
-                notes.push(format!(
-                    "robots[{i}]: parameter `{}` ({}) not given; typical value {} used",
-                    p.name, p.doc, p.typical
-                ));
-            }
+        Ok(())
+    }
+
+    /// An actuated joint's limits (`band`, `rate_max`), checked against its start: the joint's
+    /// coordinate index and band. Errors are located at `span` if the key has one, else named.
+    #[allow(clippy::too_many_arguments)]
+    fn joint_band(
+        &self,
+        path: &str,
+        robot: &Robot,
+        k: &str,
+        span: Option<std::ops::Range<usize>>,
+        name: &str,
+        band: [f64; 2],
+        rate_max: f64,
+    ) -> Result<(usize, JointBand), ScenarioError> {
+        let d = robot.descriptor();
+        let bad = |m: String| ScenarioError::Invalid {
+            path: path.to_string(),
+            message: m,
+        };
+        let err = |m: String| match &span {
+            Some(sp) => self.at(path, sp.clone(), k, m),
+            None => bad(format!("{k}: {m}")),
+        };
+        let c = d.coordinate(name).expect("actuate checked the name");
+        let (a0, v0) = (robot.initial[c], {
+            let (_, kv) = *robot.actuated.iter().find(|a| a.0 == c).expect("actuated");
+            robot.initial[d.coordinates.len() + kv]
+        });
+        let [lo, hi] = band;
+        if !(lo.is_finite()
+            && hi.is_finite()
+            && lo < hi
+            && lo.abs() < std::f64::consts::PI
+            && hi.abs() < std::f64::consts::PI)
+        {
+            return Err(err(format!(
+                "band must be [lo, hi] with lo < hi inside (-pi, pi) rad, got [{lo}, {hi}]"
+            )));
         }
-        Ok(robot)
+        if !(rate_max > 0.0 && rate_max.is_finite()) {
+            return Err(err(format!(
+                "rate_max must be a positive rate [rad/s], got {rate_max}"
+            )));
+        }
+        if !(lo <= a0 && a0 <= hi && v0.abs() <= rate_max) {
+            return Err(err(format!("the joint must start inside its limits: `{name}` = {a0} in [{lo}, {hi}] and |rate| = {} <= rate_max = {rate_max}", v0.abs())));
+        }
+        Ok((c, JointBand { band, rate_max }))
     }
 
     /// Validate and build the system, controller and run options.

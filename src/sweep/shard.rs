@@ -191,6 +191,45 @@ pub struct Merged {
 /// Merge the parts in `dir` into one sweep.
 pub fn merge(dir: &Path) -> Result<Merged, ShardError> {
     let dname = dir.display().to_string();
+    let infos = read_infos(dir)?;
+    let Some((_, first)) = infos.first() else {
+        return Err(ShardError::NoParts { dir: dname });
+    };
+    let first = first.clone();
+    if first.format != FORMAT {
+        return Err(ShardError::Mismatch {
+            file: dir.join(part_json(infos[0].0)).display().to_string(),
+            why: format!("part format {} (this shoal reads {FORMAT})", first.format),
+        });
+    }
+    check_agree(dir, &infos, &first)?;
+    let (params, metric, len) = grid_of(dir, &infos, &first)?;
+    check_complete(dir, &infos, &first)?;
+    let rows = read_rows(dir, &infos, &first, &params, metric, len)?;
+    let mut csv = csv_header(&params, metric);
+    let mut points = Vec::with_capacity(len);
+    for (k, r) in rows.into_iter().enumerate() {
+        let (row, point) = r.ok_or_else(|| ShardError::Mismatch {
+            file: dir.join(part_csv(k % first.shards)).display().to_string(),
+            why: format!("point {k} is missing"),
+        })?;
+        csv.push_str(&row);
+        points.push(point);
+    }
+    Ok(Merged {
+        result: SweepResult {
+            name: first.name.clone(),
+            params,
+            metric,
+            points,
+        },
+        csv,
+        shards: first.shards,
+    })
+}
+
+/// The `part-<i>.json` files in `dir`, by shard index.
+fn read_infos(dir: &Path) -> Result<Vec<(usize, PartInfo)>, ShardError> {
     let mut infos: Vec<(usize, PartInfo)> = Vec::new();
     for e in std::fs::read_dir(dir).map_err(io_err(dir))?.flatten() {
         let name = e.file_name().to_string_lossy().into_owned();
@@ -217,17 +256,17 @@ pub fn merge(dir: &Path) -> Result<Merged, ShardError> {
         infos.push((i, info));
     }
     infos.sort_by_key(|(i, _)| *i);
-    let Some((_, first)) = infos.first() else {
-        return Err(ShardError::NoParts { dir: dname });
-    };
-    let first = first.clone();
-    if first.format != FORMAT {
-        return Err(ShardError::Mismatch {
-            file: dir.join(part_json(infos[0].0)).display().to_string(),
-            why: format!("part format {} (this shoal reads {FORMAT})", first.format),
-        });
-    }
-    for (i, info) in &infos {
+    Ok(infos)
+}
+
+/// Every part belongs to the same sweep as the first: its shard count, grid, metric and
+/// scenario.
+fn check_agree(
+    dir: &Path,
+    infos: &[(usize, PartInfo)],
+    first: &PartInfo,
+) -> Result<(), ShardError> {
+    for (i, info) in infos {
         let file = dir.join(part_json(*i)).display().to_string();
         let differ = |what: &str, a: String, b: String| {
             ShardError::Mismatch {
@@ -269,6 +308,15 @@ pub fn merge(dir: &Path) -> Result<Merged, ShardError> {
             });
         }
     }
+    Ok(())
+}
+
+/// The sweep's grid and metric, as the first part states them, and its number of points.
+fn grid_of(
+    dir: &Path,
+    infos: &[(usize, PartInfo)],
+    first: &PartInfo,
+) -> Result<(Vec<Param>, Metric, usize), ShardError> {
     let params = first
         .params
         .iter()
@@ -289,7 +337,16 @@ pub fn merge(dir: &Path) -> Result<Merged, ShardError> {
             why: format!("says {} points, its grid has {len}", first.points),
         });
     }
-    // every shard present, each part complete
+    Ok((params, metric, len))
+}
+
+/// Every shard present, each part complete.
+fn check_complete(
+    dir: &Path,
+    infos: &[(usize, PartInfo)],
+    first: &PartInfo,
+) -> Result<(), ShardError> {
+    let dname = dir.display().to_string();
     let mut missing = Vec::new();
     for i in 0..first.shards {
         if !infos.iter().any(|(j, _)| *j == i) {
@@ -311,9 +368,22 @@ pub fn merge(dir: &Path) -> Result<Merged, ShardError> {
             missing,
         });
     }
-    let header = format!("point,{}", csv_header(&params, metric));
+    Ok(())
+}
+
+/// Each point's row and metric from the parts' `sweep.csv` rows, in grid order.
+#[allow(clippy::type_complexity)]
+fn read_rows(
+    dir: &Path,
+    infos: &[(usize, PartInfo)],
+    first: &PartInfo,
+    params: &[Param],
+    metric: Metric,
+    len: usize,
+) -> Result<Vec<Option<(String, Point)>>, ShardError> {
+    let header = format!("point,{}", csv_header(params, metric));
     let mut rows: Vec<Option<(String, Point)>> = vec![None; len];
-    for (i, info) in &infos {
+    for (i, info) in infos {
         let path = dir.join(part_csv(*i));
         let file = path.display().to_string();
         let text = std::fs::read_to_string(&path).map_err(io_err(&path))?;
@@ -347,7 +417,7 @@ pub fn merge(dir: &Path) -> Result<Merged, ShardError> {
                     format!("point {k} is not one of shard {i}/{}'s", first.shards),
                 ));
             }
-            let point = parse_row(row, grid_values(&params, k))
+            let point = parse_row(row, grid_values(params, k))
                 .ok_or_else(|| corrupt(lineno, "not a row of this sweep".into()))?;
             if csv_row(&point) != row {
                 return Err(corrupt(
@@ -368,26 +438,7 @@ pub fn merge(dir: &Path) -> Result<Merged, ShardError> {
             ));
         }
     }
-    let mut csv = csv_header(&params, metric);
-    let mut points = Vec::with_capacity(len);
-    for (k, r) in rows.into_iter().enumerate() {
-        let (row, point) = r.ok_or_else(|| ShardError::Mismatch {
-            file: dir.join(part_csv(k % first.shards)).display().to_string(),
-            why: format!("point {k} is missing"),
-        })?;
-        csv.push_str(&row);
-        points.push(point);
-    }
-    Ok(Merged {
-        result: SweepResult {
-            name: first.name.clone(),
-            params,
-            metric,
-            points,
-        },
-        csv,
-        shards: first.shards,
-    })
+    Ok(rows)
 }
 
 /// Read a `sweep.csv` row (its values are `values`): the metric, or the reason it has none.
