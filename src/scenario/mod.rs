@@ -1055,6 +1055,53 @@ impl Scenario {
         let turn = crate::control::steady_turn(system, i, &s, omega)
             .map_err(|e| at_key("controller.start", e.to_string()))?;
         let a = turn.accel[0].hypot(turn.accel[1]);
+        self.check_turn_limits(path, &turn, omega)?;
+        let c = system
+            .descriptor(i)
+            .control
+            .expect("heading laws checked [runtime.control]");
+        let nq = system.descriptor(i).coordinates.len();
+        let r = &mut system.robots[i];
+        if r.initial[nq + c.joint_velocity] != 0.0 || r.initial[nq + c.speed] != 0.0 {
+            return Err(at_key(
+                "controller.start",
+                format!("\"steady_turn\" sets robot {i}'s joint rate to 0 and its forward speed; remove the initial values you gave them"),
+            ));
+        }
+        r.initial[nq + c.speed] = turn.speed;
+        system.set_platform_velocity(turn.platform_velocity);
+        // the platform circles X + a / omega^2: start it where that centre is the workspace's
+        let start = [
+            -turn.accel[0] / (omega * omega),
+            -turn.accel[1] / (omega * omega),
+        ];
+        system.set_platform_position(start);
+        // the design speed is the turn's own, unless the scenario gives one
+        let mut design = String::new();
+        if !v_ref_given {
+            if let crate::control::Law::TaskPriority { v_ref, .. }
+            | crate::control::Law::Pursuit { v_ref, .. } = &mut hc.law
+            {
+                *v_ref = turn.speed;
+                design = "; controller.v_ref defaults to that speed".to_string();
+            }
+        }
+        Ok(format!(
+            "controller.start = \"steady_turn\": robot {i} rolls at {:.6} m/s with its joint at its start; the platform starts at [{:.6}, {:.6}] m moving at [{:.6}, {:.6}] m/s, and circles the workspace's centre at radius {:.4} m, speed {:.4} m/s, acceleration {:.4} m/s^2{design}",
+            turn.speed, start[0], start[1], turn.platform_velocity[0], turn.platform_velocity[1], turn.radius, a / omega.abs(), a
+        ))
+    }
+
+    /// The steady turn must lie within the driven platform's limits it starts in: its speed,
+    /// acceleration and radius.
+    fn check_turn_limits(
+        &self,
+        path: &str,
+        turn: &crate::control::SteadyTurn,
+        omega: f64,
+    ) -> Result<(), ScenarioError> {
+        let at_key = |key: &str, message: String| self.invalid_at(path, key, message);
+        let a = turn.accel[0].hypot(turn.accel[1]);
         if let PlatformSpec::Driven {
             max_speed,
             max_acceleration,
@@ -1090,40 +1137,7 @@ impl Scenario {
                 }
             }
         }
-        let c = system
-            .descriptor(i)
-            .control
-            .expect("heading laws checked [runtime.control]");
-        let nq = system.descriptor(i).coordinates.len();
-        let r = &mut system.robots[i];
-        if r.initial[nq + c.joint_velocity] != 0.0 || r.initial[nq + c.speed] != 0.0 {
-            return Err(at_key(
-                "controller.start",
-                format!("\"steady_turn\" sets robot {i}'s joint rate to 0 and its forward speed; remove the initial values you gave them"),
-            ));
-        }
-        r.initial[nq + c.speed] = turn.speed;
-        system.set_platform_velocity(turn.platform_velocity);
-        // the platform circles X + a / omega^2: start it where that centre is the workspace's
-        let start = [
-            -turn.accel[0] / (omega * omega),
-            -turn.accel[1] / (omega * omega),
-        ];
-        system.set_platform_position(start);
-        // the design speed is the turn's own, unless the scenario gives one
-        let mut design = String::new();
-        if !v_ref_given {
-            if let crate::control::Law::TaskPriority { v_ref, .. }
-            | crate::control::Law::Pursuit { v_ref, .. } = &mut hc.law
-            {
-                *v_ref = turn.speed;
-                design = "; controller.v_ref defaults to that speed".to_string();
-            }
-        }
-        Ok(format!(
-            "controller.start = \"steady_turn\": robot {i} rolls at {:.6} m/s with its joint at its start; the platform starts at [{:.6}, {:.6}] m moving at [{:.6}, {:.6}] m/s, and circles the workspace's centre at radius {:.4} m, speed {:.4} m/s, acceleration {:.4} m/s^2{design}",
-            turn.speed, start[0], start[1], turn.platform_velocity[0], turn.platform_velocity[1], turn.radius, a / omega.abs(), a
-        ))
+        Ok(())
     }
 
     /// The driven platform's limits from `[platform]`, checked.
