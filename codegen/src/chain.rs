@@ -107,6 +107,72 @@ pub fn model_text_with_modes(
         })
         .collect();
     let _ = writeln!(s, "units = {{ {} }}\n\n[parameters]", units.join(", "));
+    parameters(&mut s, n);
+    definitions(&mut s, n);
+    constraints(&mut s, n);
+    let zeros = |k: usize| -> String {
+        (0..coords.len())
+            .map(|c| if c == k { "\"1\"" } else { "\"0\"" })
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let rest = (2..coords.len())
+        .map(|_| "\"0\"")
+        .collect::<Vec<_>>()
+        .join(", ");
+    let _ = writeln!(
+        s,
+        "\n[charts.regular]\n# the forward speed of link 0's wheel and the first joint's rate\nvelocities = [\"v\", \"a1dot\"]\nunits = {{ v = \"m/s\" }}\nforms = [[\"cos(theta)\", \"sin(theta)\", {rest}], [{}]]\n",
+        zeros(3)
+    );
+    let mut modes: Vec<Vec<usize>> = vec![Vec::new(), vec![1]];
+    for m in extra_modes {
+        let mut m = m.clone();
+        m.sort();
+        m.dedup();
+        if let Some(&j) = m.iter().find(|&&j| j == 0 || j >= n) {
+            return Err(format!(
+                "joint {j} does not exist: a {n}-link chain has joints 1 ..= {}",
+                n - 1
+            ));
+        }
+        if !modes.contains(&m) {
+            modes.push(m);
+        }
+    }
+    let mode_lines = kernels_of_modes(&mut s, &modes);
+    s.push_str(
+        r#"[[kernels]]
+name = "energy"
+kind = "expressions"
+doc = "Kinetic energy (inertial frame) and spring energy."
+expressions = { kinetic = "T", potential = "V" }
+
+[[kernels]]
+name = "residuals"
+kind = "constraints"
+doc = "Lateral slip velocity of each wheel."
+
+[runtime]
+chart = "regular"
+position = ["x", "y"]
+heading = "theta"
+platform_velocity = ["Xdot", "Ydot"]
+energy = "energy"
+residuals = "residuals"
+modes = [
+"#,
+    );
+    s.push_str(&mode_lines);
+    s.push_str("]\n\n[drawing]\n");
+    drawing(&mut s, n);
+    Ok(s)
+}
+
+/// `[parameters]`: each link's mass, length, inertia, centre of mass and wheel, each joint's
+/// spring and damping.
+fn parameters(s: &mut String, n: usize) {
+    let joints: Vec<usize> = (1..n).collect();
     for i in 0..n {
         let _ = writeln!(
             s,
@@ -139,6 +205,12 @@ pub fn model_text_with_modes(
             "c{j} = {{ doc = \"joint {j} damping\", unit = \"N m s/rad\", typical = 0.0 }}"
         );
     }
+}
+
+/// `[inputs]` (the platform's motion), `[definitions]` (each link's centre of mass, wheel and
+/// end; the energies) and `[lagrangian]`.
+fn definitions(s: &mut String, n: usize) {
+    let joints: Vec<usize> = (1..n).collect();
     s.push_str(
         "\n[inputs]\nXdot = { doc = \"platform velocity, inertial X\", unit = \"m/s\", derivative = \"Xddot\" }\nYdot = { doc = \"platform velocity, inertial Y\", unit = \"m/s\", derivative = \"Yddot\" }\nXddot = { doc = \"platform acceleration, inertial X\", unit = \"m/s^2\" }\nYddot = { doc = \"platform acceleration, inertial Y\", unit = \"m/s^2\" }\n\n[definitions]\n",
     );
@@ -167,6 +239,10 @@ pub fn model_text_with_modes(
         "\n[lagrangian]\nexpression = \"T - V\"\nforces = {{ {} }}\n\n[constraints]\n# the lateral velocity of each wheel, one coefficient per coordinate",
         forces.join(", ")
     );
+}
+
+/// `[constraints]`: the lateral velocity of each wheel, one coefficient per coordinate.
+fn constraints(s: &mut String, n: usize) {
     for i in 0..n {
         let ts = terms(i, &format!("w{i}"));
         // link 0's wheel is the reference point itself
@@ -194,38 +270,13 @@ pub fn model_text_with_modes(
         let row: Vec<String> = row.iter().map(|r| format!("\"{r}\"")).collect();
         let _ = writeln!(s, "wheel{i} = [{}]", row.join(", "));
     }
-    let zeros = |k: usize| -> String {
-        (0..coords.len())
-            .map(|c| if c == k { "\"1\"" } else { "\"0\"" })
-            .collect::<Vec<_>>()
-            .join(", ")
-    };
-    let rest = (2..coords.len())
-        .map(|_| "\"0\"")
-        .collect::<Vec<_>>()
-        .join(", ");
-    let _ = writeln!(
-        s,
-        "\n[charts.regular]\n# the forward speed of link 0's wheel and the first joint's rate\nvelocities = [\"v\", \"a1dot\"]\nunits = {{ v = \"m/s\" }}\nforms = [[\"cos(theta)\", \"sin(theta)\", {rest}], [{}]]\n",
-        zeros(3)
-    );
-    let mut modes: Vec<Vec<usize>> = vec![Vec::new(), vec![1]];
-    for m in extra_modes {
-        let mut m = m.clone();
-        m.sort();
-        m.dedup();
-        if let Some(&j) = m.iter().find(|&&j| j == 0 || j >= n) {
-            return Err(format!(
-                "joint {j} does not exist: a {n}-link chain has joints 1 ..= {}",
-                n - 1
-            ));
-        }
-        if !modes.contains(&m) {
-            modes.push(m);
-        }
-    }
+}
+
+/// Two `[[kernels]]` per mode (its accelerations and its coupling); returns the modes' lines
+/// of `[runtime] modes`.
+fn kernels_of_modes(s: &mut String, modes: &[Vec<usize>]) -> String {
     let mut mode_lines = String::new();
-    for m in &modes {
+    for m in modes {
         let (acc, cpl, what) = match m.as_slice() {
             [] => (
                 "spring".to_string(),
@@ -267,30 +318,11 @@ pub fn model_text_with_modes(
             coords.join(", ")
         );
     }
-    s.push_str(
-        r#"[[kernels]]
-name = "energy"
-kind = "expressions"
-doc = "Kinetic energy (inertial frame) and spring energy."
-expressions = { kinetic = "T", potential = "V" }
+    mode_lines
+}
 
-[[kernels]]
-name = "residuals"
-kind = "constraints"
-doc = "Lateral slip velocity of each wheel."
-
-[runtime]
-chart = "regular"
-position = ["x", "y"]
-heading = "theta"
-platform_velocity = ["Xdot", "Ydot"]
-energy = "energy"
-residuals = "residuals"
-modes = [
-"#,
-    );
-    s.push_str(&mode_lines);
-    s.push_str("]\n\n[drawing]\n");
+/// `[drawing]`: the links' ends and wheels.
+fn drawing(s: &mut String, n: usize) {
     let mut pts = vec!["points.rear = [\"x - w0*cos(theta)\", \"y - w0*sin(theta)\"]".to_string()];
     let mut links = Vec::new();
     let mut wheels = Vec::new();
@@ -320,5 +352,4 @@ modes = [
         links.join(", "),
         wheels.join(", ")
     );
-    Ok(s)
 }

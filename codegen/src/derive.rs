@@ -637,10 +637,9 @@ fn derive_momentum(
     model: &Model,
     spec: &KernelSpec,
     parts: &mut Parts,
+    chart: &usize,
+    field: &usize,
 ) -> Result<Vec<Atom>, DeriveError> {
-    let KernelKind::Momentum { chart, field } = &spec.kind else {
-        unreachable!("derive_momentum is called for its own kind")
-    };
     let Parts {
         args,
         outputs,
@@ -672,15 +671,10 @@ fn derive_momentum_equation(
     model: &Model,
     spec: &KernelSpec,
     parts: &mut Parts,
+    chart: &usize,
+    field: &usize,
+    momentum: &str,
 ) -> Result<Vec<Atom>, DeriveError> {
-    let KernelKind::MomentumEquation {
-        chart,
-        field,
-        momentum,
-    } = &spec.kind
-    else {
-        unreachable!("derive_momentum_equation is called for its own kind")
-    };
     let Parts {
         args,
         outputs,
@@ -740,16 +734,11 @@ fn derive_accelerations(
     model: &Model,
     spec: &KernelSpec,
     parts: &mut Parts,
+    chart: &usize,
+    route: &Route,
+    prescribed: &[usize],
+    bordered: &[usize],
 ) -> Result<Vec<Atom>, DeriveError> {
-    let KernelKind::Accelerations {
-        chart,
-        route,
-        prescribed,
-        bordered,
-    } = &spec.kind
-    else {
-        unreachable!("derive_accelerations is called for its own kind")
-    };
     let Parts {
         args,
         outputs,
@@ -788,16 +777,11 @@ fn derive_control_affine(
     model: &Model,
     spec: &KernelSpec,
     parts: &mut Parts,
+    chart: &usize,
+    route: &Route,
+    target: &usize,
+    affine_in: &[usize],
 ) -> Result<Vec<Atom>, DeriveError> {
-    let KernelKind::ControlAffine {
-        chart,
-        route,
-        target,
-        affine_in,
-    } = &spec.kind
-    else {
-        unreachable!("derive_control_affine is called for its own kind")
-    };
     let Parts {
         args,
         outputs,
@@ -855,22 +839,18 @@ fn derive_control_affine(
 
 /// The `Coupling` kind of [`derive_kernel`].
 #[allow(unused_variables)]
+#[allow(clippy::too_many_arguments)]
 fn derive_coupling(
     model: &Model,
     spec: &KernelSpec,
     parts: &mut Parts,
+    chart: &usize,
+    route: &Route,
+    prescribed: &[usize],
+    bordered: &[usize],
+    momentum_of: &[usize],
+    affine_in: &[usize],
 ) -> Result<Vec<Atom>, DeriveError> {
-    let KernelKind::Coupling {
-        chart,
-        route,
-        prescribed,
-        bordered,
-        momentum_of,
-        affine_in,
-    } = &spec.kind
-    else {
-        unreachable!("derive_coupling is called for its own kind")
-    };
     let Parts {
         args,
         outputs,
@@ -949,10 +929,8 @@ fn derive_expressions(
     model: &Model,
     spec: &KernelSpec,
     parts: &mut Parts,
+    list: &[(String, Atom)],
 ) -> Result<Vec<Atom>, DeriveError> {
-    let KernelKind::Expressions { exprs: list } = &spec.kind else {
-        unreachable!("derive_expressions is called for its own kind")
-    };
     let Parts {
         args,
         outputs,
@@ -1000,10 +978,10 @@ fn derive_partials(
     model: &Model,
     spec: &KernelSpec,
     parts: &mut Parts,
+    chart: &usize,
+    of: &[usize],
+    wrt: &[model::Wrt],
 ) -> Result<Vec<Atom>, DeriveError> {
-    let KernelKind::Partials { chart, of, wrt } = &spec.kind else {
-        unreachable!("derive_partials is called for its own kind")
-    };
     let Parts {
         args,
         outputs,
@@ -1044,10 +1022,8 @@ fn derive_determinant(
     model: &Model,
     spec: &KernelSpec,
     parts: &mut Parts,
+    chart: &usize,
 ) -> Result<Vec<Atom>, DeriveError> {
-    let KernelKind::Determinant { chart } = &spec.kind else {
-        unreachable!("derive_determinant is called for its own kind")
-    };
     let Parts {
         args,
         outputs,
@@ -1068,10 +1044,8 @@ fn derive_points(
     model: &Model,
     spec: &KernelSpec,
     parts: &mut Parts,
+    points: &[(String, Atom, Atom)],
 ) -> Result<Vec<Atom>, DeriveError> {
-    let KernelKind::Points { points } = &spec.kind else {
-        unreachable!("derive_points is called for its own kind")
-    };
     let Parts {
         args,
         outputs,
@@ -1094,12 +1068,10 @@ fn derive_points(
 /// renamed `<part>_<output>`. The form choice and CSE then run once over all of them.
 fn derive_fused(
     model: &Model,
-    spec: &KernelSpec,
+    _spec: &KernelSpec,
     parts: &mut Parts,
+    ks: &[usize],
 ) -> Result<Vec<Atom>, DeriveError> {
-    let KernelKind::Fused { parts: ks } = &spec.kind else {
-        unreachable!("derive_fused is called for its own kind")
-    };
     let mut ex = Vec::new();
     for &k in ks {
         let ir = derive_kernel(model, &model.kernels[k])?;
@@ -1132,17 +1104,54 @@ pub fn derive_kernel(model: &Model, spec: &KernelSpec) -> Result<KernelIr, Deriv
         formula: Vec::new(),
     };
     let exprs: Vec<Atom> = match &spec.kind {
-        KernelKind::Momentum { .. } => derive_momentum(model, spec, &mut parts)?,
-        KernelKind::MomentumEquation { .. } => derive_momentum_equation(model, spec, &mut parts)?,
-        KernelKind::Accelerations { .. } => derive_accelerations(model, spec, &mut parts)?,
-        KernelKind::ControlAffine { .. } => derive_control_affine(model, spec, &mut parts)?,
-        KernelKind::Coupling { .. } => derive_coupling(model, spec, &mut parts)?,
-        KernelKind::Expressions { .. } => derive_expressions(model, spec, &mut parts)?,
+        KernelKind::Momentum { chart, field } => {
+            derive_momentum(model, spec, &mut parts, chart, field)?
+        }
+        KernelKind::MomentumEquation {
+            chart,
+            field,
+            momentum,
+        } => derive_momentum_equation(model, spec, &mut parts, chart, field, momentum)?,
+        KernelKind::Accelerations {
+            chart,
+            route,
+            prescribed,
+            bordered,
+        } => derive_accelerations(model, spec, &mut parts, chart, route, prescribed, bordered)?,
+        KernelKind::ControlAffine {
+            chart,
+            route,
+            target,
+            affine_in,
+        } => derive_control_affine(model, spec, &mut parts, chart, route, target, affine_in)?,
+        KernelKind::Coupling {
+            chart,
+            route,
+            prescribed,
+            bordered,
+            momentum_of,
+            affine_in,
+        } => derive_coupling(
+            model,
+            spec,
+            &mut parts,
+            chart,
+            route,
+            prescribed,
+            bordered,
+            momentum_of,
+            affine_in,
+        )?,
+        KernelKind::Expressions { exprs: list } => {
+            derive_expressions(model, spec, &mut parts, list)?
+        }
         KernelKind::Constraints => derive_constraints(model, spec, &mut parts)?,
-        KernelKind::Partials { .. } => derive_partials(model, spec, &mut parts)?,
-        KernelKind::Determinant { .. } => derive_determinant(model, spec, &mut parts)?,
-        KernelKind::Points { .. } => derive_points(model, spec, &mut parts)?,
-        KernelKind::Fused { .. } => derive_fused(model, spec, &mut parts)?,
+        KernelKind::Partials { chart, of, wrt } => {
+            derive_partials(model, spec, &mut parts, chart, of, wrt)?
+        }
+        KernelKind::Determinant { chart } => derive_determinant(model, spec, &mut parts, chart)?,
+        KernelKind::Points { points } => derive_points(model, spec, &mut parts, points)?,
+        KernelKind::Fused { parts: ks } => derive_fused(model, spec, &mut parts, ks)?,
     };
     let Parts {
         mut args,

@@ -23,7 +23,9 @@
 //! switches). Checked in `tests/integrator.rs` against closed-form solutions (order, dense
 //! output, stops).
 
-use crate::dynamics::common::{check_finite, trial_step, IntegrationError, Rhs, Stats, Tolerances};
+use crate::dynamics::common::{
+    check_finite, trial_step, IntegrationError, Rhs, StartingStep, Stats, Tolerances,
+};
 
 /// The highest order (Shampine & Gordon's).
 pub const MAX_ORDER: usize = 12;
@@ -89,12 +91,6 @@ pub struct Adams {
     /// accepted step.
     coef: Box<Coefficients>,
     prev: Box<Coefficients>,
-}
-
-/// Root-mean-square of `v / sc`.
-fn rms(v: impl Iterator<Item = f64>, sc: &[f64]) -> f64 {
-    let n = sc.len().max(1) as f64;
-    (v.zip(sc).map(|(x, s)| (x / s).powi(2)).sum::<f64>() / n).sqrt()
 }
 
 /// Root-mean-square of `v * w` (`w` the inverse weights).
@@ -391,33 +387,10 @@ impl Adams {
     /// A first step for order 1 (Hairer's heuristic, with the exponent of a first-order
     /// method): one more evaluation.
     fn initial_step<R: Rhs>(&mut self, f: &mut R, t_end: f64) -> Result<f64, IntegrationError> {
-        let sc: Vec<f64> = self
-            .y
-            .iter()
-            .map(|y| self.tol.atol + self.tol.rtol * y.abs())
-            .collect();
-        let d0 = rms(self.y.iter().copied(), &sc);
-        let d1 = rms(self.f.iter().copied(), &sc);
-        let mut h0 = if d0 < 1e-5 || d1 < 1e-5 {
-            1e-6
-        } else {
-            0.01 * d0 / d1
-        };
-        h0 = h0.min((t_end - self.t).abs()).min(self.tol.h_max);
-        for ((p, y), d) in self.yp.iter_mut().zip(&self.y).zip(&self.f) {
-            *p = y + h0 * d;
-        }
-        Self::eval(&mut self.stats, f, self.t + h0, &self.yp, &mut self.fp)?;
-        let d2 = rms(self.fp.iter().zip(&self.f).map(|(a, b)| a - b), &sc) / h0;
-        let h1 = if d1.max(d2) <= 1e-15 {
-            (h0 * 1e-3).max(1e-6)
-        } else {
-            (0.01 / d1.max(d2)).sqrt()
-        };
-        Ok((100.0 * h0)
-            .min(h1)
-            .min(self.tol.h_max)
-            .min((t_end - self.t).abs()))
+        let s = StartingStep::new(self.t, t_end, &self.y, &self.f, &self.tol);
+        s.euler_point(&self.y, &self.f, &mut self.yp);
+        Self::eval(&mut self.stats, f, self.t + s.h0(), &self.yp, &mut self.fp)?;
+        Ok(s.finish(self.t, t_end, &self.tol, &self.f, &self.fp, f64::sqrt))
     }
 
     /// Take one accepted step towards `t_end` (never past it). Returns the new time.

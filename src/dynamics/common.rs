@@ -161,3 +161,71 @@ pub(crate) fn check_finite(t: f64, v: &[f64], state: &[f64]) -> Result<(), Integ
     }
     Ok(())
 }
+
+/// Hairer's starting step size (Hairer, Norsett and Wanner, *Solving Ordinary Differential
+/// Equations I*, II.4), shared by the three methods: from `y` and `f0 = f(t, y)` a first guess
+/// `h0`, then, from `f1 = f(t + h0, y + h0 f0)` (one evaluation, which the method makes into
+/// its own buffers), the step `min(100 h0, (0.01 / max(d1, d2))^(1/(p+1)))` for a method of
+/// order `p`, within `h_max` and the distance to `t_end`.
+pub(crate) struct StartingStep {
+    /// `atol + rtol |y|`, per component.
+    sc: Vec<f64>,
+    /// RMS of `f0 / sc`.
+    d1: f64,
+    h0: f64,
+}
+
+/// Root-mean-square of `v / sc`.
+fn rms_scaled(v: impl Iterator<Item = f64>, sc: &[f64]) -> f64 {
+    let n = sc.len().max(1) as f64;
+    (v.zip(sc).map(|(x, s)| (x / s).powi(2)).sum::<f64>() / n).sqrt()
+}
+
+impl StartingStep {
+    /// The weights and the first guess `h0` at `(t, y)` with `f0 = f(t, y)`.
+    pub(crate) fn new(t: f64, t_end: f64, y: &[f64], f0: &[f64], tol: &Tolerances) -> Self {
+        let sc: Vec<f64> = y.iter().map(|y| tol.atol + tol.rtol * y.abs()).collect();
+        let d0 = rms_scaled(y.iter().copied(), &sc);
+        let d1 = rms_scaled(f0.iter().copied(), &sc);
+        let h0 = if d0 < 1e-5 || d1 < 1e-5 {
+            1e-6
+        } else {
+            0.01 * d0 / d1
+        };
+        let h0 = h0.min((t_end - t).abs()).min(tol.h_max);
+        StartingStep { sc, d1, h0 }
+    }
+
+    /// The first guess.
+    pub(crate) fn h0(&self) -> f64 {
+        self.h0
+    }
+
+    /// The explicit Euler point `y + h0 f0`, where the method evaluates `f1`.
+    pub(crate) fn euler_point(&self, y: &[f64], f0: &[f64], out: &mut [f64]) {
+        for ((o, y), d) in out.iter_mut().zip(y).zip(f0) {
+            *o = y + self.h0 * d;
+        }
+    }
+
+    /// The step, from `f1 = f(t + h0, y + h0 f0)`; `root` is the method's `x^(1/(p+1))`.
+    pub(crate) fn finish(
+        &self,
+        t: f64,
+        t_end: f64,
+        tol: &Tolerances,
+        f0: &[f64],
+        f1: &[f64],
+        root: impl Fn(f64) -> f64,
+    ) -> f64 {
+        let h0 = self.h0;
+        let d2 = rms_scaled(f1.iter().zip(f0).map(|(a, b)| a - b), &self.sc) / h0;
+        let d1 = self.d1;
+        let h1 = if d1.max(d2) <= 1e-15 {
+            (h0 * 1e-3).max(1e-6)
+        } else {
+            root(0.01 / d1.max(d2))
+        };
+        (100.0 * h0).min(h1).min(tol.h_max).min((t_end - t).abs())
+    }
+}

@@ -16,7 +16,7 @@
 #![allow(clippy::excessive_precision)]
 
 use crate::dynamics::common::{
-    check_finite, stage_sum, trial_step, IntegrationError, Rhs, Stats, Tolerances,
+    check_finite, stage_sum, trial_step, IntegrationError, Rhs, StartingStep, Stats, Tolerances,
 };
 
 /// The step-size controller's safety factor: the next step is `SAFETY * err^(-1/8)` times this
@@ -325,41 +325,15 @@ impl Dop853 {
     }
 
     fn initial_step<R: Rhs>(&mut self, f: &mut R, t_end: f64) -> Result<f64, IntegrationError> {
-        // Hairer's starting step heuristic for an 8th-order method.
-        let n = self.y.len().max(1) as f64;
-        let sc: Vec<f64> = self
-            .y
-            .iter()
-            .map(|y| self.tol.atol + self.tol.rtol * y.abs())
-            .collect();
-        let rms = |v: &mut dyn Iterator<Item = f64>| (v.map(|x| x * x).sum::<f64>() / n).sqrt();
-        let d0 = rms(&mut self.y.iter().zip(&sc).map(|(y, s)| y / s));
-        let d1 = rms(&mut self.k[0].iter().zip(&sc).map(|(k, s)| k / s));
-        let mut h0 = if d0 < 1e-5 || d1 < 1e-5 {
-            1e-6
-        } else {
-            0.01 * d0 / d1
-        };
-        h0 = h0.min((t_end - self.t).abs()).min(self.tol.h_max);
-        for i in 0..self.y.len() {
-            self.ytmp[i] = self.y[i] + h0 * self.k[0][i];
-        }
-        self.rhs(f, self.t + h0, 1)?;
-        let d2 = rms(&mut self.k[1]
-            .iter()
-            .zip(&self.k[0])
-            .zip(&sc)
-            .map(|((a, b), s)| (a - b) / s))
-            / h0;
-        let h1 = if d1.max(d2) <= 1e-15 {
-            (h0 * 1e-3).max(1e-6)
-        } else {
-            (0.01 / d1.max(d2)).powf(1.0 / 8.0)
-        };
-        Ok((100.0 * h0)
-            .min(h1)
-            .min(self.tol.h_max)
-            .min((t_end - self.t).abs()))
+        // Hairer's starting step heuristic for an 8th-order method
+        let s = StartingStep::new(self.t, t_end, &self.y, &self.k[0], &self.tol);
+        s.euler_point(&self.y, &self.k[0], &mut self.ytmp);
+        self.rhs(f, self.t + s.h0(), 1)?;
+        Ok(
+            s.finish(self.t, t_end, &self.tol, &self.k[0], &self.k[1], |x| {
+                x.powf(1.0 / 8.0)
+            }),
+        )
     }
 
     /// Take one accepted step towards `t_end` (never past it). Returns the new time.

@@ -13,7 +13,7 @@
 //! methods of a few hundred lines. All three are checked in `tests/integrator.rs` against
 //! closed-form solutions (observed order, dense-output order, stops).
 
-use super::common::{check_finite, stage_sum, trial_step};
+use super::common::{check_finite, stage_sum, trial_step, StartingStep};
 pub use super::common::{IntegrationError, Rhs, Stats, Tolerances};
 
 const C2: f64 = 1.0 / 5.0;
@@ -145,56 +145,15 @@ impl Dopri5 {
     }
 
     fn initial_step<R: Rhs>(&mut self, f: &mut R, t_end: f64) -> Result<f64, IntegrationError> {
-        // Hairer's starting step heuristic.
-        let n = self.y.len();
-        let sc: Vec<f64> = self
-            .y
-            .iter()
-            .map(|y| self.tol.atol + self.tol.rtol * y.abs())
-            .collect();
-        let d0 = (self
-            .y
-            .iter()
-            .zip(&sc)
-            .map(|(y, s)| (y / s).powi(2))
-            .sum::<f64>()
-            / n as f64)
-            .sqrt();
-        let d1 = (self.k[0]
-            .iter()
-            .zip(&sc)
-            .map(|(k, s)| (k / s).powi(2))
-            .sum::<f64>()
-            / n as f64)
-            .sqrt();
-        let mut h0 = if d0 < 1e-5 || d1 < 1e-5 {
-            1e-6
-        } else {
-            0.01 * d0 / d1
-        };
-        h0 = h0.min((t_end - self.t).abs()).min(self.tol.h_max);
-        for i in 0..n {
-            self.ytmp[i] = self.y[i] + h0 * self.k[0][i];
-        }
-        self.rhs(f, self.t + h0, 1, true)?;
-        let d2 = (self.k[1]
-            .iter()
-            .zip(&self.k[0])
-            .zip(&sc)
-            .map(|((a, b), s)| ((a - b) / s).powi(2))
-            .sum::<f64>()
-            / n as f64)
-            .sqrt()
-            / h0;
-        let h1 = if d1.max(d2) <= 1e-15 {
-            (h0 * 1e-3).max(1e-6)
-        } else {
-            (0.01 / d1.max(d2)).powf(1.0 / 5.0)
-        };
-        Ok((100.0 * h0)
-            .min(h1)
-            .min(self.tol.h_max)
-            .min((t_end - self.t).abs()))
+        // Hairer's starting step heuristic, with the exponent of a fifth-order method
+        let s = StartingStep::new(self.t, t_end, &self.y, &self.k[0], &self.tol);
+        s.euler_point(&self.y, &self.k[0], &mut self.ytmp);
+        self.rhs(f, self.t + s.h0(), 1, true)?;
+        Ok(
+            s.finish(self.t, t_end, &self.tol, &self.k[0], &self.k[1], |x| {
+                x.powf(1.0 / 5.0)
+            }),
+        )
     }
 
     /// Take one accepted step towards `t_end` (never past it). Returns the new time.
