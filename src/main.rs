@@ -453,7 +453,7 @@ fn paper(dir: &Path, out: &Path, flags: Flags) -> Result<(), Failure> {
         let tmp = out.join(format!(".figures-tmp-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&tmp);
         std::fs::create_dir_all(&tmp).map_err(|e| e.to_string())?;
-        shoal::output::plot::overlay(&tmp.join(file), title, &runs)?;
+        shoal::output::plot::overlay(&tmp.join(file), title, &runs).map_err(|e| e.to_string())?;
         adopt(&mut top, &tmp)?;
     }
     let table = shoal::output::report::results_table(&all);
@@ -583,7 +583,9 @@ fn finish_sweep(
     no_figures: bool,
 ) -> Result<(), String> {
     let out = dir.path().to_path_buf();
-    for note in shoal::sweep::figure::sweep_files(res, csv, dir, !no_figures)? {
+    for note in
+        shoal::sweep::figure::sweep_files(res, csv, dir, !no_figures).map_err(|e| e.to_string())?
+    {
         eprintln!("note: {note}");
     }
     println!(

@@ -169,7 +169,7 @@ fn csv_columns_are_the_contract() {
         header,
         "t,platform_x,platform_y,platform_vx,platform_vy,r0_x,r0_y,r0_theta,r0_alpha,r0_alphadot,r0_v,u_x,u_y,theta_des"
     );
-    let s = shoal::output::summary("circle", &res);
+    let s = shoal::output::summary("circle", &res, &[], &[]);
     for k in [
         "max_momentum_error",
         "max_energy_drift_rel",

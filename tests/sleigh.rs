@@ -17,7 +17,7 @@ fn sleigh_matches_closed_form() {
         a: 0.6,
     };
     let (v0, w0, th0) = (0.2, 1.1, 0.3);
-    let f = |_t: f64, y: &[f64], dy: &mut [f64]| -> Result<(), String> {
+    let f = |_t: f64, y: &[f64], dy: &mut [f64]| -> Result<(), shoal::dynamics::common::RhsError> {
         let o = cs::body_accelerations(
             &p,
             &cs::BodyAccelerationsIn {

@@ -360,7 +360,8 @@ fn sweep_merge(py: Python<'_>, dir: std::path::PathBuf, figures: bool) -> PyResu
         let merged = shoal::sweep::shard::merge(&dir).map_err(|e| e.to_string())?;
         let mut out =
             shoal::fs::OutDir::open(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
-        shoal::sweep::figure::sweep_files(&merged.result, &merged.csv, &mut out, figures)?;
+        shoal::sweep::figure::sweep_files(&merged.result, &merged.csv, &mut out, figures)
+            .map_err(|e| e.to_string())?;
         Ok::<usize, String>(merged.result.points.len())
     })
     .map_err(SweepError::new_err)

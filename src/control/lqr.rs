@@ -72,6 +72,24 @@ pub enum LqrError {
     Unstable { growth: f64 },
 }
 
+/// Why a school cannot be put on a steady turn ([`steady_school`]).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum SteadyError {
+    #[error("the steady turn needs a rate, got {omega}")]
+    NoRate { omega: f64 },
+    #[error("a school's steady turn is set for one passive and two active robots (the momenta's triangle); this school has {robots} robots")]
+    NotThree { robots: usize },
+    #[error("robot {robot}'s model `{model}` has no [runtime.control] or heading: its turn cannot be set")]
+    NoControl { robot: usize, model: &'static str },
+    #[error("robot {robot}'s model `{model}` has no turn kernel: its turn cannot be set")]
+    NoTurnKernel { robot: usize, model: &'static str },
+    #[error("robot {robot} turns at {kappa:e} rad/s per m/s at its joint angle {alpha}: no steady turn (bend its joint)")]
+    Straight { robot: usize, kappa: f64, alpha: f64 },
+    #[error("on their turns the active robots' momenta ({n1:.4} and {n2:.4} kg m/s) cannot cancel the passive robot's ({n0:.4} kg m/s): change their masses or joint angles")]
+    NoTriangle { n0: f64, n1: f64, n2: f64 },
+}
+
 /// The designed law.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TurnLqr {
@@ -377,15 +395,17 @@ pub struct SteadySchool {
 /// two robots other than `passive` so that the robots' linear momenta (generated coupling
 /// kernels, at rest platform) sum to zero: a triangle of the three momenta. The platform then
 /// stays at rest (module docs).
-pub fn steady_school(sys: &System, passive: usize, omega: f64) -> Result<SteadySchool, String> {
+pub fn steady_school(
+    sys: &System,
+    passive: usize,
+    omega: f64,
+) -> Result<SteadySchool, SteadyError> {
     if !(omega.is_finite() && omega != 0.0) {
-        return Err(format!("the steady turn needs a rate, got {omega}"));
+        return Err(SteadyError::NoRate { omega });
     }
     let n = sys.robots.len();
     if n != 3 {
-        return Err(format!(
-            "a school's steady turn is set for one passive and two active robots (the momenta's triangle); this school has {n} robots"
-        ));
+        return Err(SteadyError::NotThree { robots: n });
     }
     let y0 = sys.initial_state();
     let mut speed = vec![0.0; n];
@@ -394,26 +414,28 @@ pub fn steady_school(sys: &System, passive: usize, omega: f64) -> Result<SteadyS
     for i in 0..n {
         let d = sys.descriptor(i);
         let (Some(c), Some(h)) = (d.control, d.heading) else {
-            return Err(format!(
-                "robot {i}'s model `{}` has no [runtime.control] or heading: its turn cannot be set",
-                d.name
-            ));
+            return Err(SteadyError::NoControl {
+                robot: i,
+                model: d.name,
+            });
         };
         let s = sys.robot_state(0.0, &y0, i);
         let alpha = s.q()[c.joint];
         let unit = s.with_u(c.joint_velocity, 0.0).with_u(c.speed, 1.0);
         let r = &sys.robots[i];
         let Some(turn) = r.model.turn(&r.params, unit.q(), unit.u()) else {
-            return Err(format!(
-                "robot {i}'s model `{}` has no turn kernel: its turn cannot be set",
-                d.name
-            ));
+            return Err(SteadyError::NoTurnKernel {
+                robot: i,
+                model: d.name,
+            });
         };
         let kappa = turn.rate;
         if !(kappa.is_finite() && kappa.abs() > 1e-9) {
-            return Err(format!(
-                "robot {i} turns at {kappa:e} rad/s per m/s at its joint angle {alpha}: no steady turn (bend its joint)"
-            ));
+            return Err(SteadyError::Straight {
+                robot: i,
+                kappa,
+                alpha,
+            });
         }
         speed[i] = omega / kappa;
         heading[i] = s.q()[h];
@@ -424,9 +446,7 @@ pub fn steady_school(sys: &System, passive: usize, omega: f64) -> Result<SteadyS
     let norm = |v: [f64; 2]| v[0].hypot(v[1]);
     let (n0, n1, n2) = (norm(p[passive]), norm(p[act[0]]), norm(p[act[1]]));
     if !(n0 <= n1 + n2 && n1 <= n0 + n2 && n2 <= n0 + n1) || n0 == 0.0 {
-        return Err(format!(
-            "on their turns the active robots' momenta ({n1:.4} and {n2:.4} kg m/s) cannot cancel the passive robot's ({n0:.4} kg m/s): change their masses or joint angles"
-        ));
+        return Err(SteadyError::NoTriangle { n0, n1, n2 });
     }
     let towards = (-p[passive][1]).atan2(-p[passive][0]);
     let g1 = ((n0 * n0 + n1 * n1 - n2 * n2) / (2.0 * n0 * n1))

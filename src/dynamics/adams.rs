@@ -376,9 +376,9 @@ impl Adams {
         out: &mut [f64],
     ) -> Result<(), IntegrationError> {
         stats.rhs_evaluations += 1;
-        f.eval(t, y, out).map_err(|message| IntegrationError::Rhs {
+        f.eval(t, y, out).map_err(|e| IntegrationError::Rhs {
             t,
-            message,
+            message: e.message,
             state: y.to_vec(),
         })?;
         check_finite(t, out, y)
@@ -914,7 +914,7 @@ mod tests {
             ..Tolerances::default()
         };
         let mut it = Adams::new(0.0, vec![0.0], tol);
-        let mut rhs = |t: f64, _y: &[f64], dy: &mut [f64]| -> Result<(), String> {
+        let mut rhs = |t: f64, _y: &[f64], dy: &mut [f64]| -> Result<(), crate::dynamics::common::RhsError> {
             dy[0] = f(t, d);
             Ok(())
         };
@@ -941,7 +941,7 @@ mod tests {
     #[test]
     fn a_reset_starts_again_at_order_one() {
         let mut it = Adams::new(0.0, vec![1.0], Tolerances::default());
-        let mut rhs = |_t: f64, y: &[f64], dy: &mut [f64]| -> Result<(), String> {
+        let mut rhs = |_t: f64, y: &[f64], dy: &mut [f64]| -> Result<(), crate::dynamics::common::RhsError> {
             dy[0] = -y[0];
             Ok(())
         };

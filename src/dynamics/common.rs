@@ -58,13 +58,20 @@ pub struct Stats {
     pub rhs_evaluations: usize,
 }
 
-/// The right-hand side `dy = f(t, y)`; an `Err` stops the run.
-pub trait Rhs {
-    fn eval(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), String>;
+/// Why a right-hand side could not be evaluated (its own words).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{message}")]
+pub struct RhsError {
+    pub message: String,
 }
 
-impl<F: FnMut(f64, &[f64], &mut [f64]) -> Result<(), String>> Rhs for F {
-    fn eval(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), String> {
+/// The right-hand side `dy = f(t, y)`; an `Err` stops the run.
+pub trait Rhs {
+    fn eval(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), RhsError>;
+}
+
+impl<F: FnMut(f64, &[f64], &mut [f64]) -> Result<(), RhsError>> Rhs for F {
+    fn eval(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), RhsError> {
         self(t, y, dy)
     }
 }

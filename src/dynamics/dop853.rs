@@ -310,9 +310,9 @@ impl Dop853 {
     fn rhs<R: Rhs>(&mut self, f: &mut R, t: f64, which: usize) -> Result<(), IntegrationError> {
         self.stats.rhs_evaluations += 1;
         f.eval(t, &self.ytmp, &mut self.k[which])
-            .map_err(|message| IntegrationError::Rhs {
+            .map_err(|e| IntegrationError::Rhs {
                 t,
-                message,
+                message: e.message,
                 state: self.ytmp.clone(),
             })?;
         check_finite(t, &self.k[which], &self.ytmp)

@@ -226,7 +226,7 @@ pub fn run_with(
         let t_end = hold.step_end(opts.duration);
         let ctrl = controller.as_ref();
         let hold_cmd = hold.command();
-        let mut rhs = |t: f64, y: &[f64], dy: &mut [f64]| -> Result<(), String> {
+        let mut rhs = |t: f64, y: &[f64], dy: &mut [f64]| -> Result<(), crate::dynamics::common::RhsError> {
             match ctrl {
                 Some(_) if hold_cmd.is_some() => {
                     let c = hold_cmd.expect("checked");

@@ -118,9 +118,9 @@ impl Dopri5 {
         self.stats.rhs_evaluations += 1;
         let y = if from_scratch { &self.ytmp } else { &self.y };
         f.eval(t, y, &mut self.k[which])
-            .map_err(|message| IntegrationError::Rhs {
+            .map_err(|e| IntegrationError::Rhs {
                 t,
-                message,
+                message: e.message,
                 state: y.clone(),
             })?;
         check_finite(

@@ -207,7 +207,7 @@ pub enum SystemError {
     ParamRange {
         model: &'static str,
         name: &'static str,
-        why: String,
+        why: crate::model::OutOfRange,
     },
     #[error("robot {robot} has {got} parameters, model `{model}` needs {want}")]
     ParamCount {

@@ -64,11 +64,31 @@ pub struct ParamInfo {
 
 impl ParamInfo {
     /// `Err` with the range, in the model file's terms, if `value` lies outside it (NaN does).
-    pub fn check(&self, value: f64) -> Result<(), String> {
+    pub fn check(&self, value: f64) -> Result<(), OutOfRange> {
         let ok = value >= self.min && value <= self.max && (!self.positive || value > 0.0);
         if ok {
             return Ok(());
         }
+        Err(OutOfRange {
+            value,
+            min: self.min,
+            max: self.max,
+            positive: self.positive,
+        })
+    }
+}
+
+/// A parameter value outside the range its model file declares.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub struct OutOfRange {
+    pub value: f64,
+    pub min: f64,
+    pub max: f64,
+    pub positive: bool,
+}
+
+impl std::fmt::Display for OutOfRange {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let mut parts = Vec::new();
         if self.positive {
             parts.push("positive = true".to_string());
@@ -79,14 +99,16 @@ impl ParamInfo {
         if self.max < f64::INFINITY {
             parts.push(format!("max = {}", self.max));
         }
-        Err(if parts.is_empty() {
-            format!("must be a number, got {value}")
+        if parts.is_empty() {
+            write!(f, "must be a number, got {}", self.value)
         } else {
-            format!(
-                "{value} is outside the range the model declares ({})",
+            write!(
+                f,
+                "{} is outside the range the model declares ({})",
+                self.value,
                 parts.join(", ")
             )
-        })
+        }
     }
 }
 

@@ -58,8 +58,11 @@ fn opt(v: Option<f64>) -> Value {
     v.map(Value::from).unwrap_or(Value::Null)
 }
 
-/// `summary.json` value.
-pub fn summary(name: &str, res: &RunResult) -> Value {
+/// `summary.json`: the run's final values, diagnostics and statistics; `complete` (false
+/// when a budget stopped the run, with `stopped` saying why, when and where); `notes` and
+/// `warnings` when there are any. The one writer of a summary: `shoal run`, `shoal paper`, the
+/// Python bindings and [`write`] all go through it.
+pub fn summary(name: &str, res: &RunResult, notes: &[String], warnings: &[String]) -> Value {
     let controlled = res.samples.first().is_some_and(|s| s.command.is_some());
     let cols = columns(res, controlled);
     let mut fin = Map::new();
@@ -73,7 +76,7 @@ pub fn summary(name: &str, res: &RunResult) -> Value {
         None => Value::Null,
         Some(v) => Value::Array(v.iter().map(|x| opt(*x)).collect()),
     };
-    json!({
+    let mut s = json!({
         "name": name,
         "final": Value::Object(fin),
         "diagnostics": {
@@ -98,18 +101,7 @@ pub fn summary(name: &str, res: &RunResult) -> Value {
             "rhs_evaluations": res.stats.rhs_evaluations,
             "wall_seconds": res.wall_seconds,
         }
-    })
-}
-
-/// `summary.json` with the setup's notes (under `notes`, when there are any).
-pub fn summary_with_notes(name: &str, res: &RunResult, notes: &[String]) -> Value {
-    summary_full(name, res, notes, &[])
-}
-
-/// `summary.json` in full: `complete` (false when a budget stopped the run, with `stopped`
-/// saying why, when and where), `notes` and `warnings` (when there are any).
-pub fn summary_full(name: &str, res: &RunResult, notes: &[String], warnings: &[String]) -> Value {
-    let mut s = summary(name, res);
+    });
     s["complete"] = json!(res.stopped.is_none());
     if let Some(st) = &res.stopped {
         let state: Map<String, Value> = st
@@ -147,13 +139,13 @@ pub fn run_summary(
     notes.extend(extra_notes.iter().cloned());
     let mut warnings = setup.warnings.clone();
     warnings.extend(setup.checks.exceeded(res));
-    summary_full(name, res, &notes, &warnings)
+    summary(name, res, &notes, &warnings)
 }
 
 /// Write both files into `dir`, each atomically, summary.json last.
 pub fn write(dir: &Path, name: &str, res: &RunResult, notes: &[String]) -> std::io::Result<()> {
     std::fs::create_dir_all(dir)?;
     crate::fs::write_atomic(&dir.join("trajectory.csv"), trajectory_csv(res).as_bytes())?;
-    let s = serde_json::to_string_pretty(&summary_with_notes(name, res, notes)).expect("json");
+    let s = serde_json::to_string_pretty(&summary(name, res, notes, &[])).expect("json");
     crate::fs::write_atomic(&dir.join("summary.json"), (s + "\n").as_bytes())
 }

@@ -5,4 +5,4 @@ pub mod files;
 pub mod plot;
 pub mod report;
 
-pub use files::*;
+pub use files::{columns, rows, run_summary, summary, trajectory_csv, write};

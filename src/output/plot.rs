@@ -8,10 +8,28 @@ use plotters::prelude::*;
 use crate::dynamics::driver::RunResult;
 use crate::dynamics::system::{Platform, System};
 
+/// Inside this module a figure's failure is its cause; the public functions attach the file.
 type Res = Result<(), String>;
 
+/// A figure that could not be drawn or written: the file (or folder) and why.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{}: {why}", file.display())]
+pub struct FigureError {
+    pub file: std::path::PathBuf,
+    pub why: String,
+}
+
+impl FigureError {
+    pub(crate) fn at(file: &Path) -> impl FnOnce(String) -> FigureError + '_ {
+        move |why| FigureError {
+            file: file.to_path_buf(),
+            why,
+        }
+    }
+}
+
 /// Render an SVG file to a PNG beside it (pure Rust, `resvg`; text uses the system's fonts).
-pub fn svg_to_png(svg: &Path) -> Res {
+fn svg_to_png_svg(svg: &Path) -> Res {
     use resvg::{tiny_skia, usvg};
     let data = std::fs::read(svg).map_err(e)?;
     let mut opt = usvg::Options::default();
@@ -76,7 +94,7 @@ fn robot_segments(sys: &System, i: usize, t: f64, y: &[f64]) -> Vec<[(f64, f64);
 
 /// Paths of all robots relative to the platform, with snapshots, the platform's path (free
 /// platform) and the waypoint targets, if any.
-pub fn paths(dir: &Path, name: &str, sys: &System, res: &RunResult, targets: &[[f64; 2]]) -> Res {
+fn paths_svg(dir: &Path, name: &str, sys: &System, res: &RunResult, targets: &[[f64; 2]]) -> Res {
     let file = dir.join("paths.svg");
     let root = SVGBackend::new(&file, (800, 800)).into_drawing_area();
     root.fill(&WHITE).map_err(e)?;
@@ -168,7 +186,7 @@ pub fn paths(dir: &Path, name: &str, sys: &System, res: &RunResult, targets: &[[
     root.present().map_err(e)?;
     drop(ch);
     drop(root);
-    svg_to_png(&file)
+    svg_to_png_svg(&file)
 }
 
 /// Time series: several named curves against t.
@@ -222,7 +240,7 @@ fn series(file: &Path, title: &str, ylabel: &str, t: &[f64], curves: &[(&str, Ve
     root.present().map_err(e)?;
     drop(ch);
     drop(root);
-    svg_to_png(file)
+    svg_to_png_svg(file)
 }
 
 fn refs(v: &[(String, Vec<f64>)]) -> Vec<(&str, Vec<f64>)> {
@@ -231,7 +249,7 @@ fn refs(v: &[(String, Vec<f64>)]) -> Vec<(&str, Vec<f64>)> {
 
 /// Every figure that applies to this run; `workspace` is a driven platform's workspace as
 /// half-widths about the origin (drawn on its path).
-pub fn figures(
+fn figures_svg(
     dir: &Path,
     name: &str,
     sys: &System,
@@ -239,11 +257,11 @@ pub fn figures(
     targets: &[[f64; 2]],
     workspace: Option<[f64; 2]>,
 ) -> Res {
-    paths(dir, name, sys, res, targets)?;
+    paths_svg(dir, name, sys, res, targets)?;
     let t: Vec<f64> = res.samples.iter().map(|s| s.t).collect();
     let col = |k: usize| -> Vec<f64> { res.samples.iter().map(|s| s.y[k]).collect() };
     if sys.platform == Platform::Driven {
-        platform_path(&dir.join("platform_path.svg"), name, res, workspace)?;
+        platform_path_svg(&dir.join("platform_path.svg"), name, res, workspace)?;
     }
     if sys.platform != Platform::Fixed {
         let speed: Vec<f64> = res
@@ -422,7 +440,7 @@ pub fn figures(
 }
 
 /// Several runs' robot-0 paths on one plot (help or hinder).
-pub fn overlay(file: &Path, title: &str, runs: &[(String, &RunResult)]) -> Res {
+fn overlay_svg(file: &Path, title: &str, runs: &[(String, &RunResult)]) -> Res {
     let root = SVGBackend::new(file, (800, 800)).into_drawing_area();
     root.fill(&WHITE).map_err(e)?;
     let pos = |r: &RunResult, y: &[f64]| {
@@ -464,12 +482,12 @@ pub fn overlay(file: &Path, title: &str, runs: &[(String, &RunResult)]) -> Res {
     root.present().map_err(e)?;
     drop(ch);
     drop(root);
-    svg_to_png(file)
+    svg_to_png_svg(file)
 }
 
 /// The platform's inertial path (X, Y), equal aspect, with its workspace (half-widths about
 /// the origin) when it has one.
-pub fn platform_path(file: &Path, name: &str, res: &RunResult, workspace: Option<[f64; 2]>) -> Res {
+fn platform_path_svg(file: &Path, name: &str, res: &RunResult, workspace: Option<[f64; 2]>) -> Res {
     let root = SVGBackend::new(file, (800, 800)).into_drawing_area();
     root.fill(&WHITE).map_err(e)?;
     let corners: Vec<(f64, f64)> = workspace
@@ -521,5 +539,51 @@ pub fn platform_path(file: &Path, name: &str, res: &RunResult, workspace: Option
     root.present().map_err(e)?;
     drop(ch);
     drop(root);
-    svg_to_png(file)
+    svg_to_png_svg(file)
+}
+
+/// Render an SVG file to a PNG beside it (pure Rust, `resvg`; text uses the system's fonts).
+pub fn svg_to_png(svg: &Path) -> Result<(), FigureError> {
+    svg_to_png_svg(svg).map_err(FigureError::at(svg))
+}
+
+/// Paths of all robots relative to the platform, with snapshots, the platform's path (free
+/// platform) and the waypoint targets, if any.
+pub fn paths(
+    dir: &Path,
+    name: &str,
+    sys: &System,
+    res: &RunResult,
+    targets: &[[f64; 2]],
+) -> Result<(), FigureError> {
+    paths_svg(dir, name, sys, res, targets).map_err(FigureError::at(&dir.join("paths.svg")))
+}
+
+/// Every figure that applies to this run; `workspace` is a driven platform's workspace as
+/// half-widths about the origin (drawn on its path).
+pub fn figures(
+    dir: &Path,
+    name: &str,
+    sys: &System,
+    res: &RunResult,
+    targets: &[[f64; 2]],
+    workspace: Option<[f64; 2]>,
+) -> Result<(), FigureError> {
+    figures_svg(dir, name, sys, res, targets, workspace).map_err(FigureError::at(dir))
+}
+
+/// Several runs' robot-0 paths on one plot (help or hinder).
+pub fn overlay(file: &Path, title: &str, runs: &[(String, &RunResult)]) -> Result<(), FigureError> {
+    overlay_svg(file, title, runs).map_err(FigureError::at(file))
+}
+
+/// The platform's inertial path (X, Y), equal aspect, with its workspace (half-widths about
+/// the origin) when it has one.
+pub fn platform_path(
+    file: &Path,
+    name: &str,
+    res: &RunResult,
+    workspace: Option<[f64; 2]>,
+) -> Result<(), FigureError> {
+    platform_path_svg(file, name, res, workspace).map_err(FigureError::at(file))
 }

@@ -970,7 +970,7 @@ impl Scenario {
             }
         };
         let turn = steady_school(system, sc.outer.robot, omega)
-            .map_err(|e| at_key("controller.start", e))?;
+            .map_err(|e| at_key("controller.start", e.to_string()))?;
         for i in 0..system.robots.len() {
             let d = system.descriptor(i);
             let (c, h) = (

@@ -6,8 +6,9 @@ use std::path::Path;
 
 use plotters::prelude::*;
 
+use super::SweepError;
 use super::{Param, SweepResult};
-use crate::output::plot::{svg_to_png, COLORS};
+use crate::output::plot::{svg_to_png, FigureError, COLORS};
 
 type Res = Result<(), String>;
 
@@ -43,7 +44,12 @@ fn viridis(t: f64) -> RGBColor {
 
 /// A sweep's figure: a heatmap with a colour bar for two parameters, a curve for one.
 /// Points without a value are drawn grey. Nothing is drawn for three or more parameters.
-pub fn sweep_figure(file: &Path, sw: &SweepResult) -> Res {
+pub fn sweep_figure(file: &Path, sw: &SweepResult) -> Result<(), FigureError> {
+    sweep_svg(file, sw).map_err(FigureError::at(file))?;
+    svg_to_png(file)
+}
+
+fn sweep_svg(file: &Path, sw: &SweepResult) -> Res {
     let sc = Scale::of(sw);
     let root = SVGBackend::new(file, (900, 760)).into_drawing_area();
     root.fill(&WHITE).map_err(e)?;
@@ -53,8 +59,7 @@ pub fn sweep_figure(file: &Path, sw: &SweepResult) -> Res {
         _ => return Ok(()),
     }
     root.present().map_err(e)?;
-    drop(root);
-    svg_to_png(file)
+    Ok(())
 }
 
 /// How a sweep's metric is drawn: as its log10 over three decades or more (a heading error,
@@ -267,9 +272,12 @@ pub fn sweep_files(
     csv: &str,
     dir: &mut crate::fs::OutDir,
     figures: bool,
-) -> Result<Vec<String>, String> {
+) -> Result<Vec<String>, SweepError> {
     let out = dir.path().to_path_buf();
-    let io = |e: std::io::Error| format!("{}: {e}", out.display());
+    let io = |e: std::io::Error| SweepError::Write {
+        path: out.display().to_string(),
+        why: e.to_string(),
+    };
     dir.write("sweep.csv", csv.as_bytes()).map_err(io)?;
     let mut notes = Vec::new();
     if !figures {
@@ -277,8 +285,7 @@ pub fn sweep_files(
         let tmp = out.join(format!(".figures-tmp-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&tmp);
         std::fs::create_dir_all(&tmp).map_err(io)?;
-        sweep_figure(&tmp.join("sweep.svg"), res)
-            .map_err(|e| format!("{}: figure: {e}", out.display()))?;
+        sweep_figure(&tmp.join("sweep.svg"), res)?;
         dir.adopt(&tmp).map_err(io)?;
     } else {
         notes.push(format!(

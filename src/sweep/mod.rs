@@ -175,41 +175,41 @@ impl Metric {
     }
 
     /// The metric of a finished run.
-    pub fn measure(&self, res: &RunResult, n_robots: usize) -> Result<f64, String> {
+    pub fn measure(&self, res: &RunResult, n_robots: usize) -> Result<f64, NoValue> {
         let (first, last) = match (res.samples.first(), res.samples.last()) {
             (Some(a), Some(b)) => (&a.y, &b.y),
-            _ => return Err("the run has no samples".into()),
+            _ => return Err(NoValue::NoSamples),
         };
         match *self {
             Metric::Displacement(i) if i < n_robots => {
                 let [a, b] = res.positions[i];
                 Ok((last[a] - first[a]).hypot(last[b] - first[b]))
             }
-            Metric::Displacement(i) => Err(format!(
-                "metric r{i}_displacement: the scenario has {n_robots} robot(s)"
-            )),
+            Metric::Displacement(i) => Err(NoValue::NoRobot {
+                robot: i,
+                robots: n_robots,
+            }),
             Metric::PlatformDisplacement => Ok((last[0] - first[0]).hypot(last[1] - first[1])),
             Metric::HeadingRms => res
                 .diagnostics
                 .heading_rms_error
-                .ok_or_else(|| "heading_rms_error: the scenario has no controller".into()),
+                .ok_or(NoValue::NoController),
             Metric::MaxMomentumError => res
                 .diagnostics
                 .max_momentum_error
-                .ok_or_else(|| "max_momentum_error: the platform is not free".into()),
+                .ok_or(NoValue::NotFree),
             Metric::LastWaypointTime => {
                 let reached = res
                     .diagnostics
                     .waypoints_reached
                     .as_ref()
-                    .ok_or("last_waypoint_time: the scenario has no waypoints")?;
+                    .ok_or(NoValue::NoWaypoints)?;
                 match reached.last() {
                     Some(Some(t)) => Ok(*t),
-                    _ => Err(format!(
-                        "{} of {} waypoints reached",
-                        reached.iter().flatten().count(),
-                        reached.len()
-                    )),
+                    _ => Err(NoValue::WaypointsMissed {
+                        reached: reached.iter().flatten().count(),
+                        of: reached.len(),
+                    }),
                 }
             }
         }
@@ -270,6 +270,57 @@ pub enum SweepError {
     MetricDoesNotApply { metric: String, why: String },
     #[error("{file}: no parameters: pass --param or give the file a [sweep] section")]
     NoParams { file: String },
+    /// A sweep's output that could not be written.
+    #[error("{path}: {why}")]
+    Write { path: String, why: String },
+    /// A sweep's figure that could not be drawn.
+    #[error("figure {0}")]
+    Figure(#[from] crate::output::plot::FigureError),
+}
+
+/// A `--param` path that does not lead to a value of the scenario.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{path}: {why}")]
+pub struct PathError {
+    pub path: String,
+    pub why: String,
+}
+
+/// Why a grid point has no value (its text is what `sweep.csv` records).
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum NoValue {
+    #[error("the run has no samples")]
+    NoSamples,
+    #[error("metric r{robot}_displacement: the scenario has {robots} robot(s)")]
+    NoRobot { robot: usize, robots: usize },
+    #[error("heading_rms_error: the scenario has no controller")]
+    NoController,
+    #[error("max_momentum_error: the platform is not free")]
+    NotFree,
+    #[error("last_waypoint_time: the scenario has no waypoints")]
+    NoWaypoints,
+    #[error("{reached} of {of} waypoints reached")]
+    WaypointsMissed { reached: usize, of: usize },
+    /// A parameter's path.
+    #[error(transparent)]
+    Path(#[from] PathError),
+    /// The rewritten scenario could not be written as TOML.
+    #[error("{0}")]
+    Toml(String),
+    /// The point's scenario (its values) is invalid.
+    #[error(transparent)]
+    Scenario(#[from] crate::scenario::ScenarioError),
+    /// Its run failed.
+    #[error(transparent)]
+    Run(#[from] crate::dynamics::driver::SimError),
+    /// Its run stopped at a budget: a metric of part of the run would mislead.
+    #[error("stopped ({limit}) at t = {t}: {message}")]
+    Stopped {
+        limit: String,
+        t: f64,
+        message: String,
+    },
 }
 
 /// The TOML value written for `value` at a key that now holds `old`: an integer where the key
@@ -284,7 +335,11 @@ fn toml_number(old: Option<&toml::Value>, value: f64) -> toml::Value {
 }
 
 /// Set `path` (dotted, array indices as numbers) in a TOML document to `value`.
-pub fn set_path(doc: &mut toml::Value, path: &str, value: f64) -> Result<(), String> {
+pub fn set_path(doc: &mut toml::Value, path: &str, value: f64) -> Result<(), PathError> {
+    let err = |why: String| PathError {
+        path: path.to_string(),
+        why,
+    };
     let keys: Vec<&str> = path.split('.').collect();
     let mut cur = doc;
     for (depth, key) in keys.iter().enumerate() {
@@ -303,16 +358,16 @@ pub fn set_path(doc: &mut toml::Value, path: &str, value: f64) -> Result<(), Str
                     } else {
                         &here
                     };
-                    format!("{path}: no key `{key}` at {at}")
+                    err(format!("no key `{key}` at {at}"))
                 })?
             }
             toml::Value::Array(a) => {
                 let len = a.len();
                 let i: usize = key.parse().map_err(|_| {
-                    format!("{path}: `{here}` is an array; `{key}` is not an index")
+                    err(format!("`{here}` is an array; `{key}` is not an index"))
                 })?;
                 let slot = a.get_mut(i).ok_or_else(|| {
-                    format!("{path}: `{here}` has {len} entries, index {i} is out of range")
+                    err(format!("`{here}` has {len} entries, index {i} is out of range"))
                 })?;
                 if last {
                     *slot = toml_number(Some(slot), value);
@@ -320,10 +375,10 @@ pub fn set_path(doc: &mut toml::Value, path: &str, value: f64) -> Result<(), Str
                 }
                 slot
             }
-            _ => return Err(format!("{path}: `{here}` is a value, not a table or array")),
+            _ => return Err(err(format!("`{here}` is a value, not a table or array"))),
         };
     }
-    Err(format!("{path}: empty path"))
+    Err(err("empty path".into()))
 }
 
 /// One grid point's outcome.
@@ -474,7 +529,9 @@ impl Sweep {
         // Every path must resolve, and the metric must apply: check the first point before
         // spending time on the grid.
         let first: Vec<f64> = sweep.params.iter().map(|p| p.value(0)).collect();
-        let sc0 = sweep.scenario_at(&first).map_err(&scen_err)?;
+        let sc0 = sweep
+            .scenario_at(&first)
+            .map_err(|e| scen_err(e.to_string()))?;
         let why = match sweep.metric {
             Metric::HeadingRms if sc0.controller.is_none() => {
                 Some("heading_rms_error needs a [controller]; the scenario has none".to_string())
@@ -523,33 +580,31 @@ impl Sweep {
     }
 
     /// The scenario with the parameters set to `values`.
-    pub fn scenario_at(&self, values: &[f64]) -> Result<Scenario, String> {
+    pub fn scenario_at(&self, values: &[f64]) -> Result<Scenario, NoValue> {
         let mut doc = self.base.clone();
         for (p, v) in self.params.iter().zip(values) {
             set_path(&mut doc, &p.path, *v)?;
         }
-        let src = toml::to_string(&doc).map_err(|e| e.to_string())?;
-        Scenario::parse(&self.file, &src).map_err(|e| e.to_string())
+        let src = toml::to_string(&doc).map_err(|e| NoValue::Toml(e.to_string()))?;
+        Ok(Scenario::parse(&self.file, &src)?)
     }
 
-    fn run_point(&self, values: &[f64]) -> Result<f64, String> {
+    fn run_point(&self, values: &[f64]) -> Result<f64, NoValue> {
         let sc = self.scenario_at(values)?;
-        let setup = sc
-            .setup_planned(&self.file, |_, _| {})
-            .map_err(|e| e.to_string())?;
+        let setup = sc.setup_planned(&self.file, |_, _| {})?;
         let res = driver::run(
             &setup.system,
             setup.controller.clone(),
             &setup.options,
             |_| {},
-        )
-        .map_err(|e| e.to_string())?;
+        )?;
         // a run cut short has no value: its metric would describe part of the run
         if let Some(st) = &res.stopped {
-            return Err(format!(
-                "stopped ({}) at t = {}: {}",
-                st.limit, st.t, st.message
-            ));
+            return Err(NoValue::Stopped {
+                limit: st.limit.to_string(),
+                t: st.t,
+                message: st.message.clone(),
+            });
         }
         self.metric.measure(&res, setup.system.robots.len())
     }
@@ -566,7 +621,7 @@ impl Sweep {
         ks.par_iter()
             .map(|&k| {
                 let values = self.values(k);
-                let metric = self.run_point(&values);
+                let metric = self.run_point(&values).map_err(|e| e.to_string());
                 done();
                 Point { values, metric }
             })
