@@ -230,7 +230,10 @@ fn step(c: &mut Criterion) {
     c.bench_function("one Dopri5 step, school of two", |b| {
         b.iter(|| {
             let mut it = Dopri5::new(0.0, sys.initial_state(), Tolerances::default());
-            let mut f = |t: f64, y: &[f64], dy: &mut [f64]| -> Result<(), shoal::dynamics::common::RhsError> {
+            let mut f = |t: f64,
+                         y: &[f64],
+                         dy: &mut [f64]|
+             -> Result<(), shoal::dynamics::common::RhsError> {
                 sys.rhs(t, y, dy, [0.0; 2]);
                 Ok(())
             };

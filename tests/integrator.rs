@@ -156,10 +156,11 @@ fn dop853_needs_fewer_evaluations_at_tight_tolerance() {
 fn non_finite_right_hand_side_stops_with_its_time() {
     for method in [Method::Dopri5, Method::Dop853, Method::Adams] {
         let mut it = Integrator::new(method, 0.0, vec![1.0], Tolerances::default());
-        let mut rhs = |t: f64, _y: &[f64], dy: &mut [f64]| -> Result<(), shoal::dynamics::common::RhsError> {
-            dy[0] = if t > 0.5 { f64::NAN } else { 1.0 };
-            Ok(())
-        };
+        let mut rhs =
+            |t: f64, _y: &[f64], dy: &mut [f64]| -> Result<(), shoal::dynamics::common::RhsError> {
+                dy[0] = if t > 0.5 { f64::NAN } else { 1.0 };
+                Ok(())
+            };
         let err = loop {
             match it.step(&mut rhs, 1.0) {
                 Ok(_) => assert!(it.t() <= 0.5 + 1e-12, "{method:?} stepped past the NaN"),
@@ -178,10 +179,11 @@ fn blow_up_stops_at_the_blow_up_time() {
     // y' = y^2, y(0) = 1: y = 1 / (1 - t) blows up at t = 1.
     for method in [Method::Dopri5, Method::Dop853, Method::Adams] {
         let mut it = Integrator::new(method, 0.0, vec![1.0], Tolerances::default());
-        let mut rhs = |_t: f64, y: &[f64], dy: &mut [f64]| -> Result<(), shoal::dynamics::common::RhsError> {
-            dy[0] = y[0] * y[0];
-            Ok(())
-        };
+        let mut rhs =
+            |_t: f64, y: &[f64], dy: &mut [f64]| -> Result<(), shoal::dynamics::common::RhsError> {
+                dy[0] = y[0] * y[0];
+                Ok(())
+            };
         let err = loop {
             if let Err(e) = it.step(&mut rhs, 2.0) {
                 break e;

@@ -15,7 +15,7 @@ use pyo3::create_exception;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 
-use shoal::scenario::{Scenario, ScenarioError as ScErr};
+use shoal::{Scenario, ScenarioError as ScErr};
 
 create_exception!(
     _shoal,
@@ -69,6 +69,7 @@ fn scenario_err(py: Python<'_>, e: &ScErr) -> PyErr {
             key,
             message,
         } => (path, Some(*line), Some(*column), Some(key), message.clone()),
+        other => ("", None, None, None, other.to_string()),
     };
     let v = err.value(py);
     let _ = v.setattr("file", file);
@@ -137,7 +138,7 @@ fn run<'py>(py: Python<'py>, label: &str, text: &str) -> PyResult<RunOut<'py>> {
     let mut interrupt: Option<PyErr> = None;
     let res = py.detach(|| {
         let mut last = Instant::now();
-        shoal::dynamics::driver::run_with(
+        shoal::run_with(
             &setup.system,
             setup.controller.clone(),
             &setup.options,
@@ -162,13 +163,7 @@ fn run<'py>(py: Python<'py>, label: &str, text: &str) -> PyResult<RunOut<'py>> {
             if let Some(i) = interrupt {
                 return Err(i);
             }
-            let t = match &e {
-                shoal::dynamics::driver::SimError::Integration { t, .. }
-                | shoal::dynamics::driver::SimError::Singular { t, .. }
-                | shoal::dynamics::driver::SimError::SingularShape { t, .. }
-                | shoal::dynamics::driver::SimError::Interrupted { t } => Some(*t),
-                shoal::dynamics::driver::SimError::Setup(_) => None,
-            };
+            let t = e.t();
             let err = SimulationError::new_err(format!("{label}: {e}"));
             let _ = err.value(py).setattr("t", t);
             return Err(err);
@@ -274,7 +269,7 @@ fn sweep<'py>(
     metric: Option<String>,
     threads: Option<usize>,
 ) -> PyResult<SweepOut<'py>> {
-    let sw = shoal::sweep::Sweep::from_source(label, text, &params, metric.as_deref())
+    let sw = shoal::Sweep::from_source(label, text, &params, metric.as_deref())
         .map_err(|e| SweepError::new_err(e.to_string()))?;
     let pool = {
         let mut b = rayon::ThreadPoolBuilder::new();
@@ -335,7 +330,7 @@ fn sweep_shard(
     use shoal::sweep::shard;
     let sh = shard::Shard::parse(&format!("{index}/{count}"))
         .map_err(|e| SweepError::new_err(e.to_string()))?;
-    let sw = shoal::sweep::Sweep::from_source(label, text, &params, metric.as_deref())
+    let sw = shoal::Sweep::from_source(label, text, &params, metric.as_deref())
         .map_err(|e| SweepError::new_err(e.to_string()))?;
     let mut b = rayon::ThreadPoolBuilder::new();
     if let Some(n) = threads {

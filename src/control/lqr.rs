@@ -52,6 +52,7 @@ const CONTROLLABLE_TOL: f64 = 1e-7;
 
 /// Why no LQR law could be designed.
 #[derive(Debug, thiserror::Error, PartialEq)]
+#[non_exhaustive]
 pub enum LqrError {
     #[error("the lqr law needs a free platform")]
     NotFree,
@@ -85,7 +86,11 @@ pub enum SteadyError {
     #[error("robot {robot}'s model `{model}` has no turn kernel: its turn cannot be set")]
     NoTurnKernel { robot: usize, model: &'static str },
     #[error("robot {robot} turns at {kappa:e} rad/s per m/s at its joint angle {alpha}: no steady turn (bend its joint)")]
-    Straight { robot: usize, kappa: f64, alpha: f64 },
+    Straight {
+        robot: usize,
+        kappa: f64,
+        alpha: f64,
+    },
     #[error("on their turns the active robots' momenta ({n1:.4} and {n2:.4} kg m/s) cannot cancel the passive robot's ({n0:.4} kg m/s): change their masses or joint angles")]
     NoTriangle { n0: f64, n1: f64, n2: f64 },
 }
@@ -356,7 +361,7 @@ impl TurnLqr {
 
     /// [`TurnLqr::command`] with the heading at state index `steer.0` referred to
     /// `omega t + delta + steer.1` instead: a small modulation of one robot's heading
-    /// reference (the circle waypoints of [`crate::control::school`]).
+    /// reference (the circle waypoints of `crate::control::school`).
     pub fn command_steered(&self, t: f64, y: &[f64], steer: Option<(usize, f64)>, w: &mut [f64]) {
         let psi = self.omega * t + self.delta;
         let dz = DVector::from_iterator(

@@ -26,10 +26,11 @@
 
 pub mod limits;
 pub mod lqr;
-pub mod plan;
-pub mod school;
+pub(crate) mod plan;
+mod school;
 
 pub use limits::Limits;
+pub use plan::PlanError;
 pub use school::{joint_box, CircleWaypoints, JointBand, SchoolController};
 
 use crate::dynamics::system::{RobotState, StepEval, System};
@@ -370,7 +371,7 @@ pub struct Command {
     /// Mixed schools: the joint accelerations, in [`crate::dynamics::system::System::inputs`] order
     /// [rad/s^2] (the rest are 0).
     pub joint: [f64; crate::dynamics::system::MAX_INPUTS],
-    /// Mixed schools: the joints' authority over the heading, `|h|` (see [`school`]).
+    /// Mixed schools: the joints' authority over the heading, `|h|` (see `school`).
     pub authority: f64,
 }
 

@@ -914,10 +914,11 @@ mod tests {
             ..Tolerances::default()
         };
         let mut it = Adams::new(0.0, vec![0.0], tol);
-        let mut rhs = |t: f64, _y: &[f64], dy: &mut [f64]| -> Result<(), crate::dynamics::common::RhsError> {
-            dy[0] = f(t, d);
-            Ok(())
-        };
+        let mut rhs =
+            |t: f64, _y: &[f64], dy: &mut [f64]| -> Result<(), crate::dynamics::common::RhsError> {
+                dy[0] = f(t, d);
+                Ok(())
+            };
         let (mut a, mut b) = ([0.0], [0.0]);
         let mut checked = 0;
         while it.t < 3.0 {
@@ -941,10 +942,11 @@ mod tests {
     #[test]
     fn a_reset_starts_again_at_order_one() {
         let mut it = Adams::new(0.0, vec![1.0], Tolerances::default());
-        let mut rhs = |_t: f64, y: &[f64], dy: &mut [f64]| -> Result<(), crate::dynamics::common::RhsError> {
-            dy[0] = -y[0];
-            Ok(())
-        };
+        let mut rhs =
+            |_t: f64, y: &[f64], dy: &mut [f64]| -> Result<(), crate::dynamics::common::RhsError> {
+                dy[0] = -y[0];
+                Ok(())
+            };
         for _ in 0..40 {
             it.step(&mut rhs, 10.0).unwrap();
         }

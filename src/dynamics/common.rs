@@ -1,7 +1,7 @@
 //! What the three integrators share: tolerances, errors and statistics, the right-hand-side
 //! trait, and the step helpers (the trial step's length, a Runge-Kutta stage as one blocked
 //! pass, the check for non-finite values). [`super::integrator`] (Dopri5 and the method
-//! choice), [`super::dop853`] and [`super::adams`] import from here and never from each other.
+//! choice), `super::dop853` and `super::adams` import from here and never from each other.
 
 /// Integration tolerances and limits.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -29,6 +29,7 @@ impl Default for Tolerances {
 
 /// Why a step could not be taken.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum IntegrationError {
     /// The right-hand side or the state held NaN or infinity.
     #[error("non-finite value at t = {t}: component {index} = {value}")]
@@ -52,6 +53,7 @@ pub enum IntegrationError {
 
 /// Step statistics.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[non_exhaustive]
 pub struct Stats {
     pub steps: usize,
     pub rejected_steps: usize,

@@ -64,6 +64,7 @@ impl Default for Budget {
 
 /// A run that had to stop.
 #[derive(Debug, Clone, thiserror::Error)]
+#[non_exhaustive]
 pub enum SimError {
     #[error("integration stopped at t = {t}: {cause}\nstate: {}", fmt_state(state))]
     Integration {
@@ -96,6 +97,19 @@ pub enum SimError {
         /// The robot's coordinates other than its position and heading, by name.
         shape: Vec<(String, f64)>,
     },
+}
+
+impl SimError {
+    /// When the run stopped, if it started.
+    pub fn t(&self) -> Option<f64> {
+        match self {
+            SimError::Integration { t, .. }
+            | SimError::Singular { t, .. }
+            | SimError::SingularShape { t, .. }
+            | SimError::Interrupted { t } => Some(*t),
+            SimError::Setup(_) => None,
+        }
+    }
 }
 
 /// Most rows a run writes (`duration / output_interval`).
@@ -226,20 +240,21 @@ pub fn run_with(
         let t_end = hold.step_end(opts.duration);
         let ctrl = controller.as_ref();
         let hold_cmd = hold.command();
-        let mut rhs = |t: f64, y: &[f64], dy: &mut [f64]| -> Result<(), crate::dynamics::common::RhsError> {
-            match ctrl {
-                Some(_) if hold_cmd.is_some() => {
-                    let c = hold_cmd.expect("checked");
-                    sys.rhs_with_step(t, y, dy, c.accel, &c.joint[..n_inputs], None)
-                }
-                Some(c) => {
-                    let c = c.command_with(t, sys, y, &mut ev);
-                    sys.rhs_with_step(t, y, dy, c.accel, &c.joint[..n_inputs], Some(&ev))
-                }
-                None => sys.rhs(t, y, dy, [0.0; 2]),
+        let mut rhs =
+            |t: f64, y: &[f64], dy: &mut [f64]| -> Result<(), crate::dynamics::common::RhsError> {
+                match ctrl {
+                    Some(_) if hold_cmd.is_some() => {
+                        let c = hold_cmd.expect("checked");
+                        sys.rhs_with_step(t, y, dy, c.accel, &c.joint[..n_inputs], None)
+                    }
+                    Some(c) => {
+                        let c = c.command_with(t, sys, y, &mut ev);
+                        sys.rhs_with_step(t, y, dy, c.accel, &c.joint[..n_inputs], Some(&ev))
+                    }
+                    None => sys.rhs(t, y, dy, [0.0; 2]),
+                };
+                Ok(())
             };
-            Ok(())
-        };
         if let Some((limit, message)) = budget_hit(opts, &integ, start) {
             stopped = Some(stopped_at(limit, message, integ.t(), &names, integ.y()));
             break;

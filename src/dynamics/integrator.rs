@@ -1,8 +1,8 @@
 //! Adaptive Dormand-Prince 5(4) integrator with dense output (Hairer, Norsett & Wanner,
 //! *Solving ODEs I*, II.4 and II.6).
 //!
-//! The 8th-order method is in [`crate::dynamics::dop853`], the variable-order Adams method in
-//! [`crate::dynamics::adams`]; [`Integrator`] holds one of the three, as the scenario's `method`
+//! The 8th-order method is in `crate::dynamics::dop853`, the variable-order Adams method in
+//! `crate::dynamics::adams`; [`Integrator`] holds one of the three, as the scenario's `method`
 //! chooses ([`Method::default_for`] when it names none).
 //!
 //! Why not an ODE crate: the driver needs to act between accepted steps (the waypoint
@@ -283,7 +283,7 @@ pub enum Method {
     /// Dormand-Prince 8(5,3), 12 stages per step, 3 more for a step with an output sample.
     Dop853,
     /// Variable-step, variable-order Adams-Bashforth-Moulton (orders 1 to 12, PECE): two
-    /// right-hand sides per step ([`crate::dynamics::adams`]).
+    /// right-hand sides per step (`crate::dynamics::adams`).
     Adams,
 }
 

@@ -54,11 +54,11 @@ macro_rules! in_blocks {
     }};
 }
 
-pub mod adams;
+pub(crate) mod adams;
 pub mod common;
-pub mod dop853;
+pub(crate) mod dop853;
 pub mod driver;
 pub mod integrator;
-pub mod result;
+mod result;
 mod sampling;
 pub mod system;

@@ -9,6 +9,7 @@ use crate::dynamics::system::System;
 
 /// Why a run stopped before its end time.
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub struct Stopped {
     /// Which limit: `max_steps` or `wall_limit`.
     pub limit: &'static str,
@@ -21,6 +22,7 @@ pub struct Stopped {
 
 /// One output sample.
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub struct Sample {
     pub t: f64,
     /// The state vector (prescribed joints hold their exact values).
@@ -31,6 +33,7 @@ pub struct Sample {
 
 /// Diagnostics over the run; `None` where one does not apply.
 #[derive(Debug, Clone, PartialEq, Default)]
+#[non_exhaustive]
 pub struct Diagnostics {
     /// Largest deviation of total linear momentum from its initial value [kg m/s] (free platform).
     pub max_momentum_error: Option<f64>,
@@ -65,6 +68,7 @@ pub struct Diagnostics {
 
 /// A finished run.
 #[derive(Debug, Clone)]
+#[non_exhaustive]
 pub struct RunResult {
     /// Names of the state entries (`platform_x`, ..., `r{i}_<coordinate>`, `r{i}_<velocity>`).
     pub names: Vec<String>,

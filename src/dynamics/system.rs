@@ -179,6 +179,7 @@ impl Prescribed {
 
 /// Errors building a robot or a system.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum SystemError {
     #[error("model `{model}` has no {what} `{name}` (it has: {have})")]
     UnknownName {

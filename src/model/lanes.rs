@@ -12,7 +12,7 @@
 //! in vector registers: the ~300 arithmetic operations of a coupling kernel run once per `LANES`
 //! robots, as two packed instructions each with SSE2 and one with AVX. `sin_cos`, the one every
 //! angle of a kernel goes through, is vectorized too (the shared
-//! [`crate::model::trig::sin_cos`] on all lanes at once); the other transcendental functions
+//! `crate::model::trig::sin_cos` on all lanes at once); the other transcendental functions
 //! call the scalar `libm` per lane.
 
 use std::ops::{Add, Div, Mul, Neg, Sub};
@@ -215,9 +215,9 @@ macro_rules! lane_type {
         }
 
         impl $name {
-            /// `(sin, cos)` of every lane: [`crate::model::trig::sin_cos`]'s operations on all
+            /// `(sin, cos)` of every lane: `crate::model::trig::sin_cos`'s operations on all
             /// lanes at once (bit for bit its result per lane); a batch with a lane beyond its
-            /// reduction range, below [`crate::model::trig::TINY`] (a zero, say) or NaN goes
+            /// reduction range, below `crate::model::trig::TINY` (a zero, say) or NaN goes
             /// lane by lane through it.
             #[inline(always)]
             pub fn sin_cos(self) -> ($name, $name) {

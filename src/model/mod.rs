@@ -11,11 +11,11 @@
 //! coordinate; other entries are ignored).
 
 pub mod lanes;
-pub mod trig;
+pub(crate) mod trig;
 pub use lanes::{IntoLanes, LaneOps, Lanes, Wide, LANES};
 
 /// `(sin x, cos x)` of an `f64` or of a batch ([`LaneOps`]): what the generated kernels call for each angle
-/// ([`trig::sin_cos`]; the batched form is bit for bit the scalar one per lane).
+/// (`trig::sin_cos`; the batched form is bit for bit the scalar one per lane).
 #[inline(always)]
 pub fn sin_cos<T: SinCos>(x: T) -> (T, T) {
     x.sin_cos_pair()
@@ -49,6 +49,7 @@ pub struct Quantity {
 
 /// A model parameter.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
 pub struct ParamInfo {
     pub name: &'static str,
     pub doc: &'static str,
@@ -114,6 +115,7 @@ impl std::fmt::Display for OutOfRange {
 
 /// A generated kernel.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
 pub struct KernelInfo {
     pub name: &'static str,
     pub kind: &'static str,
@@ -128,6 +130,7 @@ pub struct KernelInfo {
 
 /// A joint mode: the coordinates that follow a prescribed gait.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
 pub struct ModeInfo {
     /// Prescribed coordinates whose velocity is a chart velocity (indices into `coordinates`).
     pub coordinates: &'static [usize],
@@ -167,6 +170,7 @@ pub struct ShorthandInfo {
 
 /// Everything the runtime knows about a model, generated from its model file.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
 pub struct Descriptor {
     pub name: &'static str,
     pub doc: &'static str,

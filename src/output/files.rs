@@ -61,7 +61,7 @@ fn opt(v: Option<f64>) -> Value {
 /// `summary.json`: the run's final values, diagnostics and statistics; `complete` (false
 /// when a budget stopped the run, with `stopped` saying why, when and where); `notes` and
 /// `warnings` when there are any. The one writer of a summary: `shoal run`, `shoal paper`, the
-/// Python bindings and [`write`] all go through it.
+/// Python bindings and [`write()`] all go through it.
 pub fn summary(name: &str, res: &RunResult, notes: &[String], warnings: &[String]) -> Value {
     let controlled = res.samples.first().is_some_and(|s| s.command.is_some());
     let cols = columns(res, controlled);

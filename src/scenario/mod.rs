@@ -14,7 +14,7 @@ use crate::dynamics::integrator::Tolerances;
 use crate::dynamics::system::{Gait, Platform, Robot, System};
 
 pub mod shorthand;
-pub mod validate;
+pub(crate) mod validate;
 pub use shorthand::{Joint, Link};
 
 /// The model a scenario uses when it names none.
@@ -565,6 +565,7 @@ fn default_undulation_frequency() -> f64 {
 
 /// Errors reading a scenario.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum ScenarioError {
     #[error("{path}: cannot read: {source}")]
     Io {
@@ -593,6 +594,7 @@ pub enum ScenarioError {
 
 /// A scenario turned into things that run.
 #[derive(Debug, Clone)]
+#[non_exhaustive]
 pub struct Setup {
     pub system: System,
     pub controller: Option<Controller>,
@@ -2065,7 +2067,7 @@ impl Scenario {
     }
 
     /// `start = "plan"`: plan the spin-up from rest and the platform's start
-    /// ([`crate::control::plan`]), which simulates candidate runs; a setup without a pending
+    /// (`crate::control::plan`), which simulates candidate runs; a setup without a pending
     /// plan ([`Setup::needs_plan`]) is left as it is. `progress` is called once per iteration of
     /// the planner with the squared excess over its margins. The plan's summary goes to the
     /// setup's notes.

@@ -194,10 +194,7 @@ impl Metric {
                 .diagnostics
                 .heading_rms_error
                 .ok_or(NoValue::NoController),
-            Metric::MaxMomentumError => res
-                .diagnostics
-                .max_momentum_error
-                .ok_or(NoValue::NotFree),
+            Metric::MaxMomentumError => res.diagnostics.max_momentum_error.ok_or(NoValue::NotFree),
             Metric::LastWaypointTime => {
                 let reached = res
                     .diagnostics
@@ -257,6 +254,7 @@ pub fn csv_row(pt: &Point) -> String {
 
 /// Errors that stop a sweep before it runs.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum SweepError {
     #[error("--param `{param}`: {why}")]
     Param { param: String, why: String },
@@ -363,11 +361,13 @@ pub fn set_path(doc: &mut toml::Value, path: &str, value: f64) -> Result<(), Pat
             }
             toml::Value::Array(a) => {
                 let len = a.len();
-                let i: usize = key.parse().map_err(|_| {
-                    err(format!("`{here}` is an array; `{key}` is not an index"))
-                })?;
+                let i: usize = key
+                    .parse()
+                    .map_err(|_| err(format!("`{here}` is an array; `{key}` is not an index")))?;
                 let slot = a.get_mut(i).ok_or_else(|| {
-                    err(format!("`{here}` has {len} entries, index {i} is out of range"))
+                    err(format!(
+                        "`{here}` has {len} entries, index {i} is out of range"
+                    ))
                 })?;
                 if last {
                     *slot = toml_number(Some(slot), value);
@@ -383,6 +383,7 @@ pub fn set_path(doc: &mut toml::Value, path: &str, value: f64) -> Result<(), Pat
 
 /// One grid point's outcome.
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub struct Point {
     pub values: Vec<f64>,
     /// The metric, or why this point has none (a failed run is reported, never a NaN).
@@ -391,6 +392,7 @@ pub struct Point {
 
 /// A finished sweep.
 #[derive(Debug, Clone)]
+#[non_exhaustive]
 pub struct SweepResult {
     pub name: String,
     pub params: Vec<Param>,

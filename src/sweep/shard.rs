@@ -85,6 +85,7 @@ pub struct PartInfo {
 
 /// Errors of sharding and merging; each names the file it is about.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum ShardError {
     #[error("--shard `{spec}`: {why}")]
     Spec { spec: String, why: String },
@@ -182,6 +183,7 @@ pub fn write_part(
 
 /// A merged sweep: the result (for the heatmap) and `sweep.csv`'s text.
 #[derive(Debug, Clone)]
+#[non_exhaustive]
 pub struct Merged {
     pub result: SweepResult,
     pub csv: String,

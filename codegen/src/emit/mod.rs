@@ -2,10 +2,10 @@
 //! -> Rust tokens with `quote!` -> `syn` -> `prettyplease`.
 //!
 //! Three stages, one file each:
-//! - [`lowering`]: one kernel's expressions to straight-line, single-assignment statements
+//! - `lowering`: one kernel's expressions to straight-line, single-assignment statements
 //!   (with its operation count);
-//! - [`kernels`]: a whole model's module: its `Params`, each kernel's typed function, its docs;
-//! - [`glue`]: the `Model` trait implementation the runtime calls (the descriptor and the
+//! - `kernels`: a whole model's module: its `Params`, each kernel's typed function, its docs;
+//! - `glue`: the `Model` trait implementation the runtime calls (the descriptor and the
 //!   dispatch from slices to the typed kernels).
 
 mod glue;
