@@ -5,7 +5,12 @@ use std::time::Instant;
 
 use shoal::dynamics::system::{Platform, Robot, System};
 use shoal::generated::two_link as tl;
-use shoal::scenario::shorthand::{paper, Joint};
+use shoal::scenario::shorthand::{typical, Joint};
+
+/// The paper's robot: `two_link` at its typical parameters, at the origin.
+fn paper(joint: Joint) -> shoal::dynamics::system::Robot {
+    typical(&shoal::generated::two_link::MODEL, joint).expect("two_link has the shorthand")
+}
 
 fn ns_per<F: FnMut(u64) -> f64>(n: u64, mut f: F) -> f64 {
     let mut acc = 0.0;

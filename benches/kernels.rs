@@ -4,7 +4,12 @@ use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use shoal::dynamics::integrator::{Dopri5, Tolerances};
 use shoal::dynamics::system::{Platform, System};
 use shoal::generated::two_link as tl;
-use shoal::scenario::shorthand::{paper, Joint};
+use shoal::scenario::shorthand::{typical, Joint};
+
+/// The paper's robot: `two_link` at its typical parameters, at the origin.
+fn paper(joint: Joint) -> shoal::dynamics::system::Robot {
+    typical(&shoal::generated::two_link::MODEL, joint).expect("two_link has the shorthand")
+}
 use shoal::scenario::Scenario;
 
 fn kernels(c: &mut Criterion) {

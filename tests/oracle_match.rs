@@ -13,7 +13,12 @@ use oracle::{OJoint, OParams, Oracle};
 use shoal::dynamics::driver::{run, RunOptions};
 use shoal::dynamics::integrator::{Method, Tolerances};
 use shoal::dynamics::system::{Platform, System};
-use shoal::scenario::shorthand::{paper, Joint};
+use shoal::scenario::shorthand::{typical, Joint};
+
+/// The paper's robot: `two_link` at its typical parameters, at the origin.
+fn paper(joint: Joint) -> shoal::dynamics::system::Robot {
+    typical(&shoal::generated::two_link::MODEL, joint).expect("two_link has the shorthand")
+}
 use std::f64::consts::PI;
 
 const T_END: f64 = 16.0 * PI;

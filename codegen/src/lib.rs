@@ -28,6 +28,8 @@ pub use model::ModelError;
 pub enum CodegenError {
     #[error("{0}")]
     Model(#[from] ModelError),
+    #[error("models `{first}` and `{second}` both say `[runtime] scenario_default = true`; at most one may")]
+    TwoDefaults { first: String, second: String },
     #[error("{file}:{line}: kernel `{kernel}`: derivation failed: {error}")]
     Derive {
         file: String,
@@ -58,6 +60,8 @@ pub struct Generated {
     pub model: String,
     /// The model has a `[runtime]` section (a descriptor and a `Model` implementation).
     pub runtime: bool,
+    /// Its `[runtime]` says `scenario_default = true`.
+    pub scenario_default: bool,
     /// With one, its `(coordinates, runtime chart velocities)`: the runtime dispatches its
     /// batched glue on these constant sizes (`batch_sizes!` in `models.rs`).
     pub sizes: Option<(usize, usize)>,
@@ -148,6 +152,7 @@ pub fn generate_str(display_path: &str, src: &str) -> Result<Generated, CodegenE
         notes,
         model: model.name.clone(),
         runtime: model.runtime.is_some(),
+        scenario_default: model.runtime.as_ref().is_some_and(|rt| rt.scenario_default),
         sizes: model.runtime.as_ref().map(|rt| {
             (
                 model.coordinates.len(),
@@ -341,6 +346,20 @@ pub fn generate_dir(model_dir: &Path, out_dir: &Path) -> Result<Report, CodegenE
     index.push_str(&format!(
         "/// Every model with a `[runtime]` section, for `crate::model::all`.\npub static RUNTIME_MODELS: &[&dyn crate::model::Model] = &[{}];\n",
         runtime.join(", ")
+    ));
+    let defaults: Vec<&Generated> = models.iter().filter(|g| g.scenario_default).collect();
+    if let [a, b, ..] = defaults.as_slice() {
+        return Err(CodegenError::TwoDefaults {
+            first: a.model.clone(),
+            second: b.model.clone(),
+        });
+    }
+    index.push_str(&format!(
+        "/// The model a scenario that names none uses (`[runtime] scenario_default = true`).\npub const DEFAULT_MODEL: Option<&str> = {};\n",
+        match defaults.first() {
+            Some(g) => format!("Some({:?})", g.model),
+            None => "None".to_string(),
+        }
     ));
     sizes.sort_unstable();
     let list: Vec<String> = sizes

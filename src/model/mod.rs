@@ -166,6 +166,8 @@ pub struct ShorthandInfo {
     pub spring: [usize; 2],
     /// The joint coordinate.
     pub joint: usize,
+    /// The joint's chart velocity.
+    pub joint_velocity: usize,
 }
 
 /// Everything the runtime knows about a model, generated from its model file.

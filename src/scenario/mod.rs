@@ -17,15 +17,16 @@ pub mod shorthand;
 pub(crate) mod validate;
 pub use shorthand::{Joint, Link};
 
-/// The model a scenario uses when it names none.
-pub const DEFAULT_MODEL: &str = "two_link";
+/// The model a scenario uses when it names none: the one whose model file says
+/// `[runtime] scenario_default = true` (the build allows one at most).
+pub const DEFAULT_MODEL: Option<&str> = crate::generated::DEFAULT_MODEL;
 
 /// A scenario file.
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct Scenario {
     pub name: String,
-    /// The model of every robot that does not name its own (default `two_link`).
+    /// The model of every robot that does not name its own (default: [`DEFAULT_MODEL`]).
     pub model: Option<Spanned<String>>,
     /// Simulated time \[s\].
     pub duration: f64,
@@ -201,7 +202,7 @@ pub struct LinkSpec {
 }
 
 /// One `[[robots]]` entry: in the model's own names (`params`, `initial`, `prescribed`), or
-/// with two_link's shorthand (`position`, `heading`, `head`, `tail`, `joint`).
+/// with the shorthand of a model that declares one (`[runtime.shorthand]`, as `two_link` does) (`position`, `heading`, `head`, `tail`, `joint`).
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct RobotSpec {
@@ -219,10 +220,10 @@ pub struct RobotSpec {
     /// Coordinates whose acceleration a school controller sets (mixed schools).
     #[serde(default)]
     pub actuated: BTreeMap<Spanned<String>, ActuatedSpec>,
-    /// two_link shorthand: tail wheel `(x, y)` on the platform \[m\].
+    /// shorthand: tail wheel `(x, y)` on the platform \[m\].
     #[serde(default, deserialize_with = "validate::pair")]
     pub position: Option<[f64; 2]>,
-    /// two_link shorthand: `theta` \[rad\].
+    /// shorthand: `theta` \[rad\].
     pub heading: Option<f64>,
     #[serde(default, deserialize_with = "validate::table")]
     pub head: Option<LinkSpec>,
@@ -710,7 +711,7 @@ impl Scenario {
         let mut robot = Robot::new(model).map_err(|e| bad(format!("robots[{i}]: {e}")))?;
         let mut given: Vec<String> = Vec::new();
         let key = |k: &str| format!("robots[{i}].{k}");
-        // two_link shorthand first; the model's own names override it
+        // the shorthand first; the model's own names override it
         shorthand::apply(r, &mut robot, &mut given)
             .map_err(|m| bad(format!("robots[{i}]: {m}")))?;
         robot
@@ -768,7 +769,14 @@ impl Scenario {
         };
         let (mname, mspan) = match (&r.model, &self.model) {
             (Some(m), _) | (None, Some(m)) => (m.get_ref().clone(), Some(m.span())),
-            (None, None) => (DEFAULT_MODEL.to_string(), None),
+            (None, None) => match DEFAULT_MODEL {
+                Some(m) => (m.to_string(), None),
+                None => {
+                    return Err(bad(
+                        "no model: name one with `model = \"...\"` (no model file says `[runtime] scenario_default = true`)".into(),
+                    ))
+                }
+            },
         };
         let model = crate::model::find(&mname).ok_or_else(|| {
             let have: Vec<&str> = crate::model::all()

@@ -1,4 +1,4 @@
-//! two_link's scenario shorthand: `position`, `heading`, `head`, `tail` and `joint` are names
+//! The scenario shorthand of two-link-style models: `position`, `heading`, `head`, `tail` and `joint` are names
 //! for the model's own keys. The model file says what they mean (`[runtime.shorthand]`: which
 //! parameters are each link's mass, length and inertia, which are the joint's stiffness and
 //! damping, and which coordinate is the joint); `position` and `heading` are the runtime's
@@ -111,24 +111,21 @@ pub fn set(
             put(robot, sh.spring[0], stiffness);
             put(robot, sh.spring[1], damping);
             robot.initial[sh.joint] = alpha0;
-            let jv = d
-                .velocity(&format!("{jname}dot"))
-                .expect("codegen checked the joint velocity is in the chart");
-            robot.initial[nq + jv] = alphadot0;
+            robot.initial[nq + sh.joint_velocity] = alphadot0;
         }
     }
     Ok(())
 }
 
-/// A two_link robot from the shorthand.
-pub fn two_link(
+/// A robot of `model` from the shorthand (the model's file declares `[runtime.shorthand]`).
+pub fn robot(
+    model: &'static dyn crate::model::Model,
     position: [f64; 2],
     heading: f64,
     head: Link,
     tail: Link,
     joint: Joint,
 ) -> Result<Robot, SystemError> {
-    let model = crate::model::find("two_link").expect("model/two_link.toml has a [runtime]");
     let mut r = Robot::new(model)?;
     set(
         &mut r,
@@ -142,13 +139,14 @@ pub fn two_link(
     Ok(r)
 }
 
-/// The paper's robot (two_link's typical parameters) at the origin with the given joint.
-pub fn paper(joint: Joint) -> Robot {
-    let model = crate::model::find("two_link").expect("model/two_link.toml has a [runtime]");
-    let mut r = Robot::new(model).expect("two_link has a free mode");
-    set(&mut r, None, None, None, None, Some(joint), &mut Vec::new())
-        .expect("two_link has the shorthand's names");
-    r
+/// A robot of `model` at its typical parameters and at the origin, with the given joint.
+pub fn typical(
+    model: &'static dyn crate::model::Model,
+    joint: Joint,
+) -> Result<Robot, SystemError> {
+    let mut r = Robot::new(model)?;
+    set(&mut r, None, None, None, None, Some(joint), &mut Vec::new())?;
+    Ok(r)
 }
 
 /// Apply a `[[robots]]` entry's shorthand keys.

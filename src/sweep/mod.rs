@@ -414,7 +414,7 @@ fn model_unit(sc: &Scenario, path: &str) -> Option<&'static str> {
         .as_ref()
         .or(sc.model.as_ref())
         .map(|m| m.get_ref().as_str())
-        .unwrap_or(crate::scenario::DEFAULT_MODEL);
+        .or(crate::scenario::DEFAULT_MODEL)?;
     let d = crate::model::find(model)?.descriptor();
     let quantity = |n: &str| {
         d.coordinates

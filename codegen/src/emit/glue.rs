@@ -331,10 +331,10 @@ fn roles(model: &Model, rt: &crate::model::Runtime) -> (TokenStream, TokenStream
             let h = sh.head.map(decl_index);
             let t = sh.tail.map(decl_index);
             let sp = sh.spring.map(decl_index);
-            let j = sh.joint;
+            let (j, jv) = (sh.joint, sh.joint_velocity);
             let (h0, h1, h2, t0, t1, t2, s0, s1) =
                 (h[0], h[1], h[2], t[0], t[1], t[2], sp[0], sp[1]);
-            quote!(Some(crate::model::ShorthandInfo { head: [#h0, #h1, #h2], tail: [#t0, #t1, #t2], spring: [#s0, #s1], joint: #j }))
+            quote!(Some(crate::model::ShorthandInfo { head: [#h0, #h1, #h2], tail: [#t0, #t1, #t2], spring: [#s0, #s1], joint: #j, joint_velocity: #jv }))
         }
         None => quote!(None),
     };

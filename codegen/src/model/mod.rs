@@ -80,6 +80,9 @@ struct RawRuntime {
     residuals: Option<Spanned<String>>,
     control: Option<Spanned<RawControl>>,
     shorthand: Option<Spanned<RawShorthand>>,
+    /// This model is the one a scenario that names none uses (one model file at most).
+    #[serde(default)]
+    scenario_default: bool,
 }
 
 #[derive(Deserialize)]
@@ -378,6 +381,8 @@ pub struct Runtime {
     /// conserved when they are all zero and nothing is prescribed.
     pub dissipation: Vec<usize>,
     pub shorthand: Option<Shorthand>,
+    /// `scenario_default = true`: a scenario that names no model uses this one.
+    pub scenario_default: bool,
 }
 
 /// The scenario shorthand `head`/`tail`/`joint` (two_link's): which parameters are a link's
@@ -388,6 +393,8 @@ pub struct Shorthand {
     pub tail: [usize; 3],
     pub spring: [usize; 2],
     pub joint: usize,
+    /// The joint's velocity in the runtime chart.
+    pub joint_velocity: usize,
 }
 
 #[derive(Debug, Clone)]

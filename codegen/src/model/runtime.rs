@@ -201,6 +201,7 @@ pub(super) fn load_runtime(
         control,
         dissipation,
         shorthand,
+        scenario_default: r.scenario_default,
     })
 }
 
@@ -563,10 +564,11 @@ impl RtCtx<'_> {
         let t = params_of(&shr.tail, "runtime.shorthand.tail", 3)?;
         let sp = params_of(&shr.spring, "runtime.shorthand.spring", 2)?;
         let joint = cx.coord(&shr.joint, "runtime.shorthand.joint")?;
-        if !cx.charts[cx.chart]
+        let Some(joint_velocity) = cx.charts[cx.chart]
             .velocities
-            .contains(&velocity_name(&cx.coordinates[joint]))
-        {
+            .iter()
+            .position(|u| *u == velocity_name(&cx.coordinates[joint]))
+        else {
             return Err(cx.ld.err(
                 shr.joint.span().start,
                 "runtime.shorthand.joint",
@@ -576,12 +578,13 @@ impl RtCtx<'_> {
                     cx.charts[cx.chart].name
                 ),
             ));
-        }
+        };
         Ok(Shorthand {
             head: [h[0], h[1], h[2]],
             tail: [t[0], t[1], t[2]],
             spring: [sp[0], sp[1]],
             joint,
+            joint_velocity,
         })
     }
 }
