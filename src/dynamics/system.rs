@@ -1568,3 +1568,85 @@ impl System {
         out.chunks(2).map(|c| (c[0], c[1])).collect()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    //! Claims: a parameter outside its model file's range is refused and leaves the robot as
+    //! it was; `mode_regularity` is `None` without bordered coordinates, 0 on the three-link
+    //! snake's singular line `a1 = a2` (equal links) and of order 1 away from it; after
+    //! `make_consistent` the bordered coordinate's rate `S_j(q) u` equals its gait's rate. The
+    //! correction solves a linear system exactly (least squares with full row rank), so the
+    //! residual is rounding only: we allow 1e-12 relative to the rate's scale.
+    use super::*;
+
+    fn three_link() -> &'static dyn Model {
+        crate::model::find("three_link").expect("model/three_link.toml has a [runtime]")
+    }
+
+    fn gait(phase: f64) -> Gait {
+        Gait {
+            amplitude: 0.5,
+            frequency: 1.0,
+            phase,
+            offset: 0.0,
+        }
+    }
+
+    #[test]
+    fn a_parameter_outside_its_range_is_refused() {
+        let mut r = Robot::new(three_link()).unwrap();
+        let before = r.param("m1").unwrap();
+        let e = r.set_param("m1", -2.0).unwrap_err();
+        assert!(
+            matches!(e, SystemError::ParamRange { name: "m1", .. }),
+            "{e}"
+        );
+        assert!(e.to_string().contains("positive = true"), "{e}");
+        assert_eq!(r.param("m1"), Some(before));
+        r.set_param("J1", 0.0).expect("an inertia may be 0");
+        r.params[0] = -1.0;
+        assert!(r.check_params().is_err());
+    }
+
+    #[test]
+    fn mode_regularity_vanishes_on_the_snakes_singular_line() {
+        let free =
+            System::try_new(Platform::Fixed, vec![Robot::new(three_link()).unwrap()]).unwrap();
+        let y = free.initial_state();
+        assert_eq!(free.mode_regularity(0.0, &y, 0), None);
+        let snake = |phase: f64| {
+            let mut r = Robot::new(three_link()).unwrap();
+            r.prescribe("a1", gait(0.0)).unwrap();
+            r.prescribe("a2", gait(phase)).unwrap();
+            System::try_new(Platform::Fixed, vec![r]).unwrap()
+        };
+        let s = snake(0.0);
+        let reg = s.mode_regularity(0.0, &s.initial_state(), 0).unwrap();
+        assert!(reg < 1e-12, "{reg}");
+        let s = snake(std::f64::consts::FRAC_PI_2);
+        let reg = s.mode_regularity(0.0, &s.initial_state(), 0).unwrap();
+        assert!(reg > 1e-3 && reg.is_finite(), "{reg}");
+    }
+
+    #[test]
+    fn make_consistent_matches_the_bordered_gait_rate() {
+        let mut r = Robot::new(three_link()).unwrap();
+        r.prescribe("a1", gait(0.0)).unwrap();
+        r.prescribe("a2", gait(std::f64::consts::FRAC_PI_2))
+            .unwrap();
+        let sys = System::try_new(Platform::Fixed, vec![r]).unwrap();
+        let t = 0.3;
+        let mut y = sys.initial_state();
+        sys.apply_prescribed(t, &mut y);
+        sys.make_consistent(t, &mut y);
+        let Bordered { cols, rows, .. } = sys.bordered(t, &y, 0).expect("a2 is bordered");
+        let s = sys.robot_state(t, &y, 0);
+        for (j, rate) in rows {
+            let got: f64 = (0..cols.len()).map(|k| cols[k][j] * s.u()[k]).sum();
+            assert!(
+                (got - rate).abs() <= 1e-12 * rate.abs().max(1.0),
+                "{got} vs {rate}"
+            );
+        }
+    }
+}

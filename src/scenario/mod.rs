@@ -2245,3 +2245,56 @@ impl Scenario {
         w
     }
 }
+
+#[cfg(test)]
+mod tests {
+    //! Claims: a scenario without `model` uses the model file that says `scenario_default`;
+    //! `[overlay]` files must be plain `.svg` names, refused at their key otherwise; a
+    //! parameter outside its model's range is refused at its key and line. (That setting up a
+    //! planned start does not simulate is tests/limits.rs's `a_planned_start_is_an_explicit_step`.)
+    use super::*;
+
+    const HEAD: &str = "name = \"x\"\nduration = 1.0\noutput_interval = 0.1\n";
+
+    fn setup_err(src: &str) -> String {
+        let sc = Scenario::parse("t.toml", src).expect("parses");
+        sc.setup("t.toml").map(|_| ()).unwrap_err().to_string()
+    }
+
+    #[test]
+    fn the_default_model_comes_from_the_model_files() {
+        let src = format!("{HEAD}[platform]\nkind = \"fixed\"\n[[robots]]\n");
+        let sc = Scenario::parse("t.toml", &src).unwrap();
+        let setup = sc.setup("t.toml").unwrap();
+        assert_eq!(Some(setup.system.descriptor(0).name), DEFAULT_MODEL);
+    }
+
+    #[test]
+    fn overlay_files_are_plain_svg_names() {
+        for (file, why) in [
+            ("a/b.svg", "path separator"),
+            ("figure.png", "does not end in .svg"),
+        ] {
+            let src = format!(
+                "{HEAD}[overlay]\nfile = \"{file}\"\ntitle = \"t\"\n[platform]\nkind = \"fixed\"\n[[robots]]\n"
+            );
+            let msg = setup_err(&src);
+            assert!(
+                msg.contains("in `overlay.file`") && msg.contains(why),
+                "{msg}"
+            );
+        }
+    }
+
+    #[test]
+    fn a_parameter_out_of_range_is_located() {
+        let src =
+            format!("{HEAD}[platform]\nkind = \"fixed\"\n[[robots]]\nparams = {{ m_h = 0.0 }}\n");
+        let msg = setup_err(&src);
+        assert!(
+            msg.starts_with("t.toml:7:12: in `robots[0].params.m_h`")
+                && msg.contains("positive = true"),
+            "{msg}"
+        );
+    }
+}
