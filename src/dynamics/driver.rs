@@ -689,7 +689,7 @@ mod tests {
     }
 
     fn school_of_one() -> System {
-        let mut r = Robot::new(&crate::generated::two_link::MODEL).unwrap();
+        let mut r = Robot::new(crate::model::find("two_link").unwrap()).unwrap();
         let gait = Gait {
             amplitude: 0.5,
             frequency: 1.0,

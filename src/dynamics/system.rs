@@ -1353,7 +1353,7 @@ impl System {
                         }
                     };
                 }
-                crate::generated::batch_sizes!(dispatch!());
+                crate::model::batch_sizes!(dispatch!());
                 i += k;
             } else {
                 self.robot_state_into(t, y, i, joint, state);

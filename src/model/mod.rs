@@ -4,6 +4,11 @@
 //! controllers, the outputs, the figures) is written against this trait, so that a model written
 //! only in `model/` runs from a scenario file.
 //!
+//! The one import that runs up from here: the registry ([`all`], [`DEFAULT_MODEL`],
+//! `batch_sizes!`) reads `crate::generated`, the build's output, which is written against this
+//! module's types. The generated modules are the models; this module is where the rest of the
+//! crate finds them, so nothing else names `crate::generated`.
+//!
 //! Slices are passed explicitly: `p` holds the parameters in [`Descriptor::params`] order,
 //! `q` the coordinates, `u` the runtime chart's velocities, `ud` the prescribed chart
 //! accelerations (indexed by chart velocity; entries of free velocities are ignored), `qdd` the
@@ -591,6 +596,14 @@ pub trait Model: Send + Sync + std::fmt::Debug {
 pub fn all() -> &'static [&'static dyn Model] {
     crate::generated::RUNTIME_MODELS
 }
+
+/// The model a scenario uses when it names none: the one whose model file says
+/// `[runtime] scenario_default = true` (the build allows one at most).
+pub const DEFAULT_MODEL: Option<&str> = crate::generated::DEFAULT_MODEL;
+
+/// `batch_sizes!(m!(args))`: `m!` over the `(coordinates, chart velocities)` of every model
+/// (generated), for the runtime's batched glue.
+pub(crate) use crate::generated::batch_sizes;
 
 /// Why a kernel call by name was refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -17,9 +17,7 @@ pub mod shorthand;
 pub(crate) mod validate;
 pub use shorthand::{Joint, Link};
 
-/// The model a scenario uses when it names none: the one whose model file says
-/// `[runtime] scenario_default = true` (the build allows one at most).
-pub const DEFAULT_MODEL: Option<&str> = crate::generated::DEFAULT_MODEL;
+pub use crate::model::DEFAULT_MODEL;
 
 /// A scenario file.
 #[derive(Debug, Clone, Deserialize, PartialEq)]
