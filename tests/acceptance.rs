@@ -21,25 +21,10 @@ use shoal::dynamics::integrator::Tolerances;
 use shoal::dynamics::system::{Platform, System, PLATFORM_DOF};
 use shoal::generated::two_link as tl;
 use shoal::output::trajectory_csv;
-use shoal::scenario::shorthand::{robot, Joint, Link};
+use shoal::scenario::shorthand::{Joint, Link};
 
-/// A `two_link` robot from the shorthand.
-fn two_link(
-    position: [f64; 2],
-    heading: f64,
-    head: Link,
-    tail: Link,
-    joint: Joint,
-) -> Result<shoal::dynamics::system::Robot, shoal::dynamics::system::SystemError> {
-    robot(
-        &shoal::generated::two_link::MODEL,
-        position,
-        heading,
-        head,
-        tail,
-        joint,
-    )
-}
+mod common;
+use common::two_link;
 use shoal::scenario::Scenario;
 use std::f64::consts::PI;
 use std::path::Path;

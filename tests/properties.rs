@@ -25,25 +25,10 @@ use proptest::prelude::*;
 use shoal::dynamics::driver::{run, RunOptions};
 use shoal::dynamics::integrator::Tolerances;
 use shoal::dynamics::system::{Platform, System};
-use shoal::scenario::shorthand::{robot, Joint, Link};
+use shoal::scenario::shorthand::{Joint, Link};
 
-/// A `two_link` robot from the shorthand.
-fn two_link(
-    position: [f64; 2],
-    heading: f64,
-    head: Link,
-    tail: Link,
-    joint: Joint,
-) -> Result<shoal::dynamics::system::Robot, shoal::dynamics::system::SystemError> {
-    robot(
-        &shoal::generated::two_link::MODEL,
-        position,
-        heading,
-        head,
-        tail,
-        joint,
-    )
-}
+mod common;
+use common::two_link;
 use std::f64::consts::PI;
 
 #[derive(Debug, Clone)]

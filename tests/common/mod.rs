@@ -187,3 +187,14 @@ pub fn assert_points_reached(
         last = tr;
     }
 }
+
+/// A `two_link` robot from the scenario shorthand.
+pub fn two_link(
+    position: [f64; 2],
+    heading: f64,
+    head: shoal::scenario::shorthand::Link,
+    tail: shoal::scenario::shorthand::Link,
+    joint: shoal::scenario::shorthand::Joint,
+) -> Result<shoal::dynamics::system::Robot, shoal::dynamics::system::SystemError> {
+    shoal::scenario::shorthand::robot(&tl::MODEL, position, heading, head, tail, joint)
+}
