@@ -194,9 +194,7 @@ pub fn run_with(
     let start = std::time::Instant::now();
     let names = sys.state_names();
     let (y0, notes) = start_state(sys);
-    let regularity = Regularity::at_start(sys, &y0);
-    regularity.check(sys, &names, 0.0, &y0)?;
-    check_shapes(sys, 0.0, &y0)?;
+    let regularity = Regularity::checked_start(sys, &names, &y0)?;
     let mut integ = Integrator::new(opts.method, 0.0, y0.clone(), opts.tol);
     let mut outputs = Outputs {
         grid: OutputGrid::new(opts)?,
@@ -364,6 +362,14 @@ impl Regularity {
             })
             .collect();
         Regularity { det0 }
+    }
+
+    /// [`Regularity::at_start`], with the start itself checked: its charts and its shapes.
+    fn checked_start(sys: &System, names: &[String], y0: &[f64]) -> Result<Regularity, SimError> {
+        let regularity = Regularity::at_start(sys, y0);
+        regularity.check(sys, names, 0.0, y0)?;
+        check_shapes(sys, 0.0, y0)?;
+        Ok(regularity)
     }
 
     /// `Err(Singular)` naming the first robot whose chart is singular at `(t, y)`.

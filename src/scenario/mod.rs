@@ -2286,11 +2286,21 @@ mod tests {
 
     #[test]
     fn a_parameter_out_of_range_is_located() {
+        // a parameter the default model's file declares positive, whichever it is
+        let d = crate::model::find(DEFAULT_MODEL.expect("a default model"))
+            .expect("registered")
+            .descriptor();
+        let p = d
+            .params
+            .iter()
+            .find(|p| p.positive)
+            .expect("a positive parameter")
+            .name;
         let src =
-            format!("{HEAD}[platform]\nkind = \"fixed\"\n[[robots]]\nparams = {{ m_h = 0.0 }}\n");
+            format!("{HEAD}[platform]\nkind = \"fixed\"\n[[robots]]\nparams = {{ {p} = 0.0 }}\n");
         let msg = setup_err(&src);
         assert!(
-            msg.starts_with("t.toml:7:12: in `robots[0].params.m_h`")
+            msg.starts_with(&format!("t.toml:7:12: in `robots[0].params.{p}`"))
                 && msg.contains("positive = true"),
             "{msg}"
         );

@@ -176,12 +176,7 @@ pub(super) fn load_runtime(
         line: ld.loc(at).0,
     });
     let regularity = kernels.len() - 1;
-    let dissipation = parameters
-        .iter()
-        .enumerate()
-        .filter(|(_, p)| forces.iter().any(|f| !f.derivative(sym(&p.name)).is_zero()))
-        .map(|(i, _)| i)
-        .collect();
+    let dissipation = dissipation(parameters, forces);
     let (draw, links, wheels) = match drawing {
         Some((k, l, w)) => (Some(k), l, w),
         None => (None, Vec::new(), Vec::new()),
@@ -203,6 +198,16 @@ pub(super) fn load_runtime(
         shorthand,
         scenario_default: r.scenario_default,
     })
+}
+
+/// The parameters (indices) that appear in the Lagrangian's non-conservative `forces`.
+fn dissipation(parameters: &[Param], forces: &[Atom]) -> Vec<usize> {
+    parameters
+        .iter()
+        .enumerate()
+        .filter(|(_, p)| forces.iter().any(|f| !f.derivative(sym(&p.name)).is_zero()))
+        .map(|(i, _)| i)
+        .collect()
 }
 
 /// The platform's velocity and acceleration inputs.
