@@ -37,7 +37,6 @@ fn main() {
         for n in 2..=top {
             let name = format!("chain{n}");
             let text = shoal_codegen::chain::model_text(n, &name).unwrap_or_else(|e| fail(e));
-            shoal_codegen::derive::clear_cache();
             let t0 = Instant::now();
             let m = shoal_codegen::model::load_str(&name, &text)
                 .unwrap_or_else(|e| fail(e.to_string()));
@@ -45,7 +44,6 @@ fn main() {
                 shoal_codegen::derive::derive_kernel(&m, k).unwrap_or_else(|e| fail(e.to_string()));
             }
             let derive = t0.elapsed().as_secs_f64();
-            shoal_codegen::derive::clear_cache();
             let t0 = Instant::now();
             let g =
                 shoal_codegen::generate_str(&name, &text).unwrap_or_else(|e| fail(e.to_string()));

@@ -12,7 +12,6 @@
 //! * **Momentum along a field `F`** (Bloch-Krishnaprasad-Marsden-Murray):
 //!   `p = <dL/dqdot, F>`, `pdot = <dL/dq + Q, F> + <dL/dqdot, dF/dt>`.
 
-use std::cell::RefCell;
 use std::collections::HashMap;
 use std::rc::Rc;
 
@@ -22,8 +21,7 @@ use crate::linalg::mat_det;
 pub use crate::linalg::{eval_numeric, Lcg};
 
 use crate::model::{
-    self, acceleration_name, derivative_name, sym, var, velocity_name, KernelKind, KernelSpec,
-    Model, Route,
+    self, acceleration_name, derivative_name, velocity_name, KernelKind, KernelSpec, Model, Route,
 };
 
 /// Why a kernel could not be derived.
@@ -117,8 +115,8 @@ pub fn chart_fields(model: &Model, chart: usize) -> Vec<Vec<Atom>> {
 
 /// Does `[A; C]` have full rank at some sampled configuration (typical parameters)?
 pub fn chart_is_regular_somewhere(model: &Model, chart: usize) -> bool {
-    let mut vars: Vec<Atom> = model.coordinates.iter().map(|q| var(q)).collect();
-    vars.extend(model.parameters.iter().map(|p| var(&p.name)));
+    let mut vars: Vec<Atom> = model.coordinates.iter().map(|q| model.var(q)).collect();
+    vars.extend(model.parameters.iter().map(|p| model.var(&p.name)));
     let fixed: Vec<f64> = model.parameters.iter().map(|p| p.typical).collect();
     crate::linalg::regular_somewhere(
         &chart_matrix(model, chart),
@@ -144,7 +142,7 @@ impl ChartSubs {
         let udot: Vec<String> = u.iter().map(|x| derivative_name(x)).collect();
         let n = model.coordinates.len();
         let qdot: Vec<Atom> = (0..n)
-            .map(|i| sum((0..u.len()).map(|k| &s[i][k] * var(&u[k]))))
+            .map(|i| sum((0..u.len()).map(|k| &s[i][k] * model.var(&u[k]))))
             .collect();
         let mut this = ChartSubs {
             s,
@@ -160,10 +158,15 @@ impl ChartSubs {
                 if this.s[i][k].is_zero() {
                     continue;
                 }
-                let ds = model::dt(&this.s[i][k], &model.coordinates, &model.inputs)
-                    .map_err(DeriveError::TimeDerivative)?;
+                let ds = model::dt(
+                    &model.namespace,
+                    &this.s[i][k],
+                    &model.coordinates,
+                    &model.inputs,
+                )
+                .map_err(DeriveError::TimeDerivative)?;
                 let ds = this.sub_qdot(model, &ds);
-                acc = acc + &this.s[i][k] * var(&this.udot[k]) + ds * var(&this.u[k]);
+                acc = acc + &this.s[i][k] * model.var(&this.udot[k]) + ds * model.var(&this.u[k]);
             }
             qddot.push(acc);
         }
@@ -173,7 +176,9 @@ impl ChartSubs {
     fn sub_qdot(&self, model: &Model, e: &Atom) -> Atom {
         let mut e = e.clone();
         for (i, q) in model.coordinates.iter().enumerate() {
-            e = e.replace(var(&velocity_name(q))).with(self.qdot[i].clone());
+            e = e
+                .replace(model.var(&velocity_name(q)))
+                .with(self.qdot[i].clone());
         }
         e
     }
@@ -181,7 +186,7 @@ impl ChartSubs {
         let mut e = e.clone();
         for (i, q) in model.coordinates.iter().enumerate() {
             e = e
-                .replace(var(&acceleration_name(q)))
+                .replace(model.var(&acceleration_name(q)))
                 .with(self.qddot[i].clone());
         }
         self.sub_qdot(model, &e)
@@ -189,46 +194,44 @@ impl ChartSubs {
 }
 
 /// Chart substitutions, reduced equations and solved accelerations, shared by the kernels of
-/// one model (an accelerations kernel and its coupling kernel solve the same system). Keyed
-/// by the model's source fingerprint; entries of another model are dropped on first use.
+/// one model (an accelerations kernel and its coupling kernel solve the same system). Each
+/// [`Model`] owns one (`Model::derivations`): memoization of pure functions of the model.
 /// Chart, route, free chart velocities, bordered coordinates.
 type SolutionKey = (usize, Route, Vec<usize>, Vec<usize>);
 
 /// A chart's substitution, its free velocities, and their solved accelerations.
 type Solved = (Rc<ChartSubs>, Vec<usize>, Vec<Atom>);
 
-#[derive(Default)]
-struct Cache {
-    model: u64,
+/// What the derivation of one model's kernels has solved so far (see [`cache_hits`]).
+#[derive(Default, Clone)]
+pub struct Derivations {
     subs: HashMap<usize, Rc<ChartSubs>>,
     reduced: HashMap<(usize, Route), Rc<Vec<Atom>>>,
     solved: HashMap<SolutionKey, Rc<Vec<Atom>>>,
     hits: usize,
 }
 
-thread_local! {
-    static CACHE: RefCell<Cache> = RefCell::new(Cache::default());
+impl std::fmt::Debug for Derivations {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Derivations")
+            .field("charts", &self.subs.len())
+            .field("reduced", &self.reduced.len())
+            .field("solved", &self.solved.len())
+            .field("hits", &self.hits)
+            .finish()
+    }
 }
 
-fn with_cache<T>(model: &Model, f: impl FnOnce(&mut Cache) -> T) -> T {
-    CACHE.with(|c| {
-        let mut c = c.borrow_mut();
-        if c.model != model.fingerprint {
-            *c = Cache {
-                model: model.fingerprint,
-                ..Cache::default()
-            };
-        }
-        f(&mut c)
-    })
+fn with_cache<T>(model: &Model, f: impl FnOnce(&mut Derivations) -> T) -> T {
+    f(&mut model.derivations.borrow_mut())
 }
 
-/// Forget every cached chart solution (for timing the derivation from scratch).
-pub fn clear_cache() {
-    CACHE.with(|c| *c.borrow_mut() = Cache::default());
+/// Forget the model's cached chart solutions (for timing the derivation from scratch).
+pub fn clear_cache(model: &Model) {
+    *model.derivations.borrow_mut() = Derivations::default();
 }
 
-/// How many chart solutions the current model's kernels have shared so far.
+/// How many chart solutions the model's kernels have shared so far.
 pub fn cache_hits(model: &Model) -> usize {
     with_cache(model, |c| c.hits)
 }
@@ -270,7 +273,7 @@ fn cached_solution(
     let cs = cached_subs(model, chart)?;
     let r = cached_reduced(model, chart, route)?;
     let s = Rc::new(if bordered.is_empty() {
-        solve_free(&cs, &r, free)?
+        solve_free(model, &cs, &r, free)?
     } else {
         solve_bordered(model, &cs, &r, free, bordered)
     });
@@ -288,8 +291,8 @@ fn sum<I: IntoIterator<Item = Atom>>(it: I) -> Atom {
     out
 }
 
-fn subst(e: &Atom, name: &str, with: &Atom) -> Atom {
-    e.replace(var(name)).with(with.clone())
+fn subst(model: &Model, e: &Atom, name: &str, with: &Atom) -> Atom {
+    e.replace(model.var(name)).with(with.clone())
 }
 
 /// Reduced equations `R_k` (k over all chart velocities), linear in the chart accelerations.
@@ -305,10 +308,10 @@ fn reduced_equations(
             let l = &model.lagrangian;
             let mut e = Vec::with_capacity(n);
             for (i, q) in model.coordinates.iter().enumerate() {
-                let dldv = l.derivative(sym(&velocity_name(q)));
-                let ddt = model::dt(&dldv, &model.coordinates, &model.inputs)
+                let dldv = l.derivative(model.sym(&velocity_name(q)));
+                let ddt = model::dt(&model.namespace, &dldv, &model.coordinates, &model.inputs)
                     .map_err(DeriveError::TimeDerivative)?;
-                let ei = ddt - l.derivative(sym(q)) - &model.forces[i];
+                let ei = ddt - l.derivative(model.sym(q)) - &model.forces[i];
                 e.push(cs.sub_all(model, &ei));
             }
             Ok((0..m)
@@ -325,7 +328,7 @@ fn reduced_equations(
             Ok((0..m)
                 .map(|k| {
                     let gen_force = sum((0..n).map(|i| &cs.s[i][k] * cs.sub_qdot(model, &qa[i])));
-                    sa.derivative(sym(&cs.udot[k])) - gen_force
+                    sa.derivative(model.sym(&cs.udot[k])) - gen_force
                 })
                 .collect())
         }
@@ -341,13 +344,18 @@ pub const CRAMER_MAX: usize = 3;
 
 /// Solve the reduced equations `K udot = f` for the free chart accelerations: Cramer's rule up
 /// to [`CRAMER_MAX`] unknowns, LDL^T elimination above. One expression per free index, in order.
-fn solve_free(cs: &ChartSubs, r: &[Atom], free: &[usize]) -> Result<Vec<Atom>, DeriveError> {
+fn solve_free(
+    model: &Model,
+    cs: &ChartSubs,
+    r: &[Atom],
+    free: &[usize],
+) -> Result<Vec<Atom>, DeriveError> {
     let zero = Atom::num(0);
     let kmat: Vec<Vec<Atom>> = free
         .iter()
         .map(|&a| {
             free.iter()
-                .map(|&b| r[a].derivative(sym(&cs.udot[b])))
+                .map(|&b| r[a].derivative(model.sym(&cs.udot[b])))
                 .collect()
         })
         .collect();
@@ -356,7 +364,7 @@ fn solve_free(cs: &ChartSubs, r: &[Atom], free: &[usize]) -> Result<Vec<Atom>, D
         .map(|&a| {
             let mut e = r[a].clone();
             for &b in free {
-                e = subst(&e, &cs.udot[b], &zero);
+                e = subst(model, &e, &cs.udot[b], &zero);
             }
             -e
         })
@@ -403,7 +411,7 @@ fn solve_bordered(
     let zeroed = |e: &Atom| {
         let mut e = e.clone();
         for u in &unknowns {
-            e = subst(&e, u, &zero);
+            e = subst(model, &e, u, &zero);
         }
         e
     };
@@ -413,17 +421,22 @@ fn solve_bordered(
             let mut e = r[k].clone();
             for (b, &j) in bordered.iter().enumerate() {
                 if !cs.s[j][k].is_zero() {
-                    e -= &cs.s[j][k] * var(&tau[b]);
+                    e -= &cs.s[j][k] * model.var(&tau[b]);
                 }
             }
             eqs.push(e);
         }
         for (b, &j) in bordered.iter().enumerate() {
-            eqs.push(&cs.qddot[j] - var(&accel[b]));
+            eqs.push(&cs.qddot[j] - model.var(&accel[b]));
         }
         let kmat: Vec<Vec<Atom>> = eqs
             .iter()
-            .map(|e| unknowns.iter().map(|u| e.derivative(sym(u))).collect())
+            .map(|e| {
+                unknowns
+                    .iter()
+                    .map(|u| e.derivative(model.sym(u)))
+                    .collect()
+            })
             .collect();
         let rhs: Vec<Atom> = eqs.iter().map(|e| -zeroed(e)).collect();
         return crate::linalg::solve_cramer(&kmat, &rhs);
@@ -432,7 +445,7 @@ fn solve_bordered(
         .iter()
         .map(|&a| {
             free.iter()
-                .map(|&b| r[a].derivative(sym(&cs.udot[b])))
+                .map(|&b| r[a].derivative(model.sym(&cs.udot[b])))
                 .collect()
         })
         .collect();
@@ -444,7 +457,7 @@ fn solve_bordered(
     let g: Vec<Atom> = bordered
         .iter()
         .enumerate()
-        .map(|(b, &j)| var(&accel[b]) - zeroed(&cs.qddot[j]))
+        .map(|(b, &j)| model.var(&accel[b]) - zeroed(&cs.qddot[j]))
         .collect();
     let w = crate::linalg::solve_ldl(&kmat, &f);
     let wb: Vec<Vec<Atom>> = bcol
@@ -474,24 +487,24 @@ fn solve_bordered(
 fn flow_dt(model: &Model, cs: &ChartSubs, e: &Atom, udot: &[Atom]) -> Result<Atom, DeriveError> {
     let mut out = Atom::num(0);
     for (i, q) in model.coordinates.iter().enumerate() {
-        let d = e.derivative(sym(q));
+        let d = e.derivative(model.sym(q));
         if !d.is_zero() {
             out += d * &cs.qdot[i];
         }
     }
     for (k, u) in cs.u.iter().enumerate() {
-        let d = e.derivative(sym(u));
+        let d = e.derivative(model.sym(u));
         if !d.is_zero() {
             out += d * &udot[k];
         }
     }
     for inp in &model.inputs {
-        let d = e.derivative(sym(&inp.name));
+        let d = e.derivative(model.sym(&inp.name));
         if d.is_zero() {
             continue;
         }
         match inp.derivative {
-            Some(j) => out += d * var(&model.inputs[j].name),
+            Some(j) => out += d * model.var(&model.inputs[j].name),
             None => {
                 return Err(DeriveError::NoDerivative {
                     input: inp.name.clone(),
@@ -571,7 +584,7 @@ fn apply_set(spec: &KernelSpec, model: &Model, exprs: Vec<Atom>) -> Vec<Atom> {
         .into_iter()
         .map(|mut e| {
             for (i, v) in &spec.set {
-                e = subst(&e, &model.inputs[*i].name, v);
+                e = subst(model, &e, &model.inputs[*i].name, v);
             }
             e
         })
@@ -648,11 +661,10 @@ fn derive_momentum(
     let s = chart_fields(model, *chart);
     args.extend(coord_args(model));
     args.extend(qdot_args(model));
-    let p = sum(model
-        .coordinates
-        .iter()
-        .enumerate()
-        .map(|(i, q)| model.lagrangian.derivative(sym(&velocity_name(q))) * &s[i][*field]));
+    let p =
+        sum(model.coordinates.iter().enumerate().map(|(i, q)| {
+            model.lagrangian.derivative(model.sym(&velocity_name(q))) * &s[i][*field]
+        }));
     let u = &model.charts[*chart].velocities[*field];
     formula.push(format!(
         "p = <dL/dqdot, F_{u}>, F_{u} the field of `{u}` in chart `{}`",
@@ -701,9 +713,9 @@ fn derive_momentum_equation(
         if f[i].is_zero() {
             continue;
         }
-        let dl_dq = l.derivative(sym(q)) + &model.forces[i];
-        let dl_dv = l.derivative(sym(&velocity_name(q)));
-        let df = model::dt(f[i], &model.coordinates, &model.inputs)
+        let dl_dq = l.derivative(model.sym(q)) + &model.forces[i];
+        let dl_dv = l.derivative(model.sym(&velocity_name(q)));
+        let df = model::dt(&model.namespace, f[i], &model.coordinates, &model.inputs)
             .map_err(DeriveError::TimeDerivative)?;
         pdot = pdot + dl_dq * f[i] + &dl_dv * df;
         p += dl_dv * f[i];
@@ -711,13 +723,13 @@ fn derive_momentum_equation(
     let pdot = cs.sub_qdot(model, &pdot);
     let p = cs.sub_qdot(model, &p);
     let uf = &cs.u[*field];
-    let b = p.derivative(sym(uf));
-    let a = subst(&p, uf, &Atom::num(0));
-    let w = (var(momentum) - a) / b;
-    let mut ex = vec![subst(&pdot, uf, &w)];
+    let b = p.derivative(model.sym(uf));
+    let a = subst(model, &p, uf, &Atom::num(0));
+    let w = (model.var(momentum) - a) / b;
+    let mut ex = vec![subst(model, &pdot, uf, &w)];
     outputs.push((derivative_name(momentum), format!("rate of `{momentum}`")));
     for (i, q) in model.coordinates.iter().enumerate() {
-        ex.push(subst(&cs.qdot[i], uf, &w));
+        ex.push(subst(model, &cs.qdot[i], uf, &w));
         outputs.push((velocity_name(q), format!("reconstructed velocity of `{q}`")));
     }
     formula.push(format!("{momentum} = <dL/dqdot, F>, F the field of `{uf}`"));
@@ -799,7 +811,7 @@ fn derive_control_affine(
     let qdd = flow_dt(model, &cs, &qd, &udot)?;
     let mut drift = qdd.clone();
     for &a in affine_in {
-        drift = subst(&drift, &model.inputs[a].name, &Atom::num(0));
+        drift = subst(model, &drift, &model.inputs[a].name, &Atom::num(0));
     }
     let tq = &model.coordinates[*target];
     let mut ex = vec![drift];
@@ -808,7 +820,7 @@ fn derive_control_affine(
         format!("drift of `{}`", acceleration_name(tq)),
     ));
     for (j, &a) in affine_in.iter().enumerate() {
-        ex.push(qdd.derivative(sym(&model.inputs[a].name)));
+        ex.push(qdd.derivative(model.sym(&model.inputs[a].name)));
         outputs.push((
             spec.outputs[j + 1].clone(),
             format!(
@@ -857,14 +869,14 @@ fn derive_coupling(
         formula,
     } = parts;
     let (cs, free, sol) = solve_chart(model, *chart, *route, prescribed, bordered, args)?;
-    let mut udot: Vec<Atom> = cs.udot.iter().map(|n| var(n)).collect();
+    let mut udot: Vec<Atom> = cs.udot.iter().map(|n| model.var(n)).collect();
     for (j, &k) in free.iter().enumerate() {
         udot[k] = sol[j].clone();
     }
     let zero_affine = |e: &Atom| {
         let mut e = e.clone();
         for &a in affine_in {
-            e = subst(&e, &model.inputs[a].name, &Atom::num(0));
+            e = subst(model, &e, &model.inputs[a].name, &Atom::num(0));
         }
         e
     };
@@ -881,13 +893,13 @@ fn derive_coupling(
             format!("`{name}` at zero `{}`", an.join("`, `")),
         ));
         for a in &an {
-            ex.push(udot[k].derivative(sym(a)));
+            ex.push(udot[k].derivative(model.sym(a)));
             outputs.push((format!("{name}_{a}"), format!("d `{name}` / d `{a}`")));
         }
     }
     for &mo in momentum_of {
         let mname = &model.inputs[mo].name;
-        let p = cs.sub_qdot(model, &model.lagrangian.derivative(sym(mname)));
+        let p = cs.sub_qdot(model, &model.lagrangian.derivative(model.sym(mname)));
         let dp = flow_dt(model, &cs, &p, &udot)?;
         ex.push(p.clone());
         outputs.push((
@@ -900,14 +912,14 @@ fn derive_coupling(
             format!("its rate at zero `{}`", an.join("`, `")),
         ));
         for a in &an {
-            ex.push(dp.derivative(sym(a)));
+            ex.push(dp.derivative(model.sym(a)));
             outputs.push((format!("dp_{mname}_{a}"), format!("d rate / d `{a}`")));
         }
         // the rate is affine in the prescribed accelerations too: their coefficients are
         // what a controller that actuates these joints needs (mixed schools)
         for &k in prescribed {
             let a = &cs.udot[k];
-            ex.push(dp.derivative(sym(a)));
+            ex.push(dp.derivative(model.sym(a)));
             outputs.push((
                 format!("dp_{mname}_{a}"),
                 format!("d rate / d `{a}` (prescribed)"),
@@ -965,7 +977,7 @@ fn derive_constraints(
             .coordinates
             .iter()
             .enumerate()
-            .map(|(i, q)| &row[i] * var(&velocity_name(q)))));
+            .map(|(i, q)| &row[i] * model.var(&velocity_name(q)))));
         outputs.push((name.clone(), format!("residual of constraint `{name}`")));
     }
     formula.push("omega_k . qdot for each constraint one-form".into());
@@ -1002,7 +1014,7 @@ fn derive_partials(
                 model::Wrt::Coordinate(j) => model.coordinates[*j].clone(),
                 model::Wrt::ChartVelocity(k) => cs.u[*k].clone(),
             };
-            ex.push(cs.qdot[i].derivative(sym(&wn)));
+            ex.push(cs.qdot[i].derivative(model.sym(&wn)));
             outputs.push((
                 format!("d_{qd}_d_{wn}"),
                 format!("partial derivative of `{qd}` by `{wn}`"),
@@ -1096,7 +1108,6 @@ fn derive_fused(
 
 /// Derive one kernel: one function per kind, then `set`, `keep` and the inputs it uses.
 pub fn derive_kernel(model: &Model, spec: &KernelSpec) -> Result<KernelIr, DeriveError> {
-    model::enter(&format!("shoal_model_{}", model.name));
     let args = param_args(model);
     let mut parts = Parts {
         args,

@@ -17,6 +17,7 @@ pub mod emit;
 pub mod expr;
 pub mod linalg;
 pub mod model;
+pub mod session;
 pub mod trig;
 
 use std::path::{Path, PathBuf};
@@ -86,9 +87,8 @@ pub fn generate_file(path: &Path, display_path: &str) -> Result<Generated, Codeg
 /// Generate from model text.
 pub fn generate_str(display_path: &str, src: &str) -> Result<Generated, CodegenError> {
     let start = std::time::Instant::now();
-    trig::clear_normal_forms();
-    emit::clear_lowered();
     let model = model::load_str(display_path, src)?;
+    let mut session = session::Session::new(&model);
     if verbose() {
         eprintln!(
             "{display_path}: parsed in {:.3} s",
@@ -113,7 +113,7 @@ pub fn generate_str(display_path: &str, src: &str) -> Result<Generated, CodegenE
             );
         }
         let t0 = std::time::Instant::now();
-        let ir = choose_form(ir, budget()).map_err(|e| CodegenError::Emit {
+        let ir = choose_form(&mut session, ir, budget()).map_err(|e| CodegenError::Emit {
             file: display_path.to_string(),
             error: emit::EmitError::Kernel {
                 kernel: spec.name.clone(),
@@ -137,9 +137,11 @@ pub fn generate_str(display_path: &str, src: &str) -> Result<Generated, CodegenE
         irs.push(ir);
     }
     let (source, ops) =
-        emit::emit_model(&model, &irs, display_path).map_err(|error| CodegenError::Emit {
-            file: display_path.to_string(),
-            error,
+        emit::emit_model(&mut session, &model, &irs, display_path).map_err(|error| {
+            CodegenError::Emit {
+                file: display_path.to_string(),
+                error,
+            }
         })?;
     if verbose() {
         eprintln!(
@@ -171,7 +173,11 @@ pub fn generate_str(display_path: &str, src: &str) -> Result<Generated, CodegenE
 /// with factored parameter coefficients ([`trig::normalize_grouped`]), or per output the
 /// smaller (by symbolica's operation count) of the derived and either normal form. Ties go to
 /// the earlier candidate, so the choice is deterministic.
-fn choose_form(ir: derive::KernelIr, budget: usize) -> Result<derive::KernelIr, emit::EmitError> {
+fn choose_form(
+    session: &mut session::Session,
+    ir: derive::KernelIr,
+    budget: usize,
+) -> Result<derive::KernelIr, emit::EmitError> {
     use symbolica::atom::AtomCore;
     let size = |e: &symbolica::atom::Atom| {
         let c = e.count_operations();
@@ -207,7 +213,7 @@ fn choose_form(ir: derive::KernelIr, budget: usize) -> Result<derive::KernelIr, 
         ));
         return Ok(cand);
     }
-    let normal: Vec<_> = ir.exprs.iter().map(trig::normalize_memo).collect();
+    let normal: Vec<_> = ir.exprs.iter().map(|e| session.normalize(e)).collect();
     // the grouped form starts from the normal form: computed once, not twice
     let grouped: Vec<_> = normal
         .iter()
@@ -246,7 +252,7 @@ fn choose_form(ir: derive::KernelIr, budget: usize) -> Result<derive::KernelIr, 
     for (label, exprs) in candidates {
         let mut cand = ir.clone();
         cand.exprs = exprs;
-        let ops = emit::lower_kernel(&cand)?.ops.total();
+        let ops = session.lower(&cand)?.ops.total();
         if best.as_ref().is_none_or(|(b, _)| ops < *b) {
             cand.formula
                 .push(format!("form: {label} (fewest operations)"));

@@ -205,31 +205,6 @@ pub fn normalize(e: &Atom) -> Atom {
     (num / den).cancel()
 }
 
-thread_local! {
-    /// [`normalize_memo`]'s results for the model being generated.
-    static NORMAL_FORMS: std::cell::RefCell<std::collections::HashMap<Atom, Atom>> =
-        Default::default();
-}
-
-/// [`normalize`], remembered: a fused kernel repeats its parts' outputs, and several kernels of
-/// one model share outputs (the same accelerations in an accelerations kernel and its coupling
-/// kernel), so each distinct expression is brought to its normal form once per model. The result
-/// is the same as [`normalize`]'s (a pure function of the expression); [`clear_normal_forms`]
-/// forgets them (the pipeline calls it before each model).
-pub fn normalize_memo(e: &Atom) -> Atom {
-    if let Some(n) = NORMAL_FORMS.with(|m| m.borrow().get(e).cloned()) {
-        return n;
-    }
-    let n = normalize(e);
-    NORMAL_FORMS.with(|m| m.borrow_mut().insert(e.clone(), n.clone()));
-    n
-}
-
-/// Forget [`normalize_memo`]'s results.
-pub fn clear_normal_forms() {
-    NORMAL_FORMS.with(|m| m.borrow_mut().clear());
-}
-
 /// [`normalize`], then numerator and denominator grouped by monomials in the state (every
 /// symbol for which `is_param` is false, and every function of one), with each monomial's
 /// parameter-only coefficient factored: `sum_k factor(c_k(params)) m_k(state)`. Same value,

@@ -12,8 +12,7 @@ use std::collections::HashMap;
 fn eval(m: &model::Model, kernel: &str, vals: &HashMap<String, f64>) -> HashMap<String, f64> {
     let spec = m.kernels.iter().find(|k| k.name == kernel).expect("kernel");
     let ir = derive::derive_kernel(m, spec).expect("derives");
-    model::enter(&format!("shoal_model_{}", m.name));
-    let vars: Vec<_> = ir.args.iter().map(|a| model::var(&a.name)).collect();
+    let vars: Vec<_> = ir.args.iter().map(|a| m.var(&a.name)).collect();
     let x: Vec<f64> = ir
         .args
         .iter()

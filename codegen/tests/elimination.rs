@@ -51,8 +51,7 @@ fn four_free_accelerations_by_ldl_are_the_dynamics() {
         4,
         "four free accelerations"
     );
-    model::enter(&format!("shoal_model_{}", m.name));
-    let vars: Vec<Atom> = ir.args.iter().map(|a| model::var(&a.name)).collect();
+    let vars: Vec<Atom> = ir.args.iter().map(|a| m.var(&a.name)).collect();
     let mut rng = derive::Lcg(11);
     let (e, k) = (0.3, 1.0);
     for _ in 0..6 {
@@ -96,9 +95,9 @@ fn four_free_accelerations_by_ldl_are_the_dynamics() {
 #[test]
 fn ldl_equals_cramer_on_a_symbolic_spd_system() {
     std::env::set_var("SYMBOLICA_HIDE_BANNER", "1");
-    model::enter("shoal_test_ldl");
-    let a: Vec<Atom> = (0..6).map(|i| model::var(&format!("a{i}"))).collect();
-    let f: Vec<Atom> = (0..3).map(|i| model::var(&format!("f{i}"))).collect();
+    let ns = model::Namespace::named("shoal_test_ldl");
+    let a: Vec<Atom> = (0..6).map(|i| ns.var(&format!("a{i}"))).collect();
+    let f: Vec<Atom> = (0..3).map(|i| ns.var(&format!("f{i}"))).collect();
     // K = [[a0, a1, a2], [a1, a3, a4], [a2, a4, a5]]
     let k = vec![
         vec![a[0].clone(), a[1].clone(), a[2].clone()],

@@ -5,11 +5,11 @@ use super::*;
 
 /// Emit the Rust source of a whole model.
 pub fn emit_model(
+    session: &mut Session,
     model: &Model,
     kernels: &[KernelIr],
     rel_path: &str,
 ) -> Result<(String, Vec<(String, OpCount)>), EmitError> {
-    crate::model::enter(&format!("shoal_model_{}", model.name));
     let mut items = Vec::new();
     let mut counts = Vec::new();
     items.push(params_item(model));
@@ -28,7 +28,7 @@ pub fn emit_model(
 
     for (ki, k) in kernels.iter().enumerate() {
         let t_lower = std::time::Instant::now();
-        let low = lower_kernel(k).map_err(|e| EmitError::Kernel {
+        let low = session.lower(k).map_err(|e| EmitError::Kernel {
             kernel: k.name.clone(),
             error: Box::new(e),
         })?;

@@ -4,41 +4,11 @@
 use super::*;
 use std::collections::{BTreeSet, HashMap};
 
-/// Expressions and argument names of a lowered kernel: all that its lowering depends on.
-type LoweringKey = (Vec<Atom>, Vec<String>);
-
-thread_local! {
-    /// [`lower_kernel`]'s results for the model being generated.
-    static LOWERED: std::cell::RefCell<std::collections::HashMap<LoweringKey, Lowered>> =
-        Default::default();
-}
-
-/// Forget [`lower_kernel`]'s remembered results (the pipeline calls it before each model).
-pub fn clear_lowered() {
-    LOWERED.with(|m| m.borrow_mut().clear());
-}
-
-/// Lower a kernel's expressions through symbolica's evaluator to Rust statements.
-///
-/// Remembered per model, keyed by the expressions and the argument names (all the lowering
-/// reads): the form choice lowers each candidate to count its operations, and the emitter then
-/// lowers the chosen one again; candidates that coincide (a per-output choice that picked the
-/// same form for every output) are lowered once.
-pub fn lower_kernel(k: &KernelIr) -> Result<Lowered, EmitError> {
-    let key: LoweringKey = (
-        k.exprs.clone(),
-        k.args.iter().map(|a| a.name.clone()).collect(),
-    );
-    if let Some(l) = LOWERED.with(|m| m.borrow().get(&key).cloned()) {
-        return Ok(l);
-    }
-    let l = lower_kernel_uncached(k)?;
-    LOWERED.with(|m| m.borrow_mut().insert(key, l.clone()));
-    Ok(l)
-}
-
-fn lower_kernel_uncached(k: &KernelIr) -> Result<Lowered, EmitError> {
-    let params: Vec<Atom> = k.args.iter().map(|a| var(&a.name)).collect();
+/// Lower a kernel's expressions through symbolica's evaluator to Rust statements; the
+/// kernel's arguments are the symbols of namespace `ns`. A pure function of its inputs
+/// ([`crate::session::Session::lower`] remembers its results for one model).
+pub fn lower_kernel(ns: &Namespace, k: &KernelIr) -> Result<Lowered, EmitError> {
+    let params: Vec<Atom> = k.args.iter().map(|a| ns.var(&a.name)).collect();
     let ev = Atom::evaluator_multiple(&k.exprs, &params)
         .optimization_settings(OptimizationSettings::default().cores(1))
         .build()

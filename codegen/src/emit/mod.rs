@@ -14,7 +14,7 @@ mod lowering;
 
 pub use glue::emit_runtime;
 pub use kernels::emit_model;
-pub use lowering::{clear_lowered, lower_kernel};
+pub use lowering::lower_kernel;
 
 use proc_macro2::{Literal, TokenStream};
 use quote::{format_ident, quote};
@@ -22,7 +22,8 @@ use symbolica::atom::{Atom, AtomCore};
 use symbolica::evaluate::{Instruction, OptimizationSettings, Slot};
 
 use crate::derive::{ArgGroup, KernelIr};
-use crate::model::{var, Model};
+use crate::model::{Model, Namespace};
+use crate::session::Session;
 
 /// Why code could not be emitted.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

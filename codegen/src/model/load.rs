@@ -11,6 +11,7 @@ pub fn load_str(file: &str, src: &str) -> Result<Model, ModelError> {
     let ld = Loader {
         file: file.to_string(),
         src,
+        ns: Namespace::named("shoal_unnamed_model"),
     };
     let raw = parse_raw(&ld, src)?;
     let RawModel {
@@ -30,7 +31,10 @@ pub fn load_str(file: &str, src: &str) -> Result<Model, ModelError> {
         drawing: raw_drawing,
     } = raw;
     let name = load_name(&ld, name)?;
-    enter(&format!("shoal_model_{name}"));
+    let ld = Loader {
+        ns: Namespace::of_model(&name),
+        ..ld
+    };
 
     let mut kinds: HashMap<String, NameKind> = HashMap::new();
     let (coordinates, coordinate_units) =
@@ -93,6 +97,8 @@ pub fn load_str(file: &str, src: &str) -> Result<Model, ModelError> {
         param_order,
         runtime,
         fingerprint: fingerprint(file, src),
+        namespace: ld.ns.clone(),
+        derivations: Default::default(),
     };
     check_charts_span(&ld, &model, &chart_spans)?;
     Ok(model)
@@ -394,7 +400,7 @@ fn load_lagrangian(
     let lagrangian = ld.expr_in(scope, &lag.expression, "lagrangian.expression")?;
     let forces = load_forces(ld, scope, &lag.forces, "lagrangian")?;
     for a in scope_accels(scope.coordinates) {
-        if !lagrangian.derivative(sym(&a)).is_zero() {
+        if !lagrangian.derivative(ld.ns.sym(&a)).is_zero() {
             return Err(ld.err(
                 ld.inner(&lag.expression),
                 "lagrangian.expression",
@@ -672,8 +678,8 @@ fn check_charts_span(ld: &Loader, model: &Model, spans: &ChartSpans) -> Result<(
             .map(|(_, row)| row.clone())
             .chain(model.charts[ci].forms.iter().cloned())
             .collect();
-        let mut vars: Vec<Atom> = model.coordinates.iter().map(|q| var(q)).collect();
-        vars.extend(model.parameters.iter().map(|p| var(&p.name)));
+        let mut vars: Vec<Atom> = model.coordinates.iter().map(|q| model.var(q)).collect();
+        vars.extend(model.parameters.iter().map(|p| model.var(&p.name)));
         let fixed: Vec<f64> = model.parameters.iter().map(|p| p.typical).collect();
         if !crate::linalg::regular_somewhere(&matrix, &vars, model.coordinates.len(), &fixed) {
             return Err(ld.err(

@@ -435,8 +435,13 @@ pub struct Model {
     /// Parameters (indices into `parameters`) in the order the model file declares them.
     pub param_order: Vec<usize>,
     pub runtime: Option<Runtime>,
-    /// A hash of the file name and text: identifies the model for caches during derivation.
+    /// A hash of the file name and text: identifies the model in generated headers.
     pub fingerprint: u64,
+    /// The namespace of its symbols.
+    pub namespace: Namespace,
+    /// Chart solutions shared between this model's kernels (memoized derivation; see
+    /// [`crate::derive`]).
+    pub(crate) derivations: std::cell::RefCell<crate::derive::Derivations>,
 }
 
 /// Names the emitted code uses for itself (function arguments and temporaries), and Rust
@@ -482,37 +487,45 @@ pub fn derivative_name(u: &str) -> String {
     }
 }
 
-thread_local! {
-    static NAMESPACE: std::cell::RefCell<String> = const { std::cell::RefCell::new(String::new()) };
-}
-
-/// Make `model` the namespace of the symbols [`sym`] creates from now on (on this thread).
+/// The namespace a model's symbols live in: `shoal_model_<name>::<symbol>`.
 ///
 /// symbolica orders terms by the order in which symbols were first created, and that order
 /// shapes CSE and so the rounding of the emitted code. Giving each model its own namespace
 /// makes a model's symbols, and its generated code, independent of which other models were
-/// derived before it in the same process (the build script derives all of `model/`).
-pub fn enter(model: &str) {
-    NAMESPACE.with(|n| *n.borrow_mut() = model.to_string());
-}
+/// derived before it in the same process (the build script derives all of `model/`). The
+/// namespace is a value the loader and the derivation carry (no thread-local state).
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub struct Namespace(String);
 
-/// The symbolica symbol for a model name, in the current model's namespace (see [`enter`]).
-pub fn sym(name: &str) -> Symbol {
-    NAMESPACE.with(|n| {
-        let n = n.borrow();
-        if n.is_empty() {
-            symbol!(name)
-        } else {
-            let full = format!("{}::{name}", n);
-            symbol!(full.as_str())
-        }
-    })
-}
-pub fn var(name: &str) -> Atom {
-    Atom::var(sym(name))
+impl Namespace {
+    /// The namespace of the model called `name`.
+    pub fn of_model(name: &str) -> Self {
+        Namespace(format!("shoal_model_{name}"))
+    }
+    /// A namespace of one's own (tests that build expressions by hand).
+    pub fn named(prefix: &str) -> Self {
+        Namespace(prefix.to_string())
+    }
+    /// The symbolica symbol for a model name in this namespace.
+    pub fn sym(&self, name: &str) -> Symbol {
+        let full = format!("{}::{name}", self.0);
+        symbol!(full.as_str())
+    }
+    /// [`Namespace::sym`] as an expression.
+    pub fn var(&self, name: &str) -> Atom {
+        Atom::var(self.sym(name))
+    }
 }
 
 impl Model {
+    /// The symbol for one of this model's names (see [`Namespace`]).
+    pub fn sym(&self, name: &str) -> Symbol {
+        self.namespace.sym(name)
+    }
+    /// [`Model::sym`] as an expression.
+    pub fn var(&self, name: &str) -> Atom {
+        self.namespace.var(name)
+    }
     pub fn velocity_names(&self) -> Vec<String> {
         self.coordinates.iter().map(|q| velocity_name(q)).collect()
     }
@@ -532,6 +545,8 @@ impl Model {
 struct Loader<'a> {
     file: String,
     src: &'a str,
+    /// The namespace of the model being loaded (known once its name is).
+    ns: Namespace,
 }
 
 impl Loader<'_> {
@@ -584,25 +599,30 @@ struct SExprLoc {
 }
 
 impl Scope<'_> {
-    pub fn dt(&self, e: &Atom) -> Result<Atom, String> {
-        dt(e, self.coordinates, self.inputs)
+    pub fn dt(&self, ns: &Namespace, e: &Atom) -> Result<Atom, String> {
+        dt(ns, e, self.coordinates, self.inputs)
     }
 }
 
 /// Total time derivative: chain rule through coordinates, their velocities and the inputs
 /// that declare a derivative. Accelerations and inputs without one may not be differentiated.
-pub fn dt(e: &Atom, coordinates: &[String], inputs: &[Input]) -> Result<Atom, String> {
+pub fn dt(
+    ns: &Namespace,
+    e: &Atom,
+    coordinates: &[String],
+    inputs: &[Input],
+) -> Result<Atom, String> {
     let mut out = Atom::num(0);
     for q in coordinates {
-        let dq = e.derivative(sym(q));
+        let dq = e.derivative(ns.sym(q));
         if !dq.is_zero() {
-            out += dq * var(&velocity_name(q));
+            out += dq * ns.var(&velocity_name(q));
         }
-        let dv = e.derivative(sym(&velocity_name(q)));
+        let dv = e.derivative(ns.sym(&velocity_name(q)));
         if !dv.is_zero() {
-            out += dv * var(&acceleration_name(q));
+            out += dv * ns.var(&acceleration_name(q));
         }
-        if !e.derivative(sym(&acceleration_name(q))).is_zero() {
+        if !e.derivative(ns.sym(&acceleration_name(q))).is_zero() {
             return Err(format!(
                 "dt() of an expression holding the acceleration `{}`: third derivatives are not supported",
                 acceleration_name(q)
@@ -610,12 +630,12 @@ pub fn dt(e: &Atom, coordinates: &[String], inputs: &[Input]) -> Result<Atom, St
         }
     }
     for inp in inputs {
-        let d = e.derivative(sym(&inp.name));
+        let d = e.derivative(ns.sym(&inp.name));
         if d.is_zero() {
             continue;
         }
         match inp.derivative {
-            Some(j) => out += d * var(&inputs[j].name),
+            Some(j) => out += d * ns.var(&inputs[j].name),
             None => {
                 return Err(format!(
                     "dt() of an expression holding input `{}`, which declares no `derivative`",
@@ -663,7 +683,7 @@ fn lower(
                     a
                 }
             }
-            Some(_) => var(n),
+            Some(_) => ld.ns.var(n),
         },
         Expr::Neg(a) => -lower(ld, scope, a, at, stack)?,
         Expr::Add(a, b) => lower(ld, scope, a, at, stack)? + lower(ld, scope, b, at, stack)?,
@@ -683,7 +703,7 @@ fn lower(
                 "sqrt" => x.sqrt(),
                 "exp" => x.exp(),
                 "log" => x.log(),
-                "dt" => scope.dt(&x).map_err(|m| ld.err(at.base + off, &at.key, m))?,
+                "dt" => scope.dt(&ld.ns, &x).map_err(|m| ld.err(at.base + off, &at.key, m))?,
                 _ => unreachable!("parser admits only known functions"),
             }
         }
@@ -763,7 +783,7 @@ fn only_configuration(
 ) -> Result<(), ModelError> {
     for q in coords {
         for v in [velocity_name(q), acceleration_name(q)] {
-            if !a.derivative(sym(&v)).is_zero() {
+            if !a.derivative(ld.ns.sym(&v)).is_zero() {
                 return Err(ld.err(
                     ld.inner(s),
                     key,
@@ -786,17 +806,17 @@ fn check_quadratic(
 ) -> Result<(), ModelError> {
     let vels: Vec<String> = coords.iter().map(|q| velocity_name(q)).collect();
     for a in &vels {
-        let da = l.derivative(sym(a));
+        let da = l.derivative(ld.ns.sym(a));
         if da.is_zero() {
             continue;
         }
         for b in &vels {
-            let dab = da.derivative(sym(b));
+            let dab = da.derivative(ld.ns.sym(b));
             if dab.is_zero() {
                 continue;
             }
             for c in &vels {
-                let dabc = dab.derivative(sym(c)).expand();
+                let dabc = dab.derivative(ld.ns.sym(c)).expand();
                 if !dabc.is_zero() {
                     return Err(ld.err(
                         ld.inner(s),

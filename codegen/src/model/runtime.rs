@@ -176,7 +176,7 @@ pub(super) fn load_runtime(
         line: ld.loc(at).0,
     });
     let regularity = kernels.len() - 1;
-    let dissipation = dissipation(parameters, forces);
+    let dissipation = dissipation(&ld.ns, parameters, forces);
     let (draw, links, wheels) = match drawing {
         Some((k, l, w)) => (Some(k), l, w),
         None => (None, Vec::new(), Vec::new()),
@@ -201,11 +201,15 @@ pub(super) fn load_runtime(
 }
 
 /// The parameters (indices) that appear in the Lagrangian's non-conservative `forces`.
-fn dissipation(parameters: &[Param], forces: &[Atom]) -> Vec<usize> {
+fn dissipation(ns: &Namespace, parameters: &[Param], forces: &[Atom]) -> Vec<usize> {
     parameters
         .iter()
         .enumerate()
-        .filter(|(_, p)| forces.iter().any(|f| !f.derivative(sym(&p.name)).is_zero()))
+        .filter(|(_, p)| {
+            forces
+                .iter()
+                .any(|f| !f.derivative(ns.sym(&p.name)).is_zero())
+        })
         .map(|(i, _)| i)
         .collect()
 }
