@@ -34,6 +34,7 @@ fn school(n: usize) -> System {
                     frequency: 1.0,
                     phase: f * 0.7,
                     offset: 0.0,
+                    fourier: None,
                 },
             )
             .unwrap();

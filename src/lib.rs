@@ -48,6 +48,8 @@ pub mod control;
 pub mod dynamics;
 mod error;
 pub mod fs;
+pub mod gait;
+pub mod geometry;
 #[doc(hidden)] // the benchmarks' hand-written baseline, not part of the API
 pub mod handcoded;
 pub mod model;

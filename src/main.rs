@@ -24,8 +24,40 @@ struct Cli {
     cmd: Cmd,
 }
 
+mod cli;
+
 #[derive(Subcommand)]
 enum Cmd {
+    /// Gait design: a model's local connection, constraint curvature and (mixed systems)
+    /// Gamma and the momentum's rate at one shape (JSON on stdout), or over a grid (CSV, figures).
+    Geometry {
+        /// The model's name.
+        model: String,
+        /// One shape: `a1=0.5,a2=-0.3` (every shape coordinate).
+        #[arg(long)]
+        at: Option<String>,
+        /// Parameters other than their typical values: `l1=0.5,m0=2`.
+        #[arg(long)]
+        params: Option<String>,
+        /// A grid: `a1=-2:2:201,a2=-2:2:201`; writes DIR/geometry.csv, geometry.json and figures.
+        #[arg(long)]
+        grid: Option<String>,
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Skip the figures.
+        #[arg(long)]
+        no_figures: bool,
+    },
+    /// One cycle of a scenario's gait (its one robot prescribes every shape coordinate):
+    /// writes DIR/gait.json (period, net_displacement, bvi, stokes, path_length, efficiency) and figures.
+    Gait {
+        file: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+        /// Skip the figures.
+        #[arg(long)]
+        no_figures: bool,
+    },
     /// Run one scenario file; writes DIR/trajectory.csv, DIR/summary.json, figures and DIR/animation.html.
     #[command(after_help = EXIT_CODES)]
     Run {
@@ -295,6 +327,27 @@ fn run_prepared(
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.cmd {
+        Cmd::Geometry {
+            model,
+            at,
+            params,
+            grid,
+            out,
+            no_figures,
+        } => cli::geometry(
+            &model,
+            at.as_deref(),
+            params.as_deref(),
+            grid.as_deref(),
+            out.as_deref(),
+            no_figures,
+        )
+        .map_err(Failure::Error),
+        Cmd::Gait {
+            file,
+            out,
+            no_figures,
+        } => cli::gait(&file, &out, no_figures).map_err(Failure::Error),
         Cmd::Run {
             file,
             out,

@@ -377,6 +377,7 @@ fn the_parallel_right_hand_side_equals_the_serial_one() {
                         frequency: 1.0,
                         phase: f * 0.7,
                         offset: 0.0,
+                        fourier: None,
                     },
                 )
                 .unwrap();
@@ -444,6 +445,7 @@ fn the_batched_coupling_kernels_equal_the_scalar_ones_bit_for_bit() {
                         frequency: 1.0,
                         phase: f,
                         offset: 0.0,
+                        fourier: None,
                     },
                 )
                 .unwrap();
@@ -605,6 +607,7 @@ fn robot_coordinates_alone_are_the_robot_states_coordinates() {
                         frequency: 1.3,
                         phase: 0.2 * i as f64,
                         offset: 0.1,
+                        fourier: None,
                     };
                     let ok = d
                         .coordinates

@@ -167,6 +167,7 @@ fn gait_on_one_joint_matches_oracle() {
             frequency: 1.0,
             phase: 0.0,
             offset: 0.0,
+            fourier: None,
         },
     )
     .unwrap();
@@ -190,6 +191,7 @@ fn gait_on_the_other_joint_matches_oracle() {
             frequency: 1.0,
             phase: 0.0,
             offset: 0.0,
+            fourier: None,
         },
     )
     .unwrap();
@@ -221,6 +223,7 @@ fn both_joints_prescribed_match_oracle_before_the_singular_shape() {
                 frequency: 1.0,
                 phase,
                 offset: 0.0,
+                fourier: None,
             },
         )
         .unwrap();
@@ -241,6 +244,7 @@ fn school_of_two_on_free_platform_matches_oracle_and_conserves_momentum() {
             frequency: 1.0,
             phase: 0.0,
             offset: 0.0,
+            fourier: None,
         },
     )
     .unwrap();
@@ -301,6 +305,7 @@ fn chart_velocities_start_consistent_with_a_prescribed_joint_outside_the_chart()
             frequency: 1.0,
             phase: PI / 2.0,
             offset: 0.0,
+            fourier: None,
         },
     )
     .unwrap();
@@ -337,6 +342,7 @@ fn snake(phase: f64) -> System {
             frequency: 1.0,
             phase: ph,
             offset: 0.0,
+            fourier: None,
         };
         r.prescribe(c, g).unwrap();
     }

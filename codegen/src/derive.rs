@@ -20,6 +20,9 @@ use symbolica::atom::{Atom, AtomCore};
 use crate::linalg::mat_det;
 pub use crate::linalg::{eval_numeric, Lcg};
 
+mod geometry;
+pub use geometry::MOMENTUM;
+
 use crate::model::{
     self, acceleration_name, derivative_name, velocity_name, KernelKind, KernelSpec, Model, Route,
 };
@@ -36,6 +39,18 @@ pub enum DeriveError {
     /// A total time derivative that the model cannot take (see [`model::dt`]).
     #[error("{0}")]
     TimeDerivative(String),
+    /// The `[geometry]`'s body velocity depends on the group coordinates.
+    #[error("[geometry]: {what} depends on the group coordinates ({at}: {value} against {identity} at the identity); the constraints and the frame must be invariant under the plane's rigid motions")]
+    NotInvariant {
+        what: String,
+        at: String,
+        value: f64,
+        identity: f64,
+    },
+    #[error("[geometry]: the momentum's rate is not a quadratic form in the shape velocities and p ({value} against {quadratic}): a potential or a force acts along the momentum's field")]
+    NotQuadratic { value: f64, quadratic: f64 },
+    #[error("[geometry]: `momentum_rate` needs `momentum` in [geometry]")]
+    NoMomentum,
 }
 
 /// Where a kernel argument comes from.
@@ -1163,6 +1178,7 @@ pub fn derive_kernel(model: &Model, spec: &KernelSpec) -> Result<KernelIr, Deriv
         KernelKind::Determinant { chart } => derive_determinant(model, spec, &mut parts, chart)?,
         KernelKind::Points { points } => derive_points(model, spec, &mut parts, points)?,
         KernelKind::Fused { parts: ks } => derive_fused(model, spec, &mut parts, ks)?,
+        KernelKind::Geometry { part } => geometry::derive_geometry(model, &mut parts, *part)?,
     };
     let Parts {
         mut args,

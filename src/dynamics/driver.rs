@@ -701,6 +701,7 @@ mod tests {
             frequency: 1.0,
             phase: 0.0,
             offset: 0.0,
+            fourier: None,
         };
         r.prescribe("alpha", gait).unwrap();
         System::new(Platform::Free { mass: 1.0 }, vec![r])

@@ -76,7 +76,9 @@ struct Batch<'a> {
     base: usize,
 }
 
-/// A prescribed gait `offset + amplitude cos(frequency t + phase)` [rad or m, rad/s, rad].
+/// A prescribed gait `offset + amplitude cos(frequency t + phase)` [rad or m, rad/s, rad], or,
+/// with [`Gait::fourier`], the Fourier series `offset + sum_k (cos_k cos(k s) + sin_k sin(k s))`,
+/// `s = frequency t + phase`, harmonics `k = 1..n` (and `amplitude` 0).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Gait {
     pub amplitude: f64,
@@ -84,13 +86,81 @@ pub struct Gait {
     pub phase: f64,
     /// The value the gait swings about (0 for the paper's gaits).
     pub offset: f64,
+    /// Fourier coefficients, if the gait is a series.
+    pub fourier: Option<Fourier>,
+}
+
+/// Most harmonics a Fourier gait may have.
+pub const MAX_HARMONICS: usize = 8;
+
+/// The coefficients of a Fourier gait: harmonic `k` (1-based) has `cos[k - 1]`, `sin[k - 1]`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Fourier {
+    pub n: usize,
+    pub cos: [f64; MAX_HARMONICS],
+    pub sin: [f64; MAX_HARMONICS],
+}
+
+impl Fourier {
+    /// From coefficient lists (the missing ones of the shorter list are 0); `None` if there are
+    /// more than [`MAX_HARMONICS`].
+    pub fn new(cos: &[f64], sin: &[f64]) -> Option<Self> {
+        let n = cos.len().max(sin.len());
+        if n > MAX_HARMONICS {
+            return None;
+        }
+        let mut f = Fourier {
+            n,
+            cos: [0.0; MAX_HARMONICS],
+            sin: [0.0; MAX_HARMONICS],
+        };
+        f.cos[..cos.len()].copy_from_slice(cos);
+        f.sin[..sin.len()].copy_from_slice(sin);
+        Some(f)
+    }
 }
 
 impl Gait {
+    /// `offset + amplitude cos(frequency t + phase)`.
+    pub fn cosine(amplitude: f64, frequency: f64, phase: f64, offset: f64) -> Self {
+        Gait {
+            amplitude,
+            frequency,
+            phase,
+            offset,
+            fourier: None,
+        }
+    }
+    /// A Fourier gait (see [`Gait`]).
+    pub fn series(frequency: f64, phase: f64, offset: f64, fourier: Fourier) -> Self {
+        Gait {
+            amplitude: 0.0,
+            frequency,
+            phase,
+            offset,
+            fourier: Some(fourier),
+        }
+    }
     /// `(value, rate, acceleration)` at time `t`.
     pub fn at(&self, t: f64) -> (f64, f64, f64) {
+        if let Some(f) = &self.fourier {
+            return self.series_at(f, t);
+        }
         let (sin, cos) = crate::model::trig::sin_cos(self.phase_at(t));
         self.values_at(sin, cos)
+    }
+    fn series_at(&self, f: &Fourier, t: f64) -> (f64, f64, f64) {
+        let s = self.phase_at(t);
+        let (mut v, mut r, mut a) = (self.offset, 0.0, 0.0);
+        for k in 0..f.n {
+            let kw = (k + 1) as f64 * self.frequency;
+            let (sin, cos) = crate::model::trig::sin_cos((k + 1) as f64 * s);
+            let (c, d) = (f.cos[k], f.sin[k]);
+            v += c * cos + d * sin;
+            r += kw * (d * cos - c * sin);
+            a -= kw * kw * (c * cos + d * sin);
+        }
+        (v, r, a)
     }
     #[inline(always)]
     fn phase_at(&self, t: f64) -> f64 {
@@ -119,6 +189,10 @@ impl Gait {
     /// [`Gait::at_lanes`] as three rows, `(values, rates, accelerations)`, lane by lane: what a
     /// batch's structure of arrays takes.
     pub fn rows_at(g: [&Gait; LANES], t: f64) -> ([f64; LANES], [f64; LANES], [f64; LANES]) {
+        if g.iter().any(|g| g.fourier.is_some()) {
+            let v: [(f64, f64, f64); LANES] = std::array::from_fn(|l| g[l].at(t));
+            return (v.map(|x| x.0), v.map(|x| x.1), v.map(|x| x.2));
+        }
         #[inline(always)]
         fn on<L: LaneOps>(g: [&Gait; LANES], t: f64) -> ([f64; LANES], [f64; LANES], [f64; LANES]) {
             let amp = L::new(std::array::from_fn(|l| g[l].amplitude));
@@ -1589,6 +1663,7 @@ mod tests {
             frequency: 1.0,
             phase,
             offset: 0.0,
+            fourier: None,
         }
     }
 

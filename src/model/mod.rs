@@ -175,6 +175,30 @@ pub struct ShorthandInfo {
     pub joint_velocity: usize,
 }
 
+/// A model's `[geometry]`: the shape coordinates, the body frame, and the kernels of gait
+/// design (see `crate::geometry`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub struct GeometryInfo {
+    /// Shape coordinates (indices into `coordinates`).
+    pub shape: &'static [usize],
+    /// The other coordinates: the group's.
+    pub group: [usize; 3],
+    /// The body frame as the model file writes it: origin x, origin y, heading.
+    pub frame: [&'static str; 3],
+    /// Kernel indices: the connection `A(r)`, the curvature (two shape variables), `Gamma(r)`
+    /// and the momentum rate's coefficients (mixed systems), and the singular-set test.
+    pub connection: usize,
+    pub curvature: Option<usize>,
+    pub gamma: Option<usize>,
+    pub momentum_rate: Option<usize>,
+    pub singular: usize,
+    /// The body frame's origin and heading from the configuration (`x`, `y`, `heading`).
+    pub frame_kernel: usize,
+    /// A mixed system's momentum: the chart and the chart velocity whose field carries it.
+    pub momentum: Option<(&'static str, &'static str)>,
+}
+
 /// Everything the runtime knows about a model, generated from its model file.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[non_exhaustive]
@@ -209,6 +233,8 @@ pub struct Descriptor {
     pub control: Option<ControlInfo>,
     /// The scenario shorthand's meaning, if the model declares one.
     pub shorthand: Option<ShorthandInfo>,
+    /// Gait design's shape, body frame and kernels, if the model declares a `[geometry]`.
+    pub geometry: Option<GeometryInfo>,
 }
 
 impl Descriptor {

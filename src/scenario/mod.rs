@@ -11,7 +11,7 @@ use crate::control::{
 };
 use crate::dynamics::driver::RunOptions;
 use crate::dynamics::integrator::Tolerances;
-use crate::dynamics::system::{Gait, Platform, Robot, System};
+use crate::dynamics::system::{Fourier, Gait, Platform, Robot, System, MAX_HARMONICS};
 
 pub mod shorthand;
 pub(crate) mod validate;
@@ -230,11 +230,18 @@ pub struct RobotSpec {
     pub joint: Option<JointSpec>,
 }
 
-/// A prescribed gait.
-#[derive(Debug, Clone, Copy, Deserialize, PartialEq)]
+/// A prescribed gait: `offset + amplitude cos(frequency t + phase)`, or a Fourier series
+/// `offset + sum_k (cos[k-1] cos(k s) + sin[k-1] sin(k s))`, `s = frequency t + phase`.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct GaitSpec {
-    pub amplitude: f64,
+    /// A cosine gait's amplitude (absent for a Fourier series).
+    pub amplitude: Option<f64>,
+    /// A Fourier series' coefficients of `cos(k s)` and `sin(k s)`, harmonics 1..n.
+    #[serde(default)]
+    pub cos: Vec<f64>,
+    #[serde(default)]
+    pub sin: Vec<f64>,
     pub frequency: f64,
     #[serde(default)]
     pub phase: f64,
@@ -830,27 +837,9 @@ impl Scenario {
         let key = |k: &str| format!("robots[{i}].{k}");
         for (n, g) in &self.robots[i].prescribed {
             let k = key(&format!("prescribed.{}", n.get_ref()));
-            if ![g.amplitude, g.frequency, g.phase, g.offset]
-                .iter()
-                .all(|v| v.is_finite())
-            {
-                return Err(self.at(
-                    path,
-                    n.span(),
-                    &k,
-                    "amplitude, frequency, phase and offset must be finite".into(),
-                ));
-            }
+            let gait = gait_of(g).map_err(|why| self.at(path, n.span(), &k, why))?;
             robot
-                .prescribe(
-                    n.get_ref(),
-                    Gait {
-                        amplitude: g.amplitude,
-                        frequency: g.frequency,
-                        phase: g.phase,
-                        offset: g.offset,
-                    },
-                )
+                .prescribe(n.get_ref(), gait)
                 .map_err(|e| self.at(path, n.span(), &k, e.to_string()))?;
         }
         Ok(())
@@ -2304,5 +2293,43 @@ mod tests {
                 && msg.contains("positive = true"),
             "{msg}"
         );
+    }
+}
+
+/// The gait a `prescribed` entry describes, or why it is not one.
+fn gait_of(g: &GaitSpec) -> Result<Gait, String> {
+    let all = [g.frequency, g.phase, g.offset]
+        .into_iter()
+        .chain(g.amplitude)
+        .chain(g.cos.iter().copied())
+        .chain(g.sin.iter().copied());
+    if !all.into_iter().all(f64::is_finite) {
+        return Err("amplitude, cos, sin, frequency, phase and offset must be finite".into());
+    }
+    let series = !g.cos.is_empty() || !g.sin.is_empty();
+    match (g.amplitude, series) {
+        (Some(a), false) => Ok(Gait {
+            amplitude: a,
+            frequency: g.frequency,
+            phase: g.phase,
+            offset: g.offset,
+            fourier: None,
+        }),
+        (None, true) => {
+            let f = Fourier::new(&g.cos, &g.sin).ok_or_else(|| {
+                format!(
+                    "a Fourier gait has at most {MAX_HARMONICS} harmonics; this one has {}",
+                    g.cos.len().max(g.sin.len())
+                )
+            })?;
+            Ok(Gait::series(g.frequency, g.phase, g.offset, f))
+        }
+        (Some(_), true) => Err(
+            "give `amplitude` (a cosine gait) or `cos`/`sin` (a Fourier series), not both".into(),
+        ),
+        (None, false) => Err(
+            "missing `amplitude` (a cosine gait) or `cos`/`sin` (a Fourier series, harmonics 1..n)"
+                .into(),
+        ),
     }
 }

@@ -94,6 +94,7 @@ pub fn set(
                     frequency,
                     phase,
                     offset: 0.0,
+                    fourier: None,
                 },
             )?;
         }
@@ -245,6 +246,7 @@ pub(super) fn apply(
                         frequency,
                         phase,
                         offset,
+                        fourier: None,
                     },
                 )
                 .map_err(|e| e.to_string())?;

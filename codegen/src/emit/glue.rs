@@ -287,6 +287,7 @@ fn descriptor(
     let links = links.iter().map(|(a, b)| quote!((#a, #b),));
     let wheels = wheels.iter().map(|(a, b)| quote!((#a, #b),));
     let (control, shorthand) = roles(model, rt);
+    let geometry = geometry_info(model);
     let (mname, mdoc, msrc, cname) = (&model.name, &model.doc, &model.path, &chart.name);
     quote! {
         /// What the runtime knows about this model (generated from its model file).
@@ -312,8 +313,45 @@ fn descriptor(
             wheels: &[#(#wheels)*],
             control: #control,
             shorthand: #shorthand,
+            geometry: #geometry,
         };
     }
+}
+
+/// The descriptor's `geometry` entry.
+fn geometry_info(model: &Model) -> TokenStream {
+    let Some(g) = &model.geometry else {
+        return quote!(None);
+    };
+    let shape = &g.shape;
+    let (g0, g1, g2) = (g.group[0], g.group[1], g.group[2]);
+    let [fx, fy, fh] = &g.frame_text;
+    let opt = |k: Option<usize>| match k {
+        Some(k) => quote!(Some(#k)),
+        None => quote!(None),
+    };
+    let (conn, sing, frame) = (g.connection, g.singular, g.frame);
+    let (curv, gamma, rate) = (opt(g.curvature), opt(g.gamma), opt(g.momentum_rate));
+    let momentum = match g.momentum {
+        Some((c, f)) => {
+            let chart = &model.charts[c];
+            let (cn, fv) = (&chart.name, &chart.velocities[f]);
+            quote!(Some((#cn, #fv)))
+        }
+        None => quote!(None),
+    };
+    quote!(Some(crate::model::GeometryInfo {
+        shape: &[#(#shape),*],
+        group: [#g0, #g1, #g2],
+        frame: [#fx, #fy, #fh],
+        connection: #conn,
+        curvature: #curv,
+        gamma: #gamma,
+        momentum_rate: #rate,
+        singular: #sing,
+        frame_kernel: #frame,
+        momentum: #momentum,
+    }))
 }
 
 /// The descriptor's `control` and `shorthand` entries (parameters by declaration-order index).

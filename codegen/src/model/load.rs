@@ -29,6 +29,7 @@ pub fn load_str(file: &str, src: &str) -> Result<Model, ModelError> {
         kernels: raw_kernels,
         runtime: raw_runtime,
         drawing: raw_drawing,
+        geometry: raw_geometry,
     } = raw;
     let name = load_name(&ld, name)?;
     let ld = Loader {
@@ -80,6 +81,18 @@ pub fn load_str(file: &str, src: &str) -> Result<Model, ModelError> {
         )?),
     };
 
+    let geometry = match &raw_geometry {
+        None => None,
+        Some(g) => Some(super::geometry::load_geometry(
+            &ld,
+            &mut scope,
+            g,
+            &charts,
+            constraints.len(),
+            &mut kernels,
+        )?),
+    };
+
     let model = Model {
         name,
         doc: doc.unwrap_or_default(),
@@ -96,6 +109,7 @@ pub fn load_str(file: &str, src: &str) -> Result<Model, ModelError> {
         kernels,
         param_order,
         runtime,
+        geometry,
         fingerprint: fingerprint(file, src),
         namespace: ld.ns.clone(),
         derivations: Default::default(),
@@ -434,7 +448,7 @@ fn load_appellian(
 }
 
 /// One row of one-form coefficients, in the order of `coordinates`, configuration-only.
-fn load_form(
+pub(super) fn load_form(
     ld: &Loader,
     scope: &mut Scope,
     form: &[SExpr],

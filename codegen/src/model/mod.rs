@@ -66,6 +66,7 @@ struct RawModel {
     kernels: Option<Vec<Spanned<RawKernel>>>,
     runtime: Option<Spanned<RawRuntime>>,
     drawing: Option<Spanned<RawDrawing>>,
+    geometry: Option<Spanned<geometry::RawGeometry>>,
 }
 
 #[derive(Deserialize)]
@@ -296,6 +297,8 @@ pub enum KernelKind {
     /// inputs, their outputs as `<kernel>_<output>`, one CSE over all, so shared terms (the
     /// angles' sines and cosines, the solve's pivots) are computed once.
     Fused { parts: Vec<usize> },
+    /// A geometric object of the model's `[geometry]` (see [`GeometryPart`]).
+    Geometry { part: GeometryPart },
 }
 
 impl KernelKind {
@@ -313,6 +316,7 @@ impl KernelKind {
             KernelKind::Determinant { .. } => "determinant",
             KernelKind::Points { .. } => "points",
             KernelKind::Fused { .. } => "fused",
+            KernelKind::Geometry { .. } => "geometry",
         }
     }
 }
@@ -435,6 +439,8 @@ pub struct Model {
     /// Parameters (indices into `parameters`) in the order the model file declares them.
     pub param_order: Vec<usize>,
     pub runtime: Option<Runtime>,
+    /// The `[geometry]` section: shape, body frame, momentum, and its kernels.
+    pub geometry: Option<Geometry>,
     /// A hash of the file name and text: identifies the model in generated headers.
     pub fingerprint: u64,
     /// The namespace of its symbols.
@@ -830,8 +836,10 @@ fn check_quadratic(
     Ok(())
 }
 
+mod geometry;
 mod kernels;
 mod load;
 mod runtime;
+pub use geometry::{Geometry, GeometryPart};
 pub use load::load_str;
 use runtime::{load_runtime, Drawing};
