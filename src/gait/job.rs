@@ -12,7 +12,7 @@ use crate::geometry::Geometry;
 use crate::scenario::{Scenario, Setup};
 
 /// Output samples per period of the cycle's run.
-pub const RUN_SAMPLES: usize = 512;
+pub const RUN_SAMPLES: usize = 2048;
 
 /// Why `shoal gait` failed.
 #[derive(Debug, thiserror::Error)]
@@ -46,6 +46,9 @@ pub struct GaitReport {
     pub cycle: Cycle,
     /// The net displacement read off the run of the scenario over the period.
     pub net_displacement_run: [f64; 3],
+    /// The run's accepted steps and its tolerances `(rtol, atol)`.
+    pub run_steps: usize,
+    pub run_tolerances: (f64, f64),
     /// Files written.
     pub files: Vec<PathBuf>,
 }
@@ -156,14 +159,25 @@ pub fn gait_job(
         kinematic_cycle(&g, &path).map_err(gerr)?
     } else {
         // the body-velocity integral as the sum of the samples' relative motions' logarithms
-        let mut bvi = [0.0; 3];
-        for w in frames.windows(2) {
-            let l = log(relative(w[0], w[1]));
-            for i in 0..3 {
-                bvi[i] += l[i];
+        // (second order in the sample spacing), extrapolated from every sample and every
+        // other one (Richardson); their difference is the error estimate
+        let sum = |stride: usize| {
+            let mut bvi = [0.0; 3];
+            let picked: Vec<&[f64; 3]> = frames.iter().step_by(stride).collect();
+            for w in picked.windows(2) {
+                let l = log(relative(*w[0], *w[1]));
+                for i in 0..3 {
+                    bvi[i] += l[i];
+                }
             }
-        }
-        finish(&g, &path, net_run, bvi, 0.0)
+            bvi
+        };
+        let (fine, coarse) = (sum(1), sum(2));
+        let bvi = std::array::from_fn(|i| fine[i] + (fine[i] - coarse[i]) / 3.0);
+        let err = (0..3)
+            .map(|i| (fine[i] - coarse[i]).abs() / 3.0)
+            .fold(0.0, f64::max);
+        finish(&g, &path, net_run, bvi, err)
     };
     let mut dir = crate::fs::OutDir::open(out)
         .map_err(|e| GaitJobError::Write(format!("{}: {e}", out.display())))?;
@@ -173,6 +187,8 @@ pub fn gait_job(
         kinematic,
         cycle,
         net_displacement_run: net_run,
+        run_steps: res.stats.steps,
+        run_tolerances: (setup.options.tol.rtol, setup.options.tol.atol),
         files: Vec::new(),
     };
     if !no_figures {

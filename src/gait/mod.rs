@@ -27,8 +27,11 @@ use crate::geometry::{Geometry, GeometryError};
 
 /// Steps of the reconstruction per period (RK4; the estimate compares with half as many).
 pub const RECONSTRUCTION_STEPS: usize = 4096;
-/// Points of the periodic trapezoid rule for the path length and the Stokes line integral.
+/// Points of the periodic trapezoid rule for the Stokes line integral.
 pub const QUADRATURE_POINTS: usize = 1024;
+/// Points of the periodic trapezoid rule for the path length (`|rdot|` has kinks where a
+/// coordinate turns, so the rule is second order there).
+pub const LENGTH_POINTS: usize = 16384;
 
 /// Why a gait could not be evaluated.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -133,8 +136,10 @@ pub struct Cycle {
     pub stokes: Option<[f64; 3]>,
     pub path_length: f64,
     pub efficiency: f64,
-    /// Largest component of the step-doubling estimate of the reconstruction's error.
-    pub reconstruction_error: f64,
+    /// Largest component of the error estimate of the net displacement (kinematic: the
+    /// reconstruction's step doubling) or of the body-velocity integral (mixed: from the run's
+    /// samples, by halving them).
+    pub error_estimate: f64,
 }
 
 fn shape_text(names: &[&str], r: &[f64]) -> String {
@@ -266,7 +271,7 @@ pub fn kinematic_cycle(g: &Geometry, path: &ShapePath) -> Result<Cycle, GaitErro
 
 /// A cycle whose net displacement and body-velocity integral come from elsewhere (a run).
 pub fn finish(g: &Geometry, path: &ShapePath, net: [f64; 3], bvi: [f64; 3], err: f64) -> Cycle {
-    let length = path_length(path, QUADRATURE_POINTS);
+    let length = path_length(path, LENGTH_POINTS);
     Cycle {
         period: path.period,
         net_displacement: net,
@@ -278,7 +283,7 @@ pub fn finish(g: &Geometry, path: &ShapePath, net: [f64; 3], bvi: [f64; 3], err:
         } else {
             0.0
         },
-        reconstruction_error: err,
+        error_estimate: err,
     }
 }
 
@@ -292,7 +297,7 @@ impl Cycle {
             "stokes": self.stokes,
             "path_length": self.path_length,
             "efficiency": self.efficiency,
-            "reconstruction_error": self.reconstruction_error,
+            "error_estimate": self.error_estimate,
         })
     }
     /// A gait metric by name: `net_x`, `net_y`, `net_theta`, `efficiency`, `path_length`.
