@@ -140,3 +140,65 @@ fn two_scenario_defaults_are_refused() {
         "{msg}"
     );
 }
+
+/// `[geometry]` errors name the file, the line and the key: two_link's own model file with its
+/// geometry edited. A frame that is not invariant under the plane's rigid motions is refused by
+/// the derivation, which checks the body velocity at sampled configurations.
+#[test]
+fn geometry_errors_are_located() {
+    std::env::set_var("SYMBOLICA_HIDE_BANNER", "1");
+    let path = "../model/two_link.toml";
+    let src = std::fs::read_to_string(path).expect("two_link's model file");
+    let line_of = |needle: &str| src[..src.find(needle).expect(needle)].matches('\n').count() + 1;
+    let shape = "shape = [\"alpha\"]";
+    let frame = "frame = { position = [\"x\", \"y\"], heading = \"theta\" }";
+    let momentum = "momentum = { chart = \"paper\", field = \"w\" }";
+    let cases = [
+        (
+            src.replace(shape, "shape = [\"alpha\", \"q9\"]"),
+            line_of(shape),
+            "geometry.shape[1]",
+            "`q9` is not a coordinate",
+        ),
+        (
+            src.replace(shape, "shape = [\"theta\", \"alpha\"]"),
+            line_of(shape),
+            "geometry.shape",
+            "must be the three of the plane's group",
+        ),
+        (
+            src.replace(momentum, ""),
+            line_of("[geometry]"),
+            "geometry",
+            "a mixed system declares its momentum",
+        ),
+        (
+            src.replace(
+                momentum,
+                "momentum = { chart = \"regular\", field = \"q\" }",
+            ),
+            line_of(momentum),
+            "geometry.momentum.field",
+            "`q` is not a velocity of chart `regular`",
+        ),
+    ];
+    for (text, line, key, cause) in cases {
+        let err = shoal_codegen::generate_str(path, &text).expect_err(cause);
+        let msg = err.to_string();
+        assert!(
+            msg.starts_with(&format!("{path}:{line}:")) && msg.contains(key) && msg.contains(cause),
+            "expected {path}:{line}: `{key}`: {cause} in `{msg}`"
+        );
+    }
+    let moved = src.replace(
+        frame,
+        "frame = { position = [\"x + theta\", \"y\"], heading = \"theta\" }",
+    );
+    let msg = shoal_codegen::generate_str(path, &moved)
+        .expect_err("a frame that is not invariant")
+        .to_string();
+    assert!(
+        msg.contains("kernel `connection`") && msg.contains("depends on the group coordinates"),
+        "{msg}"
+    );
+}
