@@ -53,6 +53,7 @@ pub mod geometry;
 #[doc(hidden)] // the benchmarks' hand-written baseline, not part of the API
 pub mod handcoded;
 pub mod model;
+pub mod optimize;
 pub mod output;
 pub mod scenario;
 pub mod sweep;

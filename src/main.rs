@@ -48,6 +48,34 @@ enum Cmd {
         #[arg(long)]
         no_figures: bool,
     },
+    /// The best point of a scenario's keys for a metric (argmin: Nelder-Mead, or L-BFGS for a
+    /// gait metric of a kinematic model): writes DIR/optimum.json and DIR/convergence.svg.
+    Optimize {
+        file: PathBuf,
+        /// `KEY=LO:HI`, a key as `shoal sweep` takes it (`robots.0.prescribed.a1.cos.1=-0.2:0.2`); repeat.
+        #[arg(long = "param", required = true)]
+        params: Vec<String>,
+        /// A sweep metric or a gait metric (net_x, net_y, net_theta, efficiency, path_length).
+        #[arg(long)]
+        metric: String,
+        /// Maximize (default: minimize).
+        #[arg(long)]
+        maximize: bool,
+        /// Starts, run in parallel: the centre of the box, then pseudo-random points.
+        #[arg(long, default_value_t = 1)]
+        restarts: usize,
+        /// nelder-mead or lbfgs.
+        #[arg(long, default_value = "nelder-mead")]
+        method: String,
+        /// Iterations per start.
+        #[arg(long, default_value_t = shoal::optimize::MAX_ITERATIONS)]
+        max_iters: u64,
+        #[arg(long)]
+        out: PathBuf,
+        /// Skip the figure.
+        #[arg(long)]
+        no_figures: bool,
+    },
     /// One cycle of a scenario's gait (its one robot prescribes every shape coordinate):
     /// writes DIR/gait.json (period, net_displacement, bvi, stokes, path_length, efficiency) and figures.
     Gait {
@@ -348,6 +376,30 @@ fn main() -> ExitCode {
             out,
             no_figures,
         } => cli::gait(&file, &out, no_figures).map_err(Failure::Error),
+        Cmd::Optimize {
+            file,
+            params,
+            metric,
+            maximize,
+            restarts,
+            method,
+            max_iters,
+            out,
+            no_figures,
+        } => cli::optimize(
+            &file,
+            &params,
+            &metric,
+            maximize,
+            cli::Starts {
+                restarts,
+                method: &method,
+                max_iters,
+            },
+            &out,
+            no_figures,
+        )
+        .map_err(Failure::Error),
         Cmd::Run {
             file,
             out,

@@ -206,3 +206,72 @@ pub fn gait(file: &Path, out: &Path, no_figures: bool) -> Result<(), String> {
     eprintln!("wrote {}", out.join("gait.json").display());
     Ok(())
 }
+
+/// How `shoal optimize` searches.
+pub struct Starts<'a> {
+    pub restarts: usize,
+    pub method: &'a str,
+    pub max_iters: u64,
+}
+
+/// `shoal optimize FILE --param KEY=LO:HI ... --metric NAME [--maximize] --out DIR`.
+pub fn optimize(
+    file: &Path,
+    params: &[String],
+    metric: &str,
+    maximize: bool,
+    starts: Starts,
+    out: &Path,
+    no_figures: bool,
+) -> Result<(), String> {
+    use shoal::optimize::{convergence_figure, optimize, Method, Problem};
+    let problem = Problem::load(file, params, metric, maximize).map_err(|e| e.to_string())?;
+    let method = Method::parse(starts.method).map_err(|e| e.to_string())?;
+    if !(1..=256).contains(&starts.restarts) {
+        return Err(format!("--restarts {}: 1 to 256", starts.restarts));
+    }
+    let pb = indicatif::ProgressBar::new_spinner();
+    pb.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{spinner} {pos} evaluations  {elapsed_precise}  {msg}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner()),
+    );
+    pb.set_message(format!(
+        "{} {metric}",
+        if maximize { "maximizing" } else { "minimizing" }
+    ));
+    let opt = optimize(&problem, method, starts.restarts, starts.max_iters, || {
+        pb.inc(1)
+    })
+    .map_err(|e| e.to_string())?;
+    pb.finish_and_clear();
+    let mut dir = shoal::fs::OutDir::open(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let io = |e: std::io::Error| format!("{}: {e}", out.display());
+    if !no_figures {
+        let tmp = out.join(format!(".figures-tmp-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&tmp);
+        std::fs::create_dir_all(&tmp).map_err(io)?;
+        convergence_figure(&tmp.join("convergence.svg"), &opt).map_err(|e| e.to_string())?;
+        dir.adopt(&tmp).map_err(io)?;
+    }
+    let json = opt.json();
+    let text = serde_json::to_string_pretty(&json).expect("JSON of numbers") + "\n";
+    dir.write("optimum.json", text.as_bytes()).map_err(io)?;
+    println!(
+        "{}",
+        serde_json::to_string_pretty(&json["point"]).unwrap_or_default()
+    );
+    println!(
+        "{metric} = {} ({} evaluations, {}); wrote {}",
+        json["value"],
+        json["evaluations"],
+        if json["converged"] == true {
+            "converged"
+        } else {
+            "not converged: the iteration limit stopped it"
+        },
+        out.join("optimum.json").display()
+    );
+    Ok(())
+}

@@ -126,23 +126,41 @@ pub fn gait_of_setup(file: &str, setup: &Setup) -> Result<(Geometry, ShapePath),
     Ok((g, path))
 }
 
-/// Run `file`'s gait over one period into `out`: `gait.json` and (unless `no_figures`) the
-/// figures. `progress` sees the run's time.
-pub fn gait_job(
-    file: &Path,
-    out: &Path,
-    no_figures: bool,
+/// One cycle of `setup`'s gait, without writing anything. A kinematic cycle is read from the
+/// geometry alone when `run` is false (what an optimizer's step needs); otherwise the scenario
+/// runs for one period too, and the run is returned. `progress` sees the run's time.
+pub fn evaluate(
+    name: &str,
+    setup: &mut Setup,
+    run: bool,
     progress: impl FnMut(f64),
-) -> Result<GaitReport, GaitJobError> {
-    let name = file.display().to_string();
-    let sc = Scenario::load(file)?;
-    let mut setup = sc.setup(&name)?;
-    let (g, path) = gait_of_setup(&name, &setup)?;
+) -> Result<(GaitReport, Option<RunResult>), GaitJobError> {
+    let (g, path) = gait_of_setup(name, setup)?;
+    let kinematic = !g.mixed();
+    let gerr = |source| GaitJobError::Gait {
+        file: name.to_string(),
+        source,
+    };
+    let report = |cycle, net_run, steps| GaitReport {
+        model: setup.system.robots[0].descriptor().name,
+        shape: path.names.clone(),
+        kinematic,
+        cycle,
+        net_displacement_run: net_run,
+        run_steps: steps,
+        run_tolerances: (setup.options.tol.rtol, setup.options.tol.atol),
+        files: Vec::new(),
+    };
+    if kinematic && !run {
+        let cycle = kinematic_cycle(&g, &path).map_err(gerr)?;
+        let net = cycle.net_displacement;
+        return Ok((report(cycle, net, 0), None));
+    }
     setup.options.duration = path.period;
     setup.options.output_interval = path.period / RUN_SAMPLES as f64;
     let res = driver::run(&setup.system, None, &setup.options, progress).map_err(|source| {
         GaitJobError::Run {
-            file: name.clone(),
+            file: name.to_string(),
             source,
         }
     })?;
@@ -150,11 +168,6 @@ pub fn gait_job(
     let last = res.samples.len() - 1;
     let frames: Vec<[f64; 3]> = (0..=last).map(|k| frame_at(sys, &res, &g, k)).collect();
     let net_run = relative(frames[0], frames[last]);
-    let kinematic = !g.mixed();
-    let gerr = |source| GaitJobError::Gait {
-        file: name.clone(),
-        source,
-    };
     let cycle = if kinematic {
         kinematic_cycle(&g, &path).map_err(gerr)?
     } else {
@@ -179,23 +192,30 @@ pub fn gait_job(
             .fold(0.0, f64::max);
         finish(&g, &path, net_run, bvi, err)
     };
-    let mut dir = crate::fs::OutDir::open(out)
-        .map_err(|e| GaitJobError::Write(format!("{}: {e}", out.display())))?;
-    let mut report = GaitReport {
-        model: sys.robots[0].descriptor().name,
-        shape: path.names.clone(),
-        kinematic,
-        cycle,
-        net_displacement_run: net_run,
-        run_steps: res.stats.steps,
-        run_tolerances: (setup.options.tol.rtol, setup.options.tol.atol),
-        files: Vec::new(),
-    };
+    let steps = res.stats.steps;
+    Ok((report(cycle, net_run, steps), Some(res)))
+}
+
+/// Run `file`'s gait over one period into `out`: `gait.json` and (unless `no_figures`) the
+/// figures. `progress` sees the run's time.
+pub fn gait_job(
+    file: &Path,
+    out: &Path,
+    no_figures: bool,
+    progress: impl FnMut(f64),
+) -> Result<GaitReport, GaitJobError> {
+    let name = file.display().to_string();
+    let sc = Scenario::load(file)?;
+    let mut setup = sc.setup(&name)?;
+    let (mut report, res) = evaluate(&name, &mut setup, true, progress)?;
+    let res = res.expect("evaluate runs when asked to");
+    let (g, path) = gait_of_setup(&name, &setup)?;
+    let wr = |e: std::io::Error| GaitJobError::Write(format!("{}: {e}", out.display()));
+    let mut dir = crate::fs::OutDir::open(out).map_err(wr)?;
     if !no_figures {
         let tmp = tempdir(out)?;
-        let files = super::gait_figures(&tmp, &g, &path, Some((sys, &res)))?;
-        dir.adopt(&tmp)
-            .map_err(|e| GaitJobError::Write(format!("{}: {e}", out.display())))?;
+        let files = super::gait_figures(&tmp, &g, &path, Some((&setup.system, &res)))?;
+        dir.adopt(&tmp).map_err(wr)?;
         report.files = files
             .iter()
             .filter_map(|f| f.file_name())

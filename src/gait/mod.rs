@@ -19,7 +19,7 @@ mod job;
 mod se2;
 
 pub use figure::gait_figures;
-pub use job::{gait_job, gait_of_setup, GaitJobError, GaitReport};
+pub use job::{evaluate, gait_job, gait_of_setup, GaitJobError, GaitReport};
 pub use se2::{compose, log, relative};
 
 use crate::dynamics::system::{Gait, Robot};
@@ -28,7 +28,7 @@ use crate::geometry::{Geometry, GeometryError};
 /// Steps of the reconstruction per period (RK4; the estimate compares with half as many).
 pub const RECONSTRUCTION_STEPS: usize = 4096;
 /// Points of the periodic trapezoid rule for the Stokes line integral.
-pub const QUADRATURE_POINTS: usize = 1024;
+pub const QUADRATURE_POINTS: usize = 256;
 /// Points of the periodic trapezoid rule for the path length (`|rdot|` has kinks where a
 /// coordinate turns, so the rule is second order there).
 pub const LENGTH_POINTS: usize = 16384;
@@ -228,7 +228,7 @@ const GL8: [(f64, f64); 8] = [
 
 /// The curvature's integral over the area the path encloses, signed by its winding number:
 /// by Green's theorem, `oint G dr2` with `G(r1, r2) = int_c^r1 F(s, r2) ds`, `c` the path's
-/// mean `r1` (the inner integral by 8-point Gauss-Legendre on 4 panels, the outer by the
+/// mean `r1` (the inner integral by 8-point Gauss-Legendre on 2 panels, the outer by the
 /// periodic trapezoid rule). `None` for other than two shape variables or where the inner
 /// segments meet the singular set.
 pub fn stokes(g: &Geometry, path: &ShapePath, n: usize) -> Option<[f64; 3]> {
@@ -239,7 +239,7 @@ pub fn stokes(g: &Geometry, path: &ShapePath, n: usize) -> Option<[f64; 3]> {
     let samples: Vec<(Vec<f64>, Vec<f64>)> = (0..n).map(|k| path.at(k as f64 * h)).collect();
     let c = samples.iter().map(|(r, _)| r[0]).sum::<f64>() / n as f64;
     let mut total = [0.0; 3];
-    const PANELS: usize = 4;
+    const PANELS: usize = 2;
     for (r, rd) in &samples {
         let mut inner = [0.0; 3];
         let w = (r[0] - c) / PANELS as f64;
