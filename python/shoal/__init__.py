@@ -15,7 +15,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from . import _shoal
-from ._shoal import KernelError, ScenarioError, SimulationError, SweepError
+from ._shoal import GeometryError, KernelError, ScenarioError, SimulationError, SweepError
 
 __all__ = [
     "Scenario",
@@ -24,6 +24,10 @@ __all__ = [
     "sweep",
     "models",
     "kernels",
+    "geometry",
+    "gait",
+    "optimize",
+    "GeometryError",
     "ScenarioError",
     "SweepError",
     "SimulationError",
@@ -185,6 +189,94 @@ def sweep(
     out["status"] = np.asarray(status, dtype=object)
     out["shape"] = tuple(shape)
     return out
+
+
+def _numeric(d: dict[str, Any]) -> dict[str, Any]:
+    """JSON lists of numbers as numpy arrays (``None`` stays ``None``)."""
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        if isinstance(v, list) and v and all(
+            isinstance(x, (int, float)) or (isinstance(x, list) and all(isinstance(y, (int, float)) for y in x))
+            for x in v
+        ):
+            out[k] = np.asarray(v, dtype=float)
+        else:
+            out[k] = v
+    return out
+
+
+def geometry(
+    model: str,
+    at: Mapping[str, float] | None = None,
+    grid: Mapping[str, tuple[float, float, int]] | None = None,
+    params: Mapping[str, float] | None = None,
+) -> dict[str, Any]:
+    """A model's gait-design geometry, as ``shoal geometry``: with ``at`` (one value per shape
+    coordinate) the fields at that shape, ``connection`` a ``3 x len(shape)`` array (rows
+    ``x, y, theta`` of the body velocity, columns the shape velocities; ``xi = -A rdot``),
+    ``curvature`` (two shape variables), ``gamma`` and ``momentum_coefficients`` (mixed
+    systems); on the singular set they are ``None``. With ``grid`` (``{name: (lo, hi, n)}`` for
+    every shape coordinate) one array per CSV column of ``geometry.csv``, each shaped like the
+    grid (the first coordinate varies slowest), NaN on the singular set. Parameters not given
+    take their typical values."""
+    p = {k: float(v) for k, v in (params or {}).items()}
+    if (at is None) == (grid is None):
+        raise GeometryError("give at= (one shape) or grid= (a grid), one of them")
+    if at is not None:
+        d = json.loads(_shoal.geometry_at(model, _ordered(model, at, "at"), p))
+        return _numeric(d)
+    names = _shape_names(model)
+    missing = [n for n in names if n not in grid]
+    extra = [n for n in grid if n not in names]
+    if missing or extra:
+        raise GeometryError(f"grid: give every shape coordinate of {model} ({', '.join(names)}) and no other")
+    axes = [(float(grid[n][0]), float(grid[n][1]), int(grid[n][2])) for n in names]
+    _, header, values = _shoal.geometry_grid(model, axes, p)
+    shape = tuple(a[2] for a in axes)
+    return {h: values[:, j].reshape(shape) for j, h in enumerate(header)}
+
+
+def _shape_names(model: str) -> list[str]:
+    for m in models():
+        if m["name"] == model:
+            if m.get("geometry") is None:
+                raise GeometryError(f"model `{model}` declares no [geometry]")
+            return list(m["geometry"]["shape"])
+    raise GeometryError(f"no model `{model}`")
+
+
+def _ordered(model: str, at: Mapping[str, float], what: str) -> list[float]:
+    names = _shape_names(model)
+    missing = [n for n in names if n not in at]
+    extra = [n for n in at if n not in names]
+    if missing or extra:
+        raise GeometryError(f"{what}: give every shape coordinate of {model} ({', '.join(names)}) and no other")
+    return [float(at[n]) for n in names]
+
+
+def gait(scenario: Scenario | str | os.PathLike[str]) -> dict[str, Any]:
+    """One cycle of a scenario's gait, as ``shoal gait`` writes ``gait.json``: ``period``,
+    ``net_displacement``, ``bvi``, ``stokes``, ``path_length``, ``efficiency``, ... (vectors as
+    numpy arrays)."""
+    sc = _scenario(scenario)
+    return _numeric(json.loads(_shoal.gait(sc._label, sc._text)))
+
+
+def optimize(
+    scenario: Scenario | str | os.PathLike[str],
+    params: Mapping[str, tuple[float, float]],
+    metric: str,
+    maximize: bool = False,
+    restarts: int = 1,
+    method: str = "nelder-mead",
+    max_iters: int = 200,
+) -> dict[str, Any]:
+    """``shoal optimize``: the best values of the dotted keys ``params`` (``{key: (lo, hi)}``)
+    for ``metric`` (a sweep metric or a gait metric), as ``optimum.json``: ``point`` (by key),
+    ``value``, ``iterations``, ``evaluations``, ``converged`` and each start's ``restarts``."""
+    sc = _scenario(scenario)
+    specs = [f"{k}={float(lo)}:{float(hi)}" for k, (lo, hi) in params.items()]
+    return json.loads(_shoal.optimize(sc._label, sc._text, specs, metric, maximize, restarts, method, max_iters))
 
 
 def models() -> list[dict[str, Any]]:

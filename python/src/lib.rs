@@ -220,6 +220,11 @@ fn models_json() -> String {
                 "modes": d.modes.iter().map(|md| serde_json::json!({
                     "prescribed": md.coordinates.iter().chain(md.bordered).map(|&i| d.coordinates[i].name).collect::<Vec<_>>(),
                 })).collect::<Vec<_>>(),
+                "geometry": d.geometry.map(|g| serde_json::json!({
+                    "shape": g.shape.iter().map(|&i| d.coordinates[i].name).collect::<Vec<_>>(),
+                    "frame": {"position": [g.frame[0], g.frame[1]], "heading": g.frame[2]},
+                    "mixed": g.gamma.is_some(),
+                })),
             })
         })
         .collect();
@@ -362,6 +367,117 @@ fn sweep_merge(py: Python<'_>, dir: std::path::PathBuf, figures: bool) -> PyResu
     .map_err(SweepError::new_err)
 }
 
+create_exception!(
+    _shoal,
+    GeometryError,
+    PyValueError,
+    "A geometry, gait or optimization that cannot be evaluated (no [geometry], a shape off the model, a singular gait)."
+);
+
+/// A model's parameters: typical values with `params` (by name) overriding.
+fn params_of(
+    model: &'static dyn shoal::Model,
+    params: &HashMap<String, f64>,
+) -> PyResult<Vec<f64>> {
+    let d = model.descriptor();
+    let mut p = d.typical();
+    for (k, v) in params {
+        let i = d.param(k).ok_or_else(|| {
+            GeometryError::new_err(format!("model `{}` has no parameter `{k}`", d.name))
+        })?;
+        p[i] = *v;
+    }
+    Ok(p)
+}
+
+/// The fields at one shape, as the JSON of `shoal geometry MODEL --at ...`.
+#[pyfunction]
+fn geometry_at(model: &str, shape: Vec<f64>, params: HashMap<String, f64>) -> PyResult<String> {
+    let m = shoal::model::model_named(model).map_err(|e| GeometryError::new_err(e.to_string()))?;
+    let g = shoal::geometry::Geometry::new(m, &params_of(m, &params)?)
+        .map_err(|e| GeometryError::new_err(e.to_string()))?;
+    let f = g
+        .at(&shape)
+        .map_err(|e| GeometryError::new_err(e.to_string()))?;
+    Ok(g.json(&f).to_string())
+}
+
+/// The fields over a grid: `(shape names, CSV header, values [points x columns])`, empty cells
+/// (the singular set) as NaN.
+#[pyfunction]
+fn geometry_grid<'py>(
+    py: Python<'py>,
+    model: &str,
+    axes: Vec<(f64, f64, usize)>,
+    params: HashMap<String, f64>,
+) -> PyResult<(Vec<String>, Vec<String>, Bound<'py, PyArray2<f64>>)> {
+    let m = shoal::model::model_named(model).map_err(|e| GeometryError::new_err(e.to_string()))?;
+    let g = shoal::geometry::Geometry::new(m, &params_of(m, &params)?)
+        .map_err(|e| GeometryError::new_err(e.to_string()))?;
+    let axes: Vec<shoal::geometry::Axis> = axes
+        .into_iter()
+        .map(|(lo, hi, n)| shoal::geometry::Axis { lo, hi, n })
+        .collect();
+    let grid = py
+        .detach(|| shoal::geometry::Grid::new(&g, &axes))
+        .map_err(|e| GeometryError::new_err(e.to_string()))?;
+    let header = grid.header(&g);
+    let csv = grid.csv(&g);
+    let rows: Vec<Vec<f64>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| {
+            l.split(',')
+                .map(|c| c.parse().unwrap_or(f64::NAN))
+                .collect()
+        })
+        .collect();
+    let mut a = Array2::<f64>::from_elem((rows.len(), header.len()), f64::NAN);
+    for (i, r) in rows.iter().enumerate() {
+        for (j, v) in r.iter().enumerate() {
+            a[(i, j)] = *v;
+        }
+    }
+    let names = grid.names.iter().map(|s| s.to_string()).collect();
+    Ok((names, header, a.into_pyarray(py)))
+}
+
+/// One cycle of a scenario's gait, as `gait.json`.
+#[pyfunction]
+fn gait(py: Python<'_>, label: &str, text: &str) -> PyResult<String> {
+    let sc = parse(py, label, text)?;
+    let mut setup = sc.setup(label).map_err(|e| scenario_err(py, &e))?;
+    let (report, _) = py
+        .detach(|| shoal::gait::evaluate(label, &mut setup, true, |_| {}))
+        .map_err(|e| GeometryError::new_err(e.to_string()))?;
+    Ok(report.json().to_string())
+}
+
+/// `shoal optimize` on a scenario's text, as `optimum.json`.
+#[pyfunction]
+#[pyo3(signature = (label, text, params, metric, maximize=false, restarts=1, method="nelder-mead", max_iters=200))]
+#[allow(clippy::too_many_arguments)]
+fn optimize(
+    py: Python<'_>,
+    label: &str,
+    text: &str,
+    params: Vec<String>,
+    metric: &str,
+    maximize: bool,
+    restarts: usize,
+    method: &str,
+    max_iters: u64,
+) -> PyResult<String> {
+    use shoal::optimize::{Method, Problem};
+    let err = |e: shoal::optimize::OptimizeError| GeometryError::new_err(e.to_string());
+    let p = Problem::from_source(label, text, &params, metric, maximize).map_err(err)?;
+    let method = Method::parse(method).map_err(err)?;
+    let opt = py
+        .detach(|| shoal::optimize::optimize(&p, method, restarts.clamp(1, 256), max_iters, || {}))
+        .map_err(err)?;
+    Ok(opt.json().to_string())
+}
+
 #[pymodule]
 fn _shoal(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
@@ -369,6 +485,7 @@ fn _shoal(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("SweepError", py.get_type::<SweepError>())?;
     m.add("SimulationError", py.get_type::<SimulationError>())?;
     m.add("KernelError", py.get_type::<KernelError>())?;
+    m.add("GeometryError", py.get_type::<GeometryError>())?;
     m.add_function(wrap_pyfunction!(scenario_check, m)?)?;
     m.add_function(wrap_pyfunction!(scenario_with_values, m)?)?;
     m.add_function(wrap_pyfunction!(run, m)?)?;
@@ -377,6 +494,10 @@ fn _shoal(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sweep, m)?)?;
     m.add_function(wrap_pyfunction!(sweep_shard, m)?)?;
     m.add_function(wrap_pyfunction!(sweep_merge, m)?)?;
+    m.add_function(wrap_pyfunction!(geometry_at, m)?)?;
+    m.add_function(wrap_pyfunction!(geometry_grid, m)?)?;
+    m.add_function(wrap_pyfunction!(gait, m)?)?;
+    m.add_function(wrap_pyfunction!(optimize, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }
