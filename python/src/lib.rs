@@ -402,6 +402,8 @@ fn geometry_at(model: &str, shape: Vec<f64>, params: HashMap<String, f64>) -> Py
     Ok(g.json(&f).to_string())
 }
 
+type GridOut<'py> = (Vec<String>, Vec<String>, Bound<'py, PyArray2<f64>>);
+
 /// The fields over a grid: `(shape names, CSV header, values [points x columns])`, empty cells
 /// (the singular set) as NaN.
 #[pyfunction]
@@ -410,7 +412,7 @@ fn geometry_grid<'py>(
     model: &str,
     axes: Vec<(f64, f64, usize)>,
     params: HashMap<String, f64>,
-) -> PyResult<(Vec<String>, Vec<String>, Bound<'py, PyArray2<f64>>)> {
+) -> PyResult<GridOut<'py>> {
     let m = shoal::model::model_named(model).map_err(|e| GeometryError::new_err(e.to_string()))?;
     let g = shoal::geometry::Geometry::new(m, &params_of(m, &params)?)
         .map_err(|e| GeometryError::new_err(e.to_string()))?;

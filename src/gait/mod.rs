@@ -26,12 +26,12 @@ use crate::dynamics::system::{Gait, Robot};
 use crate::geometry::{Geometry, GeometryError};
 
 /// Steps of the reconstruction per period (RK4; the estimate compares with half as many).
-pub const RECONSTRUCTION_STEPS: usize = 4096;
+pub const RECONSTRUCTION_STEPS: usize = 2048;
 /// Points of the periodic trapezoid rule for the Stokes line integral.
 pub const QUADRATURE_POINTS: usize = 256;
 /// Points of the periodic trapezoid rule for the path length (`|rdot|` has kinks where a
 /// coordinate turns, so the rule is second order there).
-pub const LENGTH_POINTS: usize = 16384;
+pub const LENGTH_POINTS: usize = 4096;
 
 /// Why a gait could not be evaluated.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -53,6 +53,8 @@ pub enum GaitError {
     },
     #[error("every shape gait has frequency 0: the shape does not move")]
     Still,
+    #[error("the shape has {0} coordinates; gaits take at most {MAX_SHAPE}")]
+    TooLarge(usize),
     #[error("the gait reaches the singular set at t = {t:.6} s (shape {shape}): the connection is not defined there")]
     Singular { t: f64, shape: String },
 }
@@ -71,6 +73,9 @@ impl ShapePath {
     pub fn of(robot: &Robot, geometry: &Geometry) -> Result<Self, GaitError> {
         let d = robot.descriptor();
         let names = geometry.shape_names();
+        if names.len() > MAX_SHAPE {
+            return Err(GaitError::TooLarge(names.len()));
+        }
         let mut gaits = Vec::new();
         for (&c, n) in geometry.info().shape.iter().zip(&names) {
             let p = robot
@@ -151,14 +156,24 @@ fn shape_text(names: &[&str], r: &[f64]) -> String {
         .join(", ")
 }
 
+/// Most shape coordinates a gait may have (the reconstruction's buffers are on the stack).
+pub const MAX_SHAPE: usize = 8;
+
 /// The body velocity `-A(r) rdot` at time `t` of a kinematic gait.
 fn xi_at(g: &Geometry, path: &ShapePath, t: f64) -> Result<[f64; 3], GaitError> {
-    let (r, rd) = path.at(t);
-    let a = g.connection(&r).ok_or_else(|| GaitError::Singular {
-        t,
-        shape: shape_text(&path.names, &r),
-    })?;
-    let s = r.len();
+    let s = path.gaits.len().min(MAX_SHAPE);
+    let (mut r, mut rd) = ([0.0; MAX_SHAPE], [0.0; MAX_SHAPE]);
+    for (j, gait) in path.gaits.iter().take(s).enumerate() {
+        let (v, d, _) = gait.at(t);
+        (r[j], rd[j]) = (v, d);
+    }
+    let mut a = [0.0; 3 * MAX_SHAPE];
+    if !g.connection_into(&r[..s], &mut a[..3 * s]) {
+        return Err(GaitError::Singular {
+            t,
+            shape: shape_text(&path.names, &r[..s]),
+        });
+    }
     let mut xi = [0.0; 3];
     for (i, x) in xi.iter_mut().enumerate() {
         *x = -(0..s).map(|j| a[i * s + j] * rd[j]).sum::<f64>();
@@ -207,8 +222,12 @@ pub fn path_length(path: &ShapePath, n: usize) -> f64 {
     let h = path.period / n as f64;
     (0..n)
         .map(|k| {
-            let (_, rd) = path.at(k as f64 * h);
-            rd.iter().map(|v| v * v).sum::<f64>().sqrt()
+            let t = k as f64 * h;
+            path.gaits
+                .iter()
+                .map(|g| g.at(t).1.powi(2))
+                .sum::<f64>()
+                .sqrt()
         })
         .sum::<f64>()
         * h

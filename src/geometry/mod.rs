@@ -161,8 +161,9 @@ impl Geometry {
 
     /// `|det| / sqrt(hadamard)` at `shape`.
     pub fn regularity(&self, shape: &[f64]) -> f64 {
-        let mut o = Vec::new();
-        self.call(self.info.singular, shape, &mut o);
+        let mut o = [0.0; 2];
+        self.model
+            .call_kernel(self.info.singular, &self.params, shape, &mut o);
         let (det, h) = (o[0], o[1]);
         if h > 0.0 && det.is_finite() && h.is_finite() {
             det.abs() / h.sqrt()
@@ -221,14 +222,21 @@ impl Geometry {
         Ok(f)
     }
 
-    /// The connection's columns at `shape` flattened row by row (the singular set: `None`).
+    /// The connection at `shape` flattened row by row (the singular set: `None`).
     pub fn connection(&self, shape: &[f64]) -> Option<Vec<f64>> {
+        let mut o = vec![0.0; 3 * shape.len()];
+        self.connection_into(shape, &mut o).then_some(o)
+    }
+
+    /// [`Geometry::connection`] into `out` (`3 x shape.len()`, row by row), without allocating;
+    /// false (and `out` untouched) on the singular set.
+    pub fn connection_into(&self, shape: &[f64], out: &mut [f64]) -> bool {
         if self.regularity(shape) < REGULARITY_MIN {
-            return None;
+            return false;
         }
-        let mut o = Vec::new();
-        self.call(self.info.connection, shape, &mut o);
-        Some(o)
+        self.model
+            .call_kernel(self.info.connection, &self.params, shape, out);
+        true
     }
 
     /// The curvature at `shape` (two shape variables; the singular set: `None`).
@@ -237,9 +245,9 @@ impl Geometry {
         if self.regularity(shape) < REGULARITY_MIN {
             return None;
         }
-        let mut o = Vec::new();
-        self.call(k, shape, &mut o);
-        Some([o[0], o[1], o[2]])
+        let mut o = [0.0; 3];
+        self.model.call_kernel(k, &self.params, shape, &mut o);
+        Some(o)
     }
 
     /// The JSON of `shoal geometry MODEL --at ...`.

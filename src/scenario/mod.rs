@@ -2233,6 +2233,44 @@ impl Scenario {
     }
 }
 
+/// The gait a `prescribed` entry describes, or why it is not one.
+fn gait_of(g: &GaitSpec) -> Result<Gait, String> {
+    let all = [g.frequency, g.phase, g.offset]
+        .into_iter()
+        .chain(g.amplitude)
+        .chain(g.cos.iter().copied())
+        .chain(g.sin.iter().copied());
+    if !all.into_iter().all(f64::is_finite) {
+        return Err("amplitude, cos, sin, frequency, phase and offset must be finite".into());
+    }
+    let series = !g.cos.is_empty() || !g.sin.is_empty();
+    match (g.amplitude, series) {
+        (Some(a), false) => Ok(Gait {
+            amplitude: a,
+            frequency: g.frequency,
+            phase: g.phase,
+            offset: g.offset,
+            fourier: None,
+        }),
+        (None, true) => {
+            let f = Fourier::new(&g.cos, &g.sin).ok_or_else(|| {
+                format!(
+                    "a Fourier gait has at most {MAX_HARMONICS} harmonics; this one has {}",
+                    g.cos.len().max(g.sin.len())
+                )
+            })?;
+            Ok(Gait::series(g.frequency, g.phase, g.offset, f))
+        }
+        (Some(_), true) => Err(
+            "give `amplitude` (a cosine gait) or `cos`/`sin` (a Fourier series), not both".into(),
+        ),
+        (None, false) => Err(
+            "missing `amplitude` (a cosine gait) or `cos`/`sin` (a Fourier series, harmonics 1..n)"
+                .into(),
+        ),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     //! Claims: a scenario without `model` uses the model file that says `scenario_default`;
@@ -2293,43 +2331,5 @@ mod tests {
                 && msg.contains("positive = true"),
             "{msg}"
         );
-    }
-}
-
-/// The gait a `prescribed` entry describes, or why it is not one.
-fn gait_of(g: &GaitSpec) -> Result<Gait, String> {
-    let all = [g.frequency, g.phase, g.offset]
-        .into_iter()
-        .chain(g.amplitude)
-        .chain(g.cos.iter().copied())
-        .chain(g.sin.iter().copied());
-    if !all.into_iter().all(f64::is_finite) {
-        return Err("amplitude, cos, sin, frequency, phase and offset must be finite".into());
-    }
-    let series = !g.cos.is_empty() || !g.sin.is_empty();
-    match (g.amplitude, series) {
-        (Some(a), false) => Ok(Gait {
-            amplitude: a,
-            frequency: g.frequency,
-            phase: g.phase,
-            offset: g.offset,
-            fourier: None,
-        }),
-        (None, true) => {
-            let f = Fourier::new(&g.cos, &g.sin).ok_or_else(|| {
-                format!(
-                    "a Fourier gait has at most {MAX_HARMONICS} harmonics; this one has {}",
-                    g.cos.len().max(g.sin.len())
-                )
-            })?;
-            Ok(Gait::series(g.frequency, g.phase, g.offset, f))
-        }
-        (Some(_), true) => Err(
-            "give `amplitude` (a cosine gait) or `cos`/`sin` (a Fourier series), not both".into(),
-        ),
-        (None, false) => Err(
-            "missing `amplitude` (a cosine gait) or `cos`/`sin` (a Fourier series, harmonics 1..n)"
-                .into(),
-        ),
     }
 }

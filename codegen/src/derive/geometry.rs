@@ -45,7 +45,7 @@ fn reconstruction(
     let hadamard = |m: &[Vec<Atom>]| {
         let mut h = Atom::num(1);
         for row in m {
-            h = h * sum(row.iter().map(|a| a * a));
+            h *= sum(row.iter().map(|a| a * a));
         }
         h
     };
@@ -125,7 +125,7 @@ fn body_velocity(model: &Model) -> Result<BodyVelocity, DeriveError> {
     };
     let (pxd, pyd, phid) = (rate(&g.position[0]), rate(&g.position[1]), rate(&g.heading));
     let (c, s) = (g.heading.clone().cos(), g.heading.clone().sin());
-    let xi = vec![&c * &pxd + &s * &pyd, -(&s * &pxd) + &c * &pyd, phid];
+    let xi = [&c * &pxd + &s * &pyd, -(&s * &pxd) + &c * &pyd, phid];
     // the geometry is that of a fixed platform: its motion (the inputs) is zero
     let fixed = |e: &Atom| {
         let mut e = e.clone();
@@ -366,7 +366,7 @@ fn momentum_rate(
                 .derivative(model.sym(&z[a]))
                 .derivative(model.sym(&z[b]));
             let c = if a == b { d2 / Atom::num(2) } else { d2 };
-            quad = quad + &c * model.var(&z[a]) * model.var(&z[b]);
+            quad += &c * model.var(&z[a]) * model.var(&z[b]);
             parts.outputs.push((
                 format!("pdot_{}_{}", z[a], z[b]),
                 format!("coefficient of `{}*{}` in pdot", z[a], z[b]),

@@ -81,36 +81,7 @@ pub(super) fn load_geometry(
 ) -> Result<Geometry, ModelError> {
     let g = raw.get_ref();
     let coords = scope.coordinates;
-    let mut shape = Vec::new();
-    for (j, s) in g.shape.get_ref().iter().enumerate() {
-        let key = format!("geometry.shape[{j}]");
-        let Some(i) = coords.iter().position(|q| q == s.get_ref()) else {
-            return Err(ld.err(
-                s.span().start,
-                &key,
-                format!(
-                    "`{}` is not a coordinate (coordinates: {})",
-                    s.get_ref(),
-                    coords.join(", ")
-                ),
-            ));
-        };
-        if shape.contains(&i) {
-            return Err(ld.err(
-                s.span().start,
-                &key,
-                format!("`{}` is listed twice", s.get_ref()),
-            ));
-        }
-        shape.push(i);
-    }
-    if shape.is_empty() {
-        return Err(ld.err(
-            g.shape.span().start,
-            "geometry.shape",
-            "no shape coordinates",
-        ));
-    }
+    let shape = load_shape(ld, &g.shape, coords)?;
     let group: Vec<usize> = (0..coords.len()).filter(|i| !shape.contains(i)).collect();
     if group.len() != 3 {
         return Err(ld.err(
@@ -153,35 +124,51 @@ pub(super) fn load_geometry(
             Some(load_momentum(ld, m.get_ref(), charts, coords, &shape)?)
         }
     };
-    match (n_constraints, &momentum) {
-        (3, None) => {}
-        (3, Some(_)) => {
-            return Err(ld.err(
-                raw.span().start,
-                "geometry.momentum",
-                "three constraints fix the group velocity from the shape velocity (a kinematic system): remove `momentum`",
-            ))
-        }
-        (2, Some(_)) => {}
-        (k, None) => {
-            return Err(ld.err(
-                raw.span().start,
-                "geometry",
-                format!(
-                    "{k} constraints leave {} group directions free: a mixed system declares its momentum, `momentum = {{ chart = \"...\", field = \"...\" }}` (a chart whose velocities are the shape velocities and the field's)",
-                    3usize.saturating_sub(k)
-                ),
-            ))
-        }
-        (k, Some(_)) => {
-            return Err(ld.err(
-                raw.span().start,
-                "geometry.momentum",
-                format!("shoal's geometry covers three constraints (kinematic) or two (one momentum); this model has {k}"),
-            ))
-        }
-    }
-    let line = ld.loc(raw.span().start).0;
+    check_kind(ld, raw, n_constraints, momentum.is_some())?;
+    let k = push_kernels(
+        kernels,
+        ld.loc(raw.span().start).0,
+        shape.len(),
+        momentum.is_some(),
+    );
+    let text = |e: &SExpr| e.get_ref().clone();
+    Ok(Geometry {
+        shape,
+        group,
+        position: [pos[0].clone(), pos[1].clone()],
+        heading,
+        frame_text: [
+            text(&f.position.get_ref()[0]),
+            text(&f.position.get_ref()[1]),
+            text(&f.heading),
+        ],
+        momentum,
+        connection: k.connection,
+        curvature: k.curvature,
+        gamma: k.gamma,
+        momentum_rate: k.momentum_rate,
+        singular: k.singular,
+        frame: k.frame,
+    })
+}
+
+/// The indices of the geometric kernels, appended by [`push_kernels`].
+struct GeometryKernels {
+    connection: usize,
+    curvature: Option<usize>,
+    gamma: Option<usize>,
+    momentum_rate: Option<usize>,
+    singular: usize,
+    frame: usize,
+}
+
+/// Append the geometric kernels (from the section at `line`).
+fn push_kernels(
+    kernels: &mut Vec<KernelSpec>,
+    line: usize,
+    n_shape: usize,
+    mixed: bool,
+) -> GeometryKernels {
     let mut push = |name: &str, doc: String, part: GeometryPart| {
         kernels.push(KernelSpec {
             name: name.into(),
@@ -199,16 +186,16 @@ pub(super) fn load_geometry(
         "The local connection A(r) of the model's [geometry]: the body velocity is xi = -A(r) rdot (+ Gamma(r) p), rows x, y, theta.".into(),
         GeometryPart::Connection,
     );
-    let curvature = (shape.len() == 2).then(|| {
+    let curvature = (n_shape == 2).then(|| {
         push(
             "curvature",
             "The constraint curvature over the shape plane: -(dA_2/dr_1 - dA_1/dr_2) + [A_1, A_2] (SE(2) bracket), rows x, y, theta.".into(),
             GeometryPart::Curvature,
         )
     });
-    let (gamma, momentum_rate) = match momentum {
-        None => (None, None),
-        Some(_) => (
+    let (gamma, momentum_rate) = match mixed {
+        false => (None, None),
+        true => (
             Some(push(
                 "gamma",
                 "Gamma(r): the body velocity per unit nonholonomic momentum p (xi = -A rdot + Gamma p).".into(),
@@ -231,25 +218,91 @@ pub(super) fn load_geometry(
         "The body frame of the model's [geometry]: its origin (x, y) and heading, from the configuration.".into(),
         GeometryPart::Frame,
     );
-    let text = |e: &SExpr| e.get_ref().clone();
-    Ok(Geometry {
-        shape,
-        group,
-        position: [pos[0].clone(), pos[1].clone()],
-        heading,
-        frame_text: [
-            text(&f.position.get_ref()[0]),
-            text(&f.position.get_ref()[1]),
-            text(&f.heading),
-        ],
-        momentum,
+    GeometryKernels {
         connection,
         curvature,
         gamma,
         momentum_rate,
         singular,
         frame,
-    })
+    }
+}
+
+/// `shape`: coordinates, each once, at least one.
+fn load_shape(
+    ld: &Loader,
+    raw_shape: &Spanned<Vec<Spanned<String>>>,
+    coords: &[String],
+) -> Result<Vec<usize>, ModelError> {
+    let mut shape = Vec::new();
+    for (j, s) in raw_shape.get_ref().iter().enumerate() {
+        let key = format!("geometry.shape[{j}]");
+        let Some(i) = coords.iter().position(|q| q == s.get_ref()) else {
+            return Err(ld.err(
+                s.span().start,
+                &key,
+                format!(
+                    "`{}` is not a coordinate (coordinates: {})",
+                    s.get_ref(),
+                    coords.join(", ")
+                ),
+            ));
+        };
+        if shape.contains(&i) {
+            return Err(ld.err(
+                s.span().start,
+                &key,
+                format!("`{}` is listed twice", s.get_ref()),
+            ));
+        }
+        shape.push(i);
+    }
+    if shape.is_empty() {
+        return Err(ld.err(
+            raw_shape.span().start,
+            "geometry.shape",
+            "no shape coordinates",
+        ));
+    }
+    Ok(shape)
+}
+
+/// Three constraints: kinematic, no momentum; two: mixed, with one.
+fn check_kind(
+    ld: &Loader,
+    raw: &Spanned<RawGeometry>,
+    n_constraints: usize,
+    momentum: bool,
+) -> Result<(), ModelError> {
+    match (n_constraints, momentum) {
+        (3, false) => {}
+        (3, true) => {
+            return Err(ld.err(
+                raw.span().start,
+                "geometry.momentum",
+                "three constraints fix the group velocity from the shape velocity (a kinematic system): remove `momentum`",
+            ))
+        }
+        (2, true) => {}
+        (k, false) => {
+            return Err(ld.err(
+                raw.span().start,
+                "geometry",
+                format!(
+                    "{k} constraints leave {} group directions free: a mixed system declares its momentum, `momentum = {{ chart = \"...\", field = \"...\" }}` (a chart whose velocities are the shape velocities and the field's)",
+                    3usize.saturating_sub(k)
+                ),
+            ))
+        }
+        (k, true) => {
+            return Err(ld.err(
+                raw.span().start,
+                "geometry.momentum",
+                format!("shoal's geometry covers three constraints (kinematic) or two (one momentum); this model has {k}"),
+            ))
+        }
+    }
+    Ok(())
 }
 
 /// `momentum = { chart, field }`: the chart's velocities are the shape velocities (as
