@@ -423,23 +423,9 @@ fn geometry_grid<'py>(
     let grid = py
         .detach(|| shoal::geometry::Grid::new(&g, &axes))
         .map_err(|e| GeometryError::new_err(e.to_string()))?;
-    let header = grid.header(&g);
-    let csv = grid.csv(&g);
-    let rows: Vec<Vec<f64>> = csv
-        .lines()
-        .skip(1)
-        .map(|l| {
-            l.split(',')
-                .map(|c| c.parse().unwrap_or(f64::NAN))
-                .collect()
-        })
-        .collect();
-    let mut a = Array2::<f64>::from_elem((rows.len(), header.len()), f64::NAN);
-    for (i, r) in rows.iter().enumerate() {
-        for (j, v) in r.iter().enumerate() {
-            a[(i, j)] = *v;
-        }
-    }
+    let header = grid.header.clone();
+    let a = Array2::from_shape_vec((grid.len(), header.len()), grid.values)
+        .map_err(|e| GeometryError::new_err(e.to_string()))?;
     let names = grid.names.iter().map(|s| s.to_string()).collect();
     Ok((names, header, a.into_pyarray(py)))
 }

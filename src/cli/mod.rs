@@ -145,10 +145,10 @@ pub fn geometry(
             let mut dir =
                 shoal::fs::OutDir::open(out).map_err(|e| format!("{}: {e}", out.display()))?;
             let io = |e: std::io::Error| format!("{}: {e}", out.display());
-            dir.write("geometry.csv", res.csv(&g).as_bytes())
+            dir.write("geometry.csv", res.csv().as_bytes())
                 .map_err(io)?;
-            let singular = res.points.iter().filter(|p| p.singular()).count();
-            let mut summary = g.json(&res.points[0]);
+            let singular = res.singular_points();
+            let mut summary = g.json(&res.point(0));
             let o = summary.as_object_mut().expect("an object");
             for k in [
                 "at",

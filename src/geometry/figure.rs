@@ -72,10 +72,10 @@ fn model_name(g: &Geometry) -> &'static str {
 fn curves_svg(file: &Path, g: &Geometry, grid: &Grid) -> Res {
     let root = SVGBackend::new(file, (900, 560)).into_drawing_area();
     root.fill(&WHITE).map_err(e)?;
+    let points: Vec<super::Fields> = (0..grid.len()).map(|k| grid.point(k)).collect();
     let mut curves: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
     for (i, r) in GROUP.iter().enumerate() {
-        let pts = grid
-            .points
+        let pts = points
             .iter()
             .filter_map(|p| Some((p.shape[0], p.connection.as_ref()?[i][0])))
             .collect();
@@ -83,8 +83,7 @@ fn curves_svg(file: &Path, g: &Geometry, grid: &Grid) -> Res {
     }
     if g.mixed() {
         for (i, r) in GROUP.iter().enumerate() {
-            let pts = grid
-                .points
+            let pts = points
                 .iter()
                 .filter_map(|p| Some((p.shape[0], p.gamma?[i])))
                 .collect();
@@ -167,7 +166,7 @@ fn quiver_svg(file: &Path, g: &Geometry, grid: &Grid) -> Res {
         let mut singular = Vec::new();
         for i in (0..ax.n).step_by(sx) {
             for j in (0..ay.n).step_by(sy) {
-                let p = &grid.points[idx(i, j)];
+                let p = grid.point(idx(i, j));
                 match &p.connection {
                     Some(a) => arrows.push((p.shape[0], p.shape[1], -a[r][0], -a[r][1])),
                     None => singular.push((p.shape[0], p.shape[1])),
@@ -238,9 +237,9 @@ fn curvature_svg(file: &Path, g: &Geometry, grid: &Grid, path: Option<&[(f64, f6
     let panels = body.split_evenly((1, 3));
     let (ax, ay) = (grid.axes[0], grid.axes[1]);
     let (dx, dy) = (ax.step(), ay.step());
+    let points: Vec<super::Fields> = (0..grid.len()).map(|k| grid.point(k)).collect();
     for (r, panel) in panels.iter().enumerate() {
-        let mut mags: Vec<f64> = grid
-            .points
+        let mut mags: Vec<f64> = points
             .iter()
             .filter_map(|p| p.curvature.map(|c| c[r].abs()))
             .filter(|v| v.is_finite())
@@ -271,7 +270,7 @@ fn curvature_svg(file: &Path, g: &Geometry, grid: &Grid, path: Option<&[(f64, f6
             .y_desc(grid.names[1])
             .draw()
             .map_err(e)?;
-        ch.draw_series(grid.points.iter().map(|p| {
+        ch.draw_series(points.iter().map(|p| {
             let (x, y) = (p.shape[0], p.shape[1]);
             let c = match p.curvature {
                 Some(c) => diverging(c[r] / scale).filled(),

@@ -1,8 +1,16 @@
 //! The fields over a grid of shapes (`shoal geometry --grid`), and their CSV.
+//!
+//! The grid is one row-major table, a row per shape and a column per field (the CSV's
+//! header), filled in parallel without allocating per point: each kernel writes its outputs
+//! straight into the row. Fields that are not defined (the singular set) are NaN in the table
+//! and empty in the CSV.
 
 use rayon::prelude::*;
 
-use super::{coefficient_names, Fields, Geometry, GeometryError, GROUP};
+use super::{coefficient_names, Fields, Geometry, GeometryError, GROUP, REGULARITY_MIN};
+
+/// Most shape coordinates a grid may have.
+pub const MAX_GRID_SHAPE: usize = 8;
 
 /// One grid axis: `n` points from `lo` to `hi`, ends included.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -29,51 +37,166 @@ impl Axis {
     }
 }
 
+/// Where each group of fields sits in a row.
+#[derive(Debug, Clone, Copy)]
+struct Layout {
+    s: usize,
+    connection: usize,
+    curvature: Option<usize>,
+    gamma: Option<usize>,
+    momentum: Option<(usize, usize)>,
+    width: usize,
+}
+
+impl Layout {
+    fn of(g: &Geometry) -> Layout {
+        let s = g.info().shape.len();
+        let connection = s + 2;
+        let mut at = connection + 3 * s;
+        let mut next = |n: usize| {
+            let here = at;
+            at += n;
+            here
+        };
+        let curvature = g.info().curvature.map(|_| next(3));
+        let gamma = g.info().gamma.map(|_| next(3));
+        let momentum = g.info().momentum_rate.map(|k| {
+            let n = g.model().descriptor().kernels[k].outputs.len();
+            (next(n), n)
+        });
+        Layout {
+            s,
+            connection,
+            curvature,
+            gamma,
+            momentum,
+            width: at,
+        }
+    }
+}
+
 /// The fields at every grid point; the first axis varies slowest.
 #[derive(Debug, Clone)]
 pub struct Grid {
     pub names: Vec<&'static str>,
     pub axes: Vec<Axis>,
-    pub points: Vec<Fields>,
+    /// The column names (the CSV's header).
+    pub header: Vec<String>,
+    /// Row-major, `len() x header.len()`; NaN where a field is not defined.
+    pub values: Vec<f64>,
+    layout: Layout,
+}
+
+impl Geometry {
+    /// One grid row at `shape` into `row` (see [`Grid`]'s layout).
+    fn row_into(&self, shape: &[f64], row: &mut [f64], l: &Layout) {
+        row[..l.s].copy_from_slice(shape);
+        let reg = self.regularity(shape);
+        row[l.s] = reg;
+        let singular = reg < REGULARITY_MIN;
+        row[l.s + 1] = if singular { 1.0 } else { 0.0 };
+        if singular {
+            row[l.connection..].fill(f64::NAN);
+            return;
+        }
+        let (m, p, info) = (self.model(), self.params(), self.info());
+        m.call_kernel(info.connection, p, shape, &mut row[l.connection..l.connection + 3 * l.s]);
+        if let (Some(k), Some(c)) = (info.curvature, l.curvature) {
+            m.call_kernel(k, p, shape, &mut row[c..c + 3]);
+        }
+        if let (Some(k), Some(c)) = (info.gamma, l.gamma) {
+            m.call_kernel(k, p, shape, &mut row[c..c + 3]);
+        }
+        if let (Some(k), Some((c, n))) = (info.momentum_rate, l.momentum) {
+            m.call_kernel(k, p, shape, &mut row[c..c + n]);
+        }
+    }
 }
 
 impl Grid {
     /// Evaluate over `axes` (one per shape coordinate), in parallel.
     pub fn new(g: &Geometry, axes: &[Axis]) -> Result<Self, GeometryError> {
         let names = g.shape_names();
+        let input = |what: String| GeometryError::Input {
+            model: g.model().descriptor().name.to_string(),
+            what,
+        };
         if axes.len() != names.len() {
-            return Err(GeometryError::Input {
-                model: g.model().descriptor().name.to_string(),
-                what: format!(
-                    "{} grid axes given; the shape is ({})",
-                    axes.len(),
-                    names.join(", ")
-                ),
-            });
+            return Err(input(format!(
+                "{} grid axes given; the shape is ({})",
+                axes.len(),
+                names.join(", ")
+            )));
         }
+        if names.len() > MAX_GRID_SHAPE {
+            return Err(input(format!("grids take at most {MAX_GRID_SHAPE} shape coordinates")));
+        }
+        let layout = Layout::of(g);
         let total: usize = axes.iter().map(|a| a.n).product();
-        let points = (0..total)
-            .into_par_iter()
-            .map(|k| {
+        let mut values = vec![0.0; total * layout.width];
+        values
+            .par_chunks_mut(layout.width)
+            .enumerate()
+            .for_each(|(k, row)| {
                 let mut rest = k;
-                let mut shape = vec![0.0; axes.len()];
+                let mut shape = [0.0; MAX_GRID_SHAPE];
                 for (d, a) in axes.iter().enumerate().rev() {
                     shape[d] = a.value(rest % a.n);
                     rest /= a.n;
                 }
-                g.at(&shape)
-            })
-            .collect::<Result<Vec<_>, _>>()?;
-        Ok(Grid {
+                g.row_into(&shape[..axes.len()], row, &layout);
+            });
+        let mut grid = Grid {
             names,
             axes: axes.to_vec(),
-            points,
-        })
+            header: Vec::new(),
+            values,
+            layout,
+        };
+        grid.header = grid.make_header(g);
+        Ok(grid)
     }
 
-    /// The CSV header: shape, regularity, singular, then the fields (empty cells on the
-    /// singular set).
-    pub fn header(&self, g: &Geometry) -> Vec<String> {
+    /// Points on the grid.
+    pub fn len(&self) -> usize {
+        self.values.len() / self.layout.width
+    }
+    pub fn is_empty(&self) -> bool {
+        self.values.is_empty()
+    }
+    /// Point `k`'s row.
+    pub fn row(&self, k: usize) -> &[f64] {
+        &self.values[k * self.layout.width..(k + 1) * self.layout.width]
+    }
+    /// Points on the singular set.
+    pub fn singular_points(&self) -> usize {
+        (0..self.len()).filter(|&k| self.row(k)[self.layout.s + 1] != 0.0).count()
+    }
+
+    /// Point `k` as [`Fields`].
+    pub fn point(&self, k: usize) -> Fields {
+        let (l, r) = (&self.layout, self.row(k));
+        let singular = r[l.s + 1] != 0.0;
+        let three = |c: usize| [r[c], r[c + 1], r[c + 2]];
+        let names = coefficient_names(&self.names);
+        Fields {
+            shape: r[..l.s].to_vec(),
+            regularity: r[l.s],
+            connection: (!singular).then(|| {
+                (0..3)
+                    .map(|i| r[l.connection + i * l.s..l.connection + (i + 1) * l.s].to_vec())
+                    .collect()
+            }),
+            curvature: l.curvature.filter(|_| !singular).map(three),
+            gamma: l.gamma.filter(|_| !singular).map(three),
+            momentum: l
+                .momentum
+                .filter(|_| !singular)
+                .map(|(c, n)| names.iter().cloned().zip(r[c..c + n].iter().copied()).collect()),
+        }
+    }
+
+    fn make_header(&self, g: &Geometry) -> Vec<String> {
         let mut h: Vec<String> = self.names.iter().map(|s| s.to_string()).collect();
         h.push("regularity".into());
         h.push("singular".into());
@@ -96,24 +219,23 @@ impl Grid {
         h
     }
 
-    /// The grid as CSV text.
-    pub fn csv(&self, g: &Geometry) -> String {
-        let header = self.header(g);
-        let mut out = header.join(",");
+    /// The grid as CSV text (empty cells where a field is not defined).
+    pub fn csv(&self) -> String {
+        use std::fmt::Write;
+        let mut out = self.header.join(",");
         out.push('\n');
-        let width = header.len();
-        for p in &self.points {
-            let mut row: Vec<String> = p.shape.iter().map(|v| format!("{v:e}")).collect();
-            row.push(format!("{:e}", p.regularity));
-            row.push(if p.singular() { "1" } else { "0" }.into());
-            if let Some(a) = &p.connection {
-                row.extend(a.iter().flatten().map(|v| format!("{v:e}")));
-                row.extend(p.curvature.iter().flatten().map(|v| format!("{v:e}")));
-                row.extend(p.gamma.iter().flatten().map(|v| format!("{v:e}")));
-                row.extend(p.momentum.iter().flatten().map(|(_, v)| format!("{v:e}")));
+        let flag = self.layout.s + 1;
+        for k in 0..self.len() {
+            for (j, v) in self.row(k).iter().enumerate() {
+                if j > 0 {
+                    out.push(',');
+                }
+                if j == flag {
+                    out.push(if *v != 0.0 { '1' } else { '0' });
+                } else if v.is_finite() {
+                    let _ = write!(out, "{v:e}");
+                }
             }
-            row.resize(width, String::new());
-            out.push_str(&row.join(","));
             out.push('\n');
         }
         out
