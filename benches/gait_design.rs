@@ -1,7 +1,8 @@
 //! Criterion benches of gait design: the connection and the curvature of `three_link` over a
 //! 201 x 201 shape grid (`shoal geometry --grid`), one gait cycle (the reconstruction, Stokes'
 //! estimate and the path length: what an optimizer's step costs), and a two-harmonic gait
-//! optimization (Nelder-Mead, two keys, two starts on rayon).
+//! optimization (two keys, two starts on rayon): Nelder-Mead, and L-BFGS with the gradient from
+//! the generated kernels.
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use shoal::dynamics::system::{Fourier, Gait};
 use shoal::gait::{kinematic_cycle, ShapePath};
@@ -63,6 +64,10 @@ fn geometry(c: &mut Criterion) {
     grp.bench_function(
         "two-harmonic three_link gait optimization (Nelder-Mead, 2 starts)",
         |b| b.iter(|| optimize(black_box(&p), Method::NelderMead, 2, 200, || {}).unwrap()),
+    );
+    grp.bench_function(
+        "two-harmonic three_link gait optimization (L-BFGS, kernel gradients, 2 starts)",
+        |b| b.iter(|| optimize(black_box(&p), Method::Lbfgs, 2, 200, || {}).unwrap()),
     );
     grp.finish();
 }

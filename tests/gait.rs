@@ -209,3 +209,71 @@ prescribed = { a1 = { amplitude = 0.3, cos = [0.2], frequency = 1.0 } }
         "{e}"
     );
 }
+
+/// Claim: the gradient of a gait metric from the generated kernels (the reconstruction's
+/// forward sensitivity, with the connection's shape derivatives) is the metric's derivative:
+/// against central differences of the metric itself, with the error estimate of
+/// tests/geometry.rs (`2 |D(h) - D(2h)| / 3` plus rounding `8 eps |f| / h`) and the two
+/// integrations' own difference (the sensitivity is RK4 on the differentiated equations, not
+/// the derivative of RK4: they agree to the scheme's order, `O(h^4)` with `h = T / 2048`,
+/// estimated as the metric's step-doubling error over `h` times the parameter's scale, which
+/// is below 1e-9 here; we allow 1e-9).
+#[test]
+fn gait_metric_gradients_from_the_kernels_are_the_derivatives() {
+    use shoal::gait::{metric_gradient, GaitParam};
+    let g = Geometry::typical("three_link").unwrap();
+    let make = |c: &[f64; 4]| ShapePath {
+        names: vec!["a1", "a2"],
+        gaits: vec![
+            Gait::series(
+                1.0,
+                c[2],
+                0.6,
+                Fourier::new(&[0.3, c[0]], &[0.0, 0.05]).unwrap(),
+            ),
+            Gait::series(
+                1.0,
+                0.0,
+                -0.6 + c[3],
+                Fourier::new(&[0.0, 0.02], &[0.3, c[1]]).unwrap(),
+            ),
+        ],
+        period: 2.0 * std::f64::consts::PI,
+    };
+    let c0 = [0.08, -0.06, 0.1, 0.05];
+    let params = [
+        (0, GaitParam::Cos(1)),
+        (1, GaitParam::Sin(1)),
+        (0, GaitParam::Phase),
+        (1, GaitParam::Offset),
+    ];
+    for metric in ["net_x", "net_y", "net_theta", "efficiency", "path_length"] {
+        let (v, grad) = metric_gradient(&g, &make(&c0), &params, metric).unwrap();
+        let cycle = gait::kinematic_cycle(&g, &make(&c0)).unwrap();
+        assert_eq!(
+            v,
+            cycle.metric(metric).unwrap(),
+            "{metric}: the value is the cycle's"
+        );
+        for q in 0..params.len() {
+            let f = |e: f64| {
+                let mut c = c0;
+                c[q] += e;
+                gait::kinematic_cycle(&g, &make(&c))
+                    .unwrap()
+                    .metric(metric)
+                    .unwrap()
+            };
+            let h = 1e-4;
+            let d = |h: f64| (f(h) - f(-h)) / (2.0 * h);
+            let (d1, d2) = (d(h), d(2.0 * h));
+            let bound =
+                2.0 * (d1 - d2).abs() / 3.0 + 8.0 * f64::EPSILON * (1.0 + v.abs()) / h + 1e-9;
+            assert!(
+                (grad[q] - d1).abs() <= bound,
+                "{metric}, parameter {q}: {} (kernels), {d1} (differences); bound {bound}",
+                grad[q]
+            );
+        }
+    }
+}

@@ -261,3 +261,78 @@ fn the_singular_set_is_reported_not_divided_by() {
         .flatten()
         .all(|v| v.is_finite()));
 }
+
+/// Claim: the grid (filled through the kernels' batched forms, four shapes at a time, a short
+/// last block padded) holds, bit for bit, what the scalar kernels give at each of its shapes.
+#[test]
+fn the_batched_grid_equals_the_scalar_fields_at_every_shape() {
+    use shoal::geometry::{Axis, Grid};
+    for (model, axes) in [
+        (
+            "three_link",
+            vec![
+                Axis {
+                    lo: -1.3,
+                    hi: 1.1,
+                    n: 13,
+                },
+                Axis {
+                    lo: -0.9,
+                    hi: 1.2,
+                    n: 11,
+                },
+            ],
+        ),
+        (
+            "two_link",
+            vec![Axis {
+                lo: -1.4,
+                hi: 1.4,
+                n: 23,
+            }],
+        ),
+    ] {
+        let g = Geometry::typical(model).unwrap();
+        let grid = Grid::new(&g, &axes).unwrap();
+        assert_eq!(grid.len(), axes.iter().map(|a| a.n).product::<usize>());
+        for k in 0..grid.len() {
+            let p = grid.point(k);
+            let q = g.at(&p.shape).unwrap();
+            let same = |a: Option<Vec<f64>>, b: Option<Vec<f64>>| match (a, b) {
+                (Some(a), Some(b)) => a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()),
+                (None, None) => true,
+                _ => false,
+            };
+            assert_eq!(
+                p.regularity.to_bits(),
+                q.regularity.to_bits(),
+                "{model} point {k}"
+            );
+            assert!(
+                same(
+                    p.connection.clone().map(|c| c.concat()),
+                    q.connection.clone().map(|c| c.concat())
+                ),
+                "{model} point {k}"
+            );
+            assert!(
+                same(
+                    p.curvature.map(|c| c.to_vec()),
+                    q.curvature.map(|c| c.to_vec())
+                ),
+                "{model} point {k}"
+            );
+            assert!(
+                same(p.gamma.map(|c| c.to_vec()), q.gamma.map(|c| c.to_vec())),
+                "{model} point {k}"
+            );
+            assert!(
+                same(
+                    p.momentum.clone().map(|m| m.iter().map(|x| x.1).collect()),
+                    q.momentum.clone().map(|m| m.iter().map(|x| x.1).collect())
+                ),
+                "{model} point {k}"
+            );
+        }
+    }
+}

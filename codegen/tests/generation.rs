@@ -65,18 +65,19 @@ fn generated_header_and_docs() {
     assert!(src.contains("Do not edit"));
     // every kernel states its op count: the 14 kernels of the model file (the fused
     // `heading_step` among them), plus `draw` (from [drawing]), `regularity` (from [runtime])
-    // and five from [geometry] (`connection`, `gamma`, `momentum_rate`, `geometry_singular`,
-    // `body_frame`)
-    // (and the two coupling kernels' batched forms, `<kernel>_lanes`, which share their docs)
+    // and six from [geometry] (`connection`, `gamma`, `momentum_rate`, `geometry_singular`,
+    // `body_frame`, `connection_partials`)
+    // (and the batched forms, `<kernel>_lanes`, which share their docs: the two coupling
+    // kernels' and four geometric kernels' a grid evaluates)
     let lanes = src
         .matches("_lanes<L: crate::model::LaneOps>(\n    params: &ParamsLanes<L>")
         .count();
-    assert_eq!(lanes, 2);
+    assert_eq!(lanes, 6);
     let kernels = src
         .matches("#[allow(unused_variables, non_snake_case)]\npub fn ")
         .count()
         - lanes;
-    assert_eq!(kernels, 21);
+    assert_eq!(kernels, 22);
     assert_eq!(src.matches("Operation count after CSE").count(), kernels);
     // every kernel names the form it was emitted in
     assert_eq!(src.matches("fewest operations").count(), kernels);

@@ -150,15 +150,17 @@ impl Gait {
         self.values_at(sin, cos)
     }
     fn series_at(&self, f: &Fourier, t: f64) -> (f64, f64, f64) {
-        let s = self.phase_at(t);
+        // sin(k s), cos(k s) by the angle-addition recurrence from one sin_cos(s)
+        let (s1, c1) = crate::model::trig::sin_cos(self.phase_at(t));
+        let (mut sin, mut cos) = (s1, c1);
         let (mut v, mut r, mut a) = (self.offset, 0.0, 0.0);
         for k in 0..f.n {
             let kw = (k + 1) as f64 * self.frequency;
-            let (sin, cos) = crate::model::trig::sin_cos((k + 1) as f64 * s);
             let (c, d) = (f.cos[k], f.sin[k]);
             v += c * cos + d * sin;
             r += kw * (d * cos - c * sin);
             a -= kw * kw * (c * cos + d * sin);
+            (sin, cos) = (sin * c1 + cos * s1, cos * c1 - sin * s1);
         }
         (v, r, a)
     }

@@ -15,8 +15,11 @@
 //! system's cycle is a run) and beside [`crate::geometry`], whose fields they integrate.
 
 mod figure;
+mod gradient;
 mod job;
 mod se2;
+
+pub use gradient::{metric_gradient, net_gradient, GaitParam};
 
 pub use figure::gait_figures;
 pub use job::{evaluate, gait_job, gait_of_setup, GaitJobError, GaitReport};
@@ -147,7 +150,7 @@ pub struct Cycle {
     pub error_estimate: f64,
 }
 
-fn shape_text(names: &[&str], r: &[f64]) -> String {
+pub(crate) fn shape_text(names: &[&str], r: &[f64]) -> String {
     names
         .iter()
         .zip(r)
@@ -181,6 +184,56 @@ fn xi_at(g: &Geometry, path: &ShapePath, t: f64) -> Result<[f64; 3], GaitError> 
     Ok(xi)
 }
 
+/// The time of the `j`-th half step of an `n`-step integration over the period: RK4's stage
+/// times, shared by [`reconstruct`] and [`net_gradient`] so that both see the same gait values.
+pub fn stage_time(path: &ShapePath, n: usize, j: usize) -> f64 {
+    j as f64 * (path.period / (2 * n) as f64)
+}
+
+/// RK4 over `n` steps of `X' = (R(theta) xi_xy, xi_theta)` and of `int xi`, with the body
+/// velocity given at the half steps (`xi[j]` at [`stage_time`] `j * stride` of the finest
+/// integration): the body velocity of a kinematic gait depends on time alone, so each half step
+/// is evaluated once, and a coarser integration (`stride` 2) reuses the finer one's values.
+fn rk4_on(xi: &[[f64; 3]], n: usize, stride: usize, h: f64) -> ([f64; 3], [f64; 3]) {
+    let f = |xi: &[f64; 3], x: &[f64; 6]| -> [f64; 6] {
+        let (s, c) = x[2].sin_cos();
+        [
+            c * xi[0] - s * xi[1],
+            s * xi[0] + c * xi[1],
+            xi[2],
+            xi[0],
+            xi[1],
+            xi[2],
+        ]
+    };
+    let add = |x: &[f64; 6], k: &[f64; 6], a: f64| -> [f64; 6] {
+        std::array::from_fn(|i| x[i] + a * k[i])
+    };
+    let mut x = [0.0; 6];
+    for k in 0..n {
+        let (a, m, b) = (
+            &xi[2 * k * stride],
+            &xi[(2 * k + 1) * stride],
+            &xi[(2 * k + 2) * stride],
+        );
+        let k1 = f(a, &x);
+        let k2 = f(m, &add(&x, &k1, h / 2.0));
+        let k3 = f(m, &add(&x, &k2, h / 2.0));
+        let k4 = f(b, &add(&x, &k3, h));
+        for i in 0..6 {
+            x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        }
+    }
+    ([x[0], x[1], x[2]], [x[3], x[4], x[5]])
+}
+
+/// The body velocity at the `2 n + 1` half steps of an `n`-step integration.
+fn half_steps(g: &Geometry, path: &ShapePath, n: usize) -> Result<Vec<[f64; 3]>, GaitError> {
+    (0..=2 * n)
+        .map(|j| xi_at(g, path, stage_time(path, n, j)))
+        .collect()
+}
+
 /// Integrate `g' = g xi`, `g(0) = identity`, over one period with `n` RK4 steps (in the
 /// coordinates `(x, y, theta)` of the body frame in its initial frame), and the integral of
 /// `xi` alongside. Returns `(g(T), bvi)`.
@@ -189,32 +242,24 @@ pub fn reconstruct(
     path: &ShapePath,
     n: usize,
 ) -> Result<([f64; 3], [f64; 3]), GaitError> {
-    let h = path.period / n as f64;
-    let f = |t: f64, x: &[f64; 6]| -> Result<[f64; 6], GaitError> {
-        let xi = xi_at(g, path, t)?;
-        let (s, c) = x[2].sin_cos();
-        Ok([
-            c * xi[0] - s * xi[1],
-            s * xi[0] + c * xi[1],
-            xi[2],
-            xi[0],
-            xi[1],
-            xi[2],
-        ])
-    };
-    let mut x = [0.0; 6];
-    for k in 0..n {
-        let t = k as f64 * h;
-        let k1 = f(t, &x)?;
-        let add = |x: &[f64; 6], k: &[f64; 6], a: f64| std::array::from_fn(|i| x[i] + a * k[i]);
-        let k2 = f(t + h / 2.0, &add(&x, &k1, h / 2.0))?;
-        let k3 = f(t + h / 2.0, &add(&x, &k2, h / 2.0))?;
-        let k4 = f(t + h, &add(&x, &k3, h))?;
-        for i in 0..6 {
-            x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-        }
-    }
-    Ok(([x[0], x[1], x[2]], [x[3], x[4], x[5]]))
+    let xi = half_steps(g, path, n)?;
+    Ok(rk4_on(&xi, n, 1, path.period / n as f64))
+}
+
+/// `(g(T), bvi)` of [`reconstruct`].
+type Reconstructed = ([f64; 3], [f64; 3]);
+
+/// [`reconstruct`] with `n` steps and with `n / 2` (`n` even), from one set of body-velocity
+/// evaluations.
+fn reconstruct_twice(
+    g: &Geometry,
+    path: &ShapePath,
+    n: usize,
+) -> Result<(Reconstructed, [f64; 3]), GaitError> {
+    let xi = half_steps(g, path, n)?;
+    let fine = rk4_on(&xi, n, 1, path.period / n as f64);
+    let (coarse, _) = rk4_on(&xi, n / 2, 2, path.period / (n / 2) as f64);
+    Ok((fine, coarse))
 }
 
 /// The path length `int |rdot| dt` (periodic trapezoid rule, `n` points).
@@ -280,8 +325,7 @@ pub fn stokes(g: &Geometry, path: &ShapePath, n: usize) -> Option<[f64; 3]> {
 
 /// One kinematic cycle from the geometry alone: the reconstruction, Stokes and the path.
 pub fn kinematic_cycle(g: &Geometry, path: &ShapePath) -> Result<Cycle, GaitError> {
-    let (net, bvi) = reconstruct(g, path, RECONSTRUCTION_STEPS)?;
-    let (coarse, _) = reconstruct(g, path, RECONSTRUCTION_STEPS / 2)?;
+    let ((net, bvi), coarse) = reconstruct_twice(g, path, RECONSTRUCTION_STEPS)?;
     let err = (0..3)
         .map(|i| (net[i] - coarse[i]).abs() / 15.0)
         .fold(0.0, f64::max);

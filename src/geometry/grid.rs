@@ -8,6 +8,7 @@
 use rayon::prelude::*;
 
 use super::{coefficient_names, Fields, Geometry, GeometryError, GROUP, REGULARITY_MIN};
+use crate::model::LANES;
 
 /// Most shape coordinates a grid may have.
 pub const MAX_GRID_SHAPE: usize = 8;
@@ -100,7 +101,12 @@ impl Geometry {
             return;
         }
         let (m, p, info) = (self.model(), self.params(), self.info());
-        m.call_kernel(info.connection, p, shape, &mut row[l.connection..l.connection + 3 * l.s]);
+        m.call_kernel(
+            info.connection,
+            p,
+            shape,
+            &mut row[l.connection..l.connection + 3 * l.s],
+        );
         if let (Some(k), Some(c)) = (info.curvature, l.curvature) {
             m.call_kernel(k, p, shape, &mut row[c..c + 3]);
         }
@@ -113,8 +119,69 @@ impl Geometry {
     }
 }
 
+impl Geometry {
+    /// [`LANES`] grid rows at once (`shapes[l]` into `rows[l]`), through the kernels' batched
+    /// forms; false (nothing written) if the model has none.
+    fn rows_into_lanes(
+        &self,
+        shapes: &[[f64; MAX_GRID_SHAPE]; LANES],
+        rows: &mut [&mut [f64]],
+        l: &Layout,
+    ) -> bool {
+        let (m, p, info) = (self.model(), self.params(), self.info());
+        let x: Vec<[f64; LANES]> = (0..l.s)
+            .map(|d| std::array::from_fn(|k| shapes[k][d]))
+            .collect();
+        let mut sing = [[0.0; LANES]; 2];
+        if !m.call_kernel_lanes(info.singular, p, &x, &mut sing) {
+            return false;
+        }
+        let mut buf = vec![[0.0; LANES]; l.width];
+        let fill = |kernel: Option<usize>,
+                    at: Option<usize>,
+                    n: usize,
+                    buf: &mut Vec<[f64; LANES]>|
+         -> bool {
+            match (kernel, at) {
+                (Some(k), Some(c)) => m.call_kernel_lanes(k, p, &x, &mut buf[c..c + n]),
+                _ => true,
+            }
+        };
+        let ok = fill(Some(info.connection), Some(l.connection), 3 * l.s, &mut buf)
+            && fill(info.curvature, l.curvature, 3, &mut buf)
+            && fill(info.gamma, l.gamma, 3, &mut buf)
+            && fill(
+                info.momentum_rate,
+                l.momentum.map(|m| m.0),
+                l.momentum.map_or(0, |m| m.1),
+                &mut buf,
+            );
+        if !ok {
+            return false;
+        }
+        for (k, row) in rows.iter_mut().enumerate() {
+            row[..l.s].copy_from_slice(&shapes[k][..l.s]);
+            let (det, h) = (sing[0][k], sing[1][k]);
+            // as `Geometry::regularity`
+            let reg = if h > 0.0 && det.is_finite() && h.is_finite() {
+                det.abs() / h.sqrt()
+            } else {
+                0.0
+            };
+            row[l.s] = reg;
+            let singular = reg < REGULARITY_MIN;
+            row[l.s + 1] = if singular { 1.0 } else { 0.0 };
+            for c in l.connection..l.width {
+                row[c] = if singular { f64::NAN } else { buf[c][k] };
+            }
+        }
+        true
+    }
+}
+
 impl Grid {
-    /// Evaluate over `axes` (one per shape coordinate), in parallel.
+    /// Evaluate over `axes` (one per shape coordinate), in parallel, [`LANES`] points at a
+    /// time where the model's kernels have batched forms.
     pub fn new(g: &Geometry, axes: &[Axis]) -> Result<Self, GeometryError> {
         let names = g.shape_names();
         let input = |what: String| GeometryError::Input {
@@ -129,22 +196,38 @@ impl Grid {
             )));
         }
         if names.len() > MAX_GRID_SHAPE {
-            return Err(input(format!("grids take at most {MAX_GRID_SHAPE} shape coordinates")));
+            return Err(input(format!(
+                "grids take at most {MAX_GRID_SHAPE} shape coordinates"
+            )));
         }
         let layout = Layout::of(g);
         let total: usize = axes.iter().map(|a| a.n).product();
         let mut values = vec![0.0; total * layout.width];
+        let shape_of = |k: usize| {
+            let mut rest = k;
+            let mut shape = [0.0; MAX_GRID_SHAPE];
+            for (d, a) in axes.iter().enumerate().rev() {
+                shape[d] = a.value(rest % a.n);
+                rest /= a.n;
+            }
+            shape
+        };
+        let width = layout.width;
         values
-            .par_chunks_mut(layout.width)
+            .par_chunks_mut(width * LANES)
             .enumerate()
-            .for_each(|(k, row)| {
-                let mut rest = k;
-                let mut shape = [0.0; MAX_GRID_SHAPE];
-                for (d, a) in axes.iter().enumerate().rev() {
-                    shape[d] = a.value(rest % a.n);
-                    rest /= a.n;
+            .for_each(|(b, block)| {
+                let first = b * LANES;
+                let n = block.len() / width;
+                // a short last block repeats its last point in the spare lanes
+                let shapes: [[f64; MAX_GRID_SHAPE]; LANES] =
+                    std::array::from_fn(|k| shape_of(first + k.min(n - 1)));
+                let mut rows: Vec<&mut [f64]> = block.chunks_mut(width).collect();
+                if !g.rows_into_lanes(&shapes, &mut rows, &layout) {
+                    for (k, row) in rows.into_iter().enumerate() {
+                        g.row_into(&shapes[k][..axes.len()], row, &layout);
+                    }
                 }
-                g.row_into(&shape[..axes.len()], row, &layout);
             });
         let mut grid = Grid {
             names,
@@ -170,7 +253,9 @@ impl Grid {
     }
     /// Points on the singular set.
     pub fn singular_points(&self) -> usize {
-        (0..self.len()).filter(|&k| self.row(k)[self.layout.s + 1] != 0.0).count()
+        (0..self.len())
+            .filter(|&k| self.row(k)[self.layout.s + 1] != 0.0)
+            .count()
     }
 
     /// Point `k` as [`Fields`].
@@ -189,10 +274,13 @@ impl Grid {
             }),
             curvature: l.curvature.filter(|_| !singular).map(three),
             gamma: l.gamma.filter(|_| !singular).map(three),
-            momentum: l
-                .momentum
-                .filter(|_| !singular)
-                .map(|(c, n)| names.iter().cloned().zip(r[c..c + n].iter().copied()).collect()),
+            momentum: l.momentum.filter(|_| !singular).map(|(c, n)| {
+                names
+                    .iter()
+                    .cloned()
+                    .zip(r[c..c + n].iter().copied())
+                    .collect()
+            }),
         }
     }
 

@@ -239,6 +239,18 @@ impl Geometry {
         true
     }
 
+    /// The connection and its partial derivatives by the shape at `shape`, into `a`
+    /// (`3 x s`, row by row) and `da` (`3 x s x s`: entry `(i * s + j) * s + k` is
+    /// `d A_ij / d r_k`), without allocating; false on the singular set.
+    pub fn connection_partials_into(&self, shape: &[f64], a: &mut [f64], da: &mut [f64]) -> bool {
+        if !self.connection_into(shape, a) {
+            return false;
+        }
+        self.model
+            .call_kernel(self.info.connection_partials, &self.params, shape, da);
+        true
+    }
+
     /// The curvature at `shape` (two shape variables; the singular set: `None`).
     pub fn curvature(&self, shape: &[f64]) -> Option<[f64; 3]> {
         let k = self.info.curvature?;

@@ -195,6 +195,9 @@ pub struct GeometryInfo {
     pub singular: usize,
     /// The body frame's origin and heading from the configuration (`x`, `y`, `heading`).
     pub frame_kernel: usize,
+    /// The connection's partial derivatives by the shape: output `(i * s + j) * s + k` is
+    /// `d A_ij / d r_k` (`s` shape coordinates).
+    pub connection_partials: usize,
     /// A mixed system's momentum: the chart and the chart velocity whose field carries it.
     pub momentum: Option<(&'static str, &'static str)>,
 }
@@ -504,6 +507,20 @@ pub trait Model: Send + Sync + std::fmt::Debug {
     /// [`KernelInfo`]'s `inputs` and `outputs`. Panics on a wrong index or length: use
     /// [`call_kernel`], which checks them.
     fn call_kernel(&self, kernel: usize, p: &[f64], x: &[f64], out: &mut [f64]);
+    /// Kernel `kernel`'s batched form at `LANES` points with one parameter set: `x[i]` holds
+    /// input `i` per lane, `out[o]` receives output `o` per lane, bit for bit what
+    /// [`Model::call_kernel`] gives per lane. False (and `out` untouched) if the kernel has no
+    /// batched form (the geometric kernels of a `[geometry]` have one).
+    fn call_kernel_lanes(
+        &self,
+        kernel: usize,
+        p: &[f64],
+        x: &[[f64; LANES]],
+        out: &mut [[f64; LANES]],
+    ) -> bool {
+        let _ = (kernel, p, x, out);
+        false
+    }
     /// Rates on a platform with velocity `vel` and acceleration `acc` (ignored by models
     /// without a platform): writes `qdot` (coordinates) and the free entries of `udot`.
     #[allow(clippy::too_many_arguments)]

@@ -4,9 +4,11 @@
 //! its bounds `LO:HI`; the metric is any sweep metric (the run's) or a gait metric
 //! ([`crate::gait::GAIT_METRICS`]: one cycle of the scenario's gait). Bounds are respected by
 //! construction: the solvers work on unbounded `z`, and each key is
-//! `lo + (hi - lo) (1 + sin z) / 2`. Nelder-Mead needs no gradient; L-BFGS takes central
-//! differences of the objective, and only for a gait metric of a kinematic model (a smooth
-//! objective computed from the geometry, without a run). `restarts` multi-starts run in
+//! `lo + (hi - lo) (1 + sin z) / 2`. Nelder-Mead needs no gradient. L-BFGS takes only a gait
+//! metric of a kinematic model (a smooth objective computed from the geometry, without a run);
+//! when every key is a parameter of the robot's shape gaits (`offset`, `amplitude`, `phase`,
+//! `cos.K`, `sin.K`) its gradient comes from the generated kernels (the reconstruction's
+//! sensitivity, [`gait::metric_gradient`]); for other keys, from central differences. `restarts` multi-starts run in
 //! parallel (rayon): the first from the centre of the box, the others from deterministic
 //! pseudo-random points.
 //!
@@ -254,6 +256,42 @@ impl Problem {
             .is_some_and(|(g, _)| !g.mixed())
     }
 
+    /// Each key as a parameter of robot 0's shape gaits (`robots.0.prescribed.<shape
+    /// coordinate>.offset | amplitude | phase | cos.K | sin.K`), if all of them are: then a gait
+    /// metric's gradient comes from the generated kernels ([`gait::metric_gradient`]).
+    fn gait_keys(&self) -> Option<Vec<(usize, gait::GaitParam)>> {
+        let centre: Vec<f64> = self.bounds.iter().map(|b| (b.lo + b.hi) / 2.0).collect();
+        let setup = self.scenario_at(&centre).ok()?.setup(&self.file).ok()?;
+        let (g, _) = gait::gait_of_setup(&self.file, &setup).ok()?;
+        let names = g.shape_names();
+        self.bounds
+            .iter()
+            .map(|b| {
+                let rest = b.path.strip_prefix("robots.0.prescribed.")?;
+                let (coord, tail) = rest.split_once('.')?;
+                let c = names.iter().position(|n| *n == coord)?;
+                Some((c, gait::GaitParam::parse(tail)?))
+            })
+            .collect()
+    }
+
+    /// The metric and its gradient by the keys at `x`, from the generated kernels.
+    fn value_and_gradient(
+        &self,
+        x: &[f64],
+        keys: &[(usize, gait::GaitParam)],
+    ) -> Result<(f64, Vec<f64>), String> {
+        let Objective::Gait(m) = self.objective else {
+            return Err("not a gait metric".into());
+        };
+        let setup = self
+            .scenario_at(x)?
+            .setup(&self.file)
+            .map_err(|e| e.to_string())?;
+        let (g, path) = gait::gait_of_setup(&self.file, &setup).map_err(|e| e.to_string())?;
+        gait::metric_gradient(&g, &path, keys, m).map_err(|e| e.to_string())
+    }
+
     fn x_of(&self, z: &[f64]) -> Vec<f64> {
         self.bounds.iter().zip(z).map(|(b, z)| b.of(*z)).collect()
     }
@@ -289,6 +327,8 @@ pub struct Optimum {
 /// The cost argmin minimizes, with the evaluations' log.
 struct Cost<'a, F: Fn() + Sync> {
     problem: &'a Problem,
+    /// The keys as gait parameters, when the gradient comes from the kernels.
+    keys: Option<&'a [(usize, gait::GaitParam)]>,
     log: &'a Mutex<(Vec<f64>, Option<String>)>,
     done: &'a F,
 }
@@ -347,6 +387,24 @@ impl<F: Fn() + Sync> Gradient for Cost<'_, F> {
     type Param = Vec<f64>;
     type Gradient = Vec<f64>;
     fn gradient(&self, z: &Self::Param) -> Result<Vec<f64>, argmin::core::Error> {
+        if let Some(keys) = self.keys {
+            // d cost / d z = d metric / d x * dx/dz, dx/dz = (hi - lo) cos z / 2
+            let x = self.problem.x_of(z);
+            let (_, gx) = self
+                .problem
+                .value_and_gradient(&x, keys)
+                .map_err(argmin::core::Error::msg)?;
+            (self.done)();
+            let sign = if self.problem.maximize { -1.0 } else { 1.0 };
+            return Ok(self
+                .problem
+                .bounds
+                .iter()
+                .zip(z)
+                .zip(gx)
+                .map(|((b, z), g)| sign * g * (b.hi - b.lo) * z.cos() / 2.0)
+                .collect());
+        }
         let mut g = vec![0.0; z.len()];
         for i in 0..z.len() {
             let (mut a, mut b) = (z.clone(), z.clone());
@@ -437,8 +495,13 @@ fn run_one(
     done: &(impl Fn() + Sync),
 ) -> Result<Run, String> {
     let log = Mutex::new((Vec::new(), None));
+    let keys = match method {
+        Method::Lbfgs => problem.gait_keys(),
+        Method::NelderMead => None,
+    };
     let cost = Cost {
         problem,
+        keys: keys.as_deref(),
         log: &log,
         done,
     };

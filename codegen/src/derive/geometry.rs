@@ -246,17 +246,6 @@ pub(super) fn derive_geometry(
         body_velocity(model)
     };
     let shape: Vec<&String> = g.shape.iter().map(|&i| &model.coordinates[i]).collect();
-    let connection = |bv: &BodyVelocity| -> Vec<Vec<Atom>> {
-        bv.xi
-            .iter()
-            .map(|x| {
-                bv.rates
-                    .iter()
-                    .map(|r| -x.derivative(model.sym(r)))
-                    .collect()
-            })
-            .collect()
-    };
     Ok(match part {
         GeometryPart::Frame => {
             parts.args.extend(coord_args(model));
@@ -274,7 +263,7 @@ pub(super) fn derive_geometry(
             parts
                 .formula
                 .push("xi = -A(r) rdot: A_ij = -d xi_i / d rdot_j".into());
-            let a = connection(&bv);
+            let a = connection_of(model, &bv);
             let mut ex = Vec::new();
             for (i, row) in a.into_iter().enumerate() {
                 for (j, e) in row.into_iter().enumerate() {
@@ -287,32 +276,29 @@ pub(super) fn derive_geometry(
             }
             ex
         }
-        GeometryPart::Curvature => {
+        GeometryPart::ConnectionPartials => {
             let bv = prepare(parts)?;
-            let a = connection(&bv);
-            let (r1, r2) = (model.sym(shape[0]), model.sym(shape[1]));
-            let col = |j: usize| -> Vec<&Atom> { a.iter().map(|row| &row[j]).collect() };
-            let (a1, a2) = (col(0), col(1));
-            // [A_1, A_2] in se(2), (x, y, theta): (th2 y1 - th1 y2, th1 x2 - th2 x1, 0)
-            let bracket = [
-                a2[2] * a1[1] - a1[2] * a2[1],
-                a1[2] * a2[0] - a2[2] * a1[0],
-                Atom::num(0),
-            ];
-            parts.formula.push(format!(
-                "F = -(dA_2/d{} - dA_1/d{}) + [A_1, A_2], A_j the column of `{}`",
-                shape[0], shape[1], bv.rates[0]
-            ));
+            parts
+                .formula
+                .push("dA_ij / dr_k, A_ij = -d xi_i / d rdot_j".into());
+            let a = connection_of(model, &bv);
             let mut ex = Vec::new();
-            for i in 0..3 {
-                let da = a2[i].derivative(r1) - a1[i].derivative(r2);
-                ex.push(-da + &bracket[i]);
-                parts.outputs.push((
-                    format!("F_{}", BODY[i]),
-                    format!("constraint curvature, body {}", BODY[i]),
-                ));
+            for (i, row) in a.iter().enumerate() {
+                for (j, e) in row.iter().enumerate() {
+                    for r in &shape {
+                        parts.outputs.push((
+                            format!("dA_{}_{}_d_{r}", BODY[i], shape[j]),
+                            format!("d A_{}_{} / d {r}", BODY[i], shape[j]),
+                        ));
+                        ex.push(e.derivative(model.sym(r)));
+                    }
+                }
             }
             ex
+        }
+        GeometryPart::Curvature => {
+            let bv = prepare(parts)?;
+            curvature(model, &shape, &bv, parts)
         }
         GeometryPart::Gamma => {
             let bv = prepare(parts)?;
@@ -346,6 +332,47 @@ pub(super) fn derive_geometry(
             vec![bv.det.clone(), bv.hadamard.clone()]
         }
     })
+}
+
+/// The curvature: `-(dA_2/dr_1 - dA_1/dr_2) + [A_1, A_2]`.
+fn curvature(model: &Model, shape: &[&String], bv: &BodyVelocity, parts: &mut Parts) -> Vec<Atom> {
+    let a = connection_of(model, bv);
+    let (r1, r2) = (model.sym(shape[0]), model.sym(shape[1]));
+    let col = |j: usize| -> Vec<&Atom> { a.iter().map(|row| &row[j]).collect() };
+    let (a1, a2) = (col(0), col(1));
+    // [A_1, A_2] in se(2), (x, y, theta): (th2 y1 - th1 y2, th1 x2 - th2 x1, 0)
+    let bracket = [
+        a2[2] * a1[1] - a1[2] * a2[1],
+        a1[2] * a2[0] - a2[2] * a1[0],
+        Atom::num(0),
+    ];
+    parts.formula.push(format!(
+        "F = -(dA_2/d{} - dA_1/d{}) + [A_1, A_2], A_j the column of `{}`",
+        shape[0], shape[1], bv.rates[0]
+    ));
+    let mut ex = Vec::new();
+    for i in 0..3 {
+        let da = a2[i].derivative(r1) - a1[i].derivative(r2);
+        ex.push(-da + &bracket[i]);
+        parts.outputs.push((
+            format!("F_{}", BODY[i]),
+            format!("constraint curvature, body {}", BODY[i]),
+        ));
+    }
+    ex
+}
+
+/// The connection `A_ij = -d xi_i / d rdot_j`, rows by body velocity.
+fn connection_of(model: &Model, bv: &BodyVelocity) -> Vec<Vec<Atom>> {
+    bv.xi
+        .iter()
+        .map(|x| {
+            bv.rates
+                .iter()
+                .map(|r| -x.derivative(model.sym(r)))
+                .collect()
+        })
+        .collect()
 }
 
 /// `pdot = sum_{a <= b} c_ab z_a z_b` over `z = (rdot, p)`: each coefficient by second

@@ -104,6 +104,7 @@ pub fn emit_runtime(
     let params_impl = params_impl(model);
     let descriptor = descriptor(model, rt, kernels, counts, kinds);
     let call_arms = call_arms(kernels);
+    let lanes_call_arms = lanes_call_arms(model, kernels, counts);
     // rates and coupling, per mode
     let mut rate_arms = Vec::new();
     let mut coupling_arms = Vec::new();
@@ -141,6 +142,12 @@ pub fn emit_runtime(
                 match kernel {
                     #(#call_arms)*
                     _ => panic!("kernel {kernel} out of range"),
+                }
+            }
+            fn call_kernel_lanes(&self, kernel: usize, p: &[f64], x: &[[f64; crate::model::LANES]], out: &mut [[f64; crate::model::LANES]]) -> bool {
+                match kernel {
+                    #(#lanes_call_arms)*
+                    _ => false,
                 }
             }
             #[inline]
@@ -330,7 +337,7 @@ fn geometry_info(model: &Model) -> TokenStream {
         Some(k) => quote!(Some(#k)),
         None => quote!(None),
     };
-    let (conn, sing, frame) = (g.connection, g.singular, g.frame);
+    let (conn, sing, frame, partials) = (g.connection, g.singular, g.frame, g.connection_partials);
     let (curv, gamma, rate) = (opt(g.curvature), opt(g.gamma), opt(g.momentum_rate));
     let momentum = match g.momentum {
         Some((c, f)) => {
@@ -350,6 +357,7 @@ fn geometry_info(model: &Model) -> TokenStream {
         momentum_rate: #rate,
         singular: #sing,
         frame_kernel: #frame,
+        connection_partials: #partials,
         momentum: #momentum,
     }))
 }
@@ -403,6 +411,47 @@ fn call_arms(kernels: &[KernelIr]) -> Vec<TokenStream> {
                 quote!(out[#i] = o.#id;)
             });
             quote!(#j => { let o = #f(&Params::from_slice(p), &#in_ty { #(#fields)* }); #(#outs)* })
+        })
+        .collect()
+}
+
+/// `call_kernel_lanes`' arms: the geometric kernels with a batched form, one parameter set in
+/// every lane.
+fn lanes_call_arms(
+    model: &Model,
+    kernels: &[KernelIr],
+    counts: &[(String, OpCount)],
+) -> Vec<TokenStream> {
+    super::kernels::geometry_lanes(model)
+        .into_iter()
+        .filter(|&j| {
+            counts
+                .iter()
+                .any(|(n, o)| n == &kernels[j].name && o.total() <= LANES_MAX_OPS)
+        })
+        .map(|j| {
+            let k = &kernels[j];
+            let f = format_ident!("{}_lanes", k.name);
+            let in_ty = format_ident!("{}InLanes", camel(&k.name));
+            let fields = k
+                .args
+                .iter()
+                .filter(|a| a.group == ArgGroup::State)
+                .enumerate()
+                .map(|(i, a)| {
+                    let id = format_ident!("{}", a.name);
+                    quote!(#id: crate::model::LaneOps::new(x[#i]),)
+                });
+            let outs = k.outputs.iter().enumerate().map(|(i, (o, _))| {
+                let id = format_ident!("{}", o);
+                quote!(out[#i] = crate::model::LaneOps::to_array(o.#id);)
+            });
+            quote!(#j => {
+                let ps = Params::from_slice(p);
+                let o = #f::<crate::model::Lanes>(&ParamsLanes::from_lanes([&ps, &ps, &ps, &ps]), &#in_ty { #(#fields)* });
+                #(#outs)*
+                true
+            })
         })
         .collect()
 }

@@ -24,6 +24,8 @@ pub fn emit_model(
         .iter()
         .flat_map(|rt| rt.modes.iter().filter_map(|m| m.coupling))
         .collect();
+    // and the geometric kernels a grid evaluates (`shoal geometry --grid`)
+    let geometry_kernels = geometry_lanes(model);
     let mut any_lanes = false;
 
     for (ki, k) in kernels.iter().enumerate() {
@@ -40,7 +42,8 @@ pub fn emit_model(
                 low.ops.total()
             );
         }
-        let lanes = coupling_kernels.contains(&ki) && low.ops.total() <= LANES_MAX_OPS;
+        let lanes = (coupling_kernels.contains(&ki) || geometry_kernels.contains(&ki))
+            && low.ops.total() <= LANES_MAX_OPS;
         items.push(kernel_item(k, &low, &pnames, lanes));
         if lanes {
             any_lanes = true;
@@ -72,6 +75,23 @@ pub fn emit_model(
         model.name
     );
     Ok((format!("{header}{body}"), counts))
+}
+
+/// The kernels of `[geometry]` that get a batched form: those a grid evaluates.
+pub(super) fn geometry_lanes(model: &Model) -> Vec<usize> {
+    match &model.geometry {
+        None => Vec::new(),
+        Some(g) => [
+            Some(g.singular),
+            Some(g.connection),
+            g.curvature,
+            g.gamma,
+            g.momentum_rate,
+        ]
+        .into_iter()
+        .flatten()
+        .collect(),
+    }
 }
 
 /// The `Params` struct (its typical values) and the `OpCount` type.

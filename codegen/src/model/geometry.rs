@@ -45,6 +45,9 @@ pub enum GeometryPart {
     Singular,
     /// The body frame's origin and heading, from the configuration.
     Frame,
+    /// The connection's partial derivatives by each shape coordinate (gradients of gait
+    /// metrics).
+    ConnectionPartials,
 }
 
 /// A validated `[geometry]`.
@@ -68,6 +71,7 @@ pub struct Geometry {
     pub momentum_rate: Option<usize>,
     pub singular: usize,
     pub frame: usize,
+    pub connection_partials: usize,
 }
 
 /// `[geometry]`: validate it and append its kernels.
@@ -149,6 +153,7 @@ pub(super) fn load_geometry(
         momentum_rate: k.momentum_rate,
         singular: k.singular,
         frame: k.frame,
+        connection_partials: k.connection_partials,
     })
 }
 
@@ -160,6 +165,7 @@ struct GeometryKernels {
     momentum_rate: Option<usize>,
     singular: usize,
     frame: usize,
+    connection_partials: usize,
 }
 
 /// Append the geometric kernels (from the section at `line`).
@@ -218,6 +224,11 @@ fn push_kernels(
         "The body frame of the model's [geometry]: its origin (x, y) and heading, from the configuration.".into(),
         GeometryPart::Frame,
     );
+    let connection_partials = push(
+        "connection_partials",
+        "The connection's partial derivatives by each shape coordinate, dA_<row>_<column>_d_<coordinate> (for gradients of gait metrics).".into(),
+        GeometryPart::ConnectionPartials,
+    );
     GeometryKernels {
         connection,
         curvature,
@@ -225,6 +236,7 @@ fn push_kernels(
         momentum_rate,
         singular,
         frame,
+        connection_partials,
     }
 }
 
