@@ -64,6 +64,30 @@ fn main() {
         tl::PAPER_PDOT_ONLY_OPS.total(),
         gen / hand
     );
+    // 1a'. the same kernel prepared: its parameter-only statements computed once, outside the
+    // loop (a robot's parameters do not change during a run).
+    let prep = tl::prepare_paper_pdot_only(&p);
+    let genp = ns_per(n, |i| {
+        let a = 0.3 + (i % 100) as f64 * 1e-3;
+        tl::paper_pdot_only_prepared(
+            black_box(&p),
+            black_box(&prep),
+            &tl::PaperPdotOnlyIn {
+                x: 0.0,
+                y: 0.0,
+                theta: 0.2,
+                alpha: a,
+                alphadot: 0.5,
+                p: 1.1,
+            },
+        )
+        .pdot
+    });
+    println!(
+        "kernel pdot, prepared: generated paper_pdot_only_prepared {genp:.2} ns/eval ({} ops per call once prepared), hand-coded pdot {hand:.2} ns/eval (73 ops), ratio generated/hand {:.2}",
+        tl::PAPER_PDOT_ONLY_OPS.total() - tl::PAPER_PDOT_ONLY_PRELUDE_OPS.total(),
+        genp / hand
+    );
     // 1b. pdot and the reconstruction (every output used, so none is optimized away).
     let gen5 = ns_per(n, |i| {
         let a = 0.3 + (i % 100) as f64 * 1e-3;
@@ -89,6 +113,28 @@ fn main() {
         "kernel pdot + reconstruction: generated paper_pdot {gen5:.2} ns/eval ({} ops), hand-coded {hand5:.2} ns/eval (110 ops), ratio generated/hand {:.2}",
         tl::PAPER_PDOT_OPS.total(),
         gen5 / hand5
+    );
+    let prep5 = tl::prepare_paper_pdot(&p);
+    let gen5p = ns_per(n, |i| {
+        let a = 0.3 + (i % 100) as f64 * 1e-3;
+        let o = tl::paper_pdot_prepared(
+            black_box(&p),
+            black_box(&prep5),
+            &tl::PaperPdotIn {
+                x: 0.0,
+                y: 0.0,
+                theta: 0.2,
+                alpha: a,
+                alphadot: 0.5,
+                p: 1.1,
+            },
+        );
+        o.pdot + o.xdot + o.ydot + o.thetadot + o.alphadot
+    });
+    println!(
+        "kernel pdot + reconstruction, prepared: generated paper_pdot_prepared {gen5p:.2} ns/eval ({} ops per call once prepared), hand-coded {hand5:.2} ns/eval (110 ops), ratio generated/hand {:.2}",
+        tl::PAPER_PDOT_OPS.total() - tl::PAPER_PDOT_PRELUDE_OPS.total(),
+        gen5p / hand5
     );
     let reg = ns_per(n, |i| {
         let a = 0.3 + (i % 100) as f64 * 1e-3;

@@ -45,6 +45,9 @@ pub fn emit_model(
         let lanes = (coupling_kernels.contains(&ki) || geometry_kernels.contains(&ki))
             && low.ops.total() <= LANES_MAX_OPS;
         items.push(kernel_item(k, &low, &pnames, lanes));
+        if low.prelude_ops.total() > 0 {
+            items.push(prepared_item(k, &low, &pnames));
+        }
         if lanes {
             any_lanes = true;
             items.push(lanes_item(k, &low, &pnames));
@@ -254,6 +257,79 @@ fn kernel_item(
             let #in_ty { #(#in_names),* } = *input;
             // intermediate terms, then outputs
             #body
+            #out_ty { #(#out_assign)* }
+        }
+    }
+}
+
+/// A kernel split at its parameters: `prepare_<kernel>` computes the statements that depend
+/// on the parameters alone (the prelude) into `<Kernel>Prepared`, once per parameter set;
+/// `<kernel>_prepared` computes the rest. The same statements as the kernel's, on the same
+/// operands: bit for bit its outputs.
+fn prepared_item(k: &KernelIr, low: &Lowered, pnames: &[proc_macro2::Ident]) -> TokenStream {
+    let base = camel(&k.name);
+    let (in_ty, out_ty) = (format_ident!("{}In", base), format_ident!("{}Out", base));
+    let prep_ty = format_ident!("{}Prepared", base);
+    let (pfn, kfn) = (
+        format_ident!("prepare_{}", k.name),
+        format_ident!("{}_prepared", k.name),
+    );
+    let in_names: Vec<_> = k
+        .args
+        .iter()
+        .filter(|a| a.group == ArgGroup::State)
+        .map(|a| format_ident!("{}", a.name))
+        .collect();
+    let out_assign = k.outputs.iter().zip(&low.outs).map(|((n, _), o)| {
+        let id = format_ident!("{}", n);
+        quote!(#id: #o,)
+    });
+    let hoisted = &low.hoisted;
+    let (prelude, rest) = (&low.prelude, &low.rest);
+    let pre_ops_name = format_ident!("{}_PRELUDE_OPS", k.name.to_uppercase());
+    let po = low.prelude_ops;
+    let (pa, pm, pd, pf, pp) = (po.adds, po.muls, po.divs, po.funcs, po.pows);
+    let pre_ops_doc = format!(
+        " The operations of [`{}`] that depend on the parameters alone (computed by [`{pfn}`]).",
+        k.name
+    );
+    let (total, pre) = (low.ops.total(), low.prelude_ops.total());
+    let prep_doc = format!(
+        " The part of [`{}`] that depends on the parameters alone ({pre} of its {total} operations), from [`{pfn}`].",
+        k.name
+    );
+    let pfn_doc = format!(
+        " The parameter-only statements of [`{}`], computed once per parameter set for [`{kfn}`].",
+        k.name
+    );
+    let kfn_doc = format!(
+        " [`{}`] from its [`{prep_ty}`]: the statements that read the inputs, bit for bit the kernel's outputs. Operations per call once prepared: {}.",
+        k.name,
+        total - pre
+    );
+    quote! {
+        #[doc = #pre_ops_doc]
+        pub const #pre_ops_name: OpCount = OpCount { adds: #pa, muls: #pm, divs: #pd, funcs: #pf, pows: #pp };
+        #[doc = #prep_doc]
+        #[derive(Debug, Clone, Copy, PartialEq, Default)]
+        #[allow(non_snake_case)]
+        pub struct #prep_ty { #(pub #hoisted: f64,)* }
+        #[doc = #pfn_doc]
+        #[inline]
+        #[allow(non_snake_case, unused_variables)]
+        pub fn #pfn(params: &Params) -> #prep_ty {
+            let Params { #(#pnames),* } = *params;
+            #prelude
+            #prep_ty { #(#hoisted,)* }
+        }
+        #[doc = #kfn_doc]
+        #[inline]
+        #[allow(non_snake_case, unused_variables)]
+        pub fn #kfn(params: &Params, prep: &#prep_ty, input: &#in_ty) -> #out_ty {
+            let Params { #(#pnames),* } = *params;
+            let #prep_ty { #(#hoisted),* } = *prep;
+            let #in_ty { #(#in_names),* } = *input;
+            #rest
             #out_ty { #(#out_assign)* }
         }
     }

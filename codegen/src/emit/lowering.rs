@@ -2,7 +2,7 @@
 //! straight-line Rust statements, each temporary assigned once, with its operation count.
 
 use super::*;
-use std::collections::{BTreeSet, HashMap};
+use std::collections::{BTreeSet, HashMap, HashSet};
 
 /// Lower a kernel's expressions through symbolica's evaluator to Rust statements; the
 /// kernel's arguments are the symbols of namespace `ns`. A pure function of its inputs
@@ -28,6 +28,9 @@ pub fn lower_kernel(ns: &Namespace, k: &KernelIr) -> Result<Lowered, EmitError> 
         stmts: Vec::new(),
         trig: HashMap::new(),
         def: HashMap::new(),
+        pure: HashSet::new(),
+        hoisted: Vec::new(),
+        prelude_ops: OpCount::default(),
     };
     lw.pair_angles(&trig_angles(&ins.instructions));
     for inst in &ins.instructions {
@@ -38,21 +41,62 @@ pub fn lower_kernel(ns: &Namespace, k: &KernelIr) -> Result<Lowered, EmitError> 
         ops,
         fresh,
         out_name,
+        hoisted,
+        prelude_ops,
         ..
     } = lw;
     let mut outs = Vec::new();
     for (i, o) in out_name.into_iter().enumerate() {
         outs.push(o.ok_or_else(|| EmitError::NeverWritten(k.outputs[i].0.clone()))?);
     }
+    let prelude: Vec<&TokenStream> = stmts
+        .iter()
+        .zip(&hoisted)
+        .filter(|(_, h)| !h.is_empty())
+        .map(|(s, _)| s)
+        .collect();
+    let rest: Vec<&TokenStream> = stmts
+        .iter()
+        .zip(&hoisted)
+        .filter(|(_, h)| h.is_empty())
+        .map(|(s, _)| s)
+        .collect();
+    // the prepared struct keeps what the rest and the outputs read
+    let mut read = HashSet::new();
+    for st in &rest {
+        idents((*st).clone(), &mut read);
+    }
+    let hoisted: Vec<Ident> = hoisted
+        .into_iter()
+        .flatten()
+        .filter(|h| read.contains(&h.to_string()) || outs.contains(h))
+        .collect();
     Ok(Lowered {
         body: quote!(#(#stmts)*),
         ops,
         temps: fresh - outs.len(),
         outs,
+        prelude: quote!(#(#prelude)*),
+        rest: quote!(#(#rest)*),
+        hoisted,
+        prelude_ops,
     })
 }
 
 type Ident = proc_macro2::Ident;
+
+/// Every identifier in `ts`, into `out`.
+fn idents(ts: TokenStream, out: &mut HashSet<String>) {
+    for t in ts {
+        match t {
+            proc_macro2::TokenTree::Ident(i) => {
+                out.insert(i.to_string());
+            }
+            proc_macro2::TokenTree::Group(g) => idents(g.stream(), out),
+            _ => {}
+        }
+    }
+}
 
 fn is_trig(f: &str) -> bool {
     f == "sin" || f == "cos"
@@ -134,6 +178,13 @@ struct Lowerer<'a> {
     trig: HashMap<usize, (Ident, Ident)>,
     /// Slots that hold a sum of two arguments (for the addition formulas).
     def: HashMap<String, (usize, usize)>,
+    /// Names whose value depends on the parameters (and constants) alone.
+    pure: HashSet<Ident>,
+    /// Per statement, the names it defines if it depends on the parameters alone (the
+    /// prelude a prepared kernel computes once per parameter set), else empty.
+    hoisted: Vec<Vec<Ident>>,
+    /// The prelude's operations.
+    prelude_ops: OpCount,
 }
 
 impl Lowerer<'_> {
@@ -150,6 +201,14 @@ impl Lowerer<'_> {
             // the runtime's `sin_cos` (one implementation for `f64` and for a batch's lanes)
             self.stmts
                 .push(quote!(let (#sn, #cs) = crate::model::sin_cos(#a);));
+            if self.k.args[i].group == ArgGroup::Param {
+                self.pure.insert(sn.clone());
+                self.pure.insert(cs.clone());
+                self.hoisted.push(vec![sn.clone(), cs.clone()]);
+                self.prelude_ops.funcs += 1;
+            } else {
+                self.hoisted.push(Vec::new());
+            }
             self.trig.insert(i, (sn, cs));
         }
     }
@@ -183,6 +242,36 @@ impl Lowerer<'_> {
         args.iter().map(|a| self.slot(a)).collect()
     }
 
+    /// Does a slot read depend on the parameters (and constants) alone?
+    fn slot_pure(&self, s: &Slot) -> bool {
+        match s {
+            Slot::Param(i) => self.k.args[*i].group == ArgGroup::Param,
+            Slot::Const(_) => true,
+            Slot::Temp(i) => self.temp_name.get(i).is_some_and(|n| self.pure.contains(n)),
+            Slot::Out(i) => self.out_name[*i]
+                .as_ref()
+                .is_some_and(|n| self.pure.contains(n)),
+        }
+    }
+
+    /// Record the statement just pushed, which wrote the name last made by `target`: hoisted
+    /// when `pure`, with the operations it added since `before`.
+    fn record(&mut self, pure: bool, before: OpCount) {
+        let name = format_ident!("t{}", self.fresh - 1);
+        if pure {
+            self.pure.insert(name.clone());
+            self.hoisted.push(vec![name]);
+            let o = self.ops;
+            self.prelude_ops.adds += o.adds - before.adds;
+            self.prelude_ops.muls += o.muls - before.muls;
+            self.prelude_ops.divs += o.divs - before.divs;
+            self.prelude_ops.funcs += o.funcs - before.funcs;
+            self.prelude_ops.pows += o.pows - before.pows;
+        } else {
+            self.hoisted.push(Vec::new());
+        }
+    }
+
     /// A slot written: a fresh name.
     fn target(&mut self, s: &Slot) -> Result<TokenStream, EmitError> {
         let id = format_ident!("t{}", self.fresh);
@@ -199,6 +288,15 @@ impl Lowerer<'_> {
 
     /// One instruction as one statement.
     fn instruction(&mut self, inst: &Instruction) -> Result<(), EmitError> {
+        let before = self.ops;
+        let pure = match inst {
+            Instruction::Add(_, args, _) | Instruction::Mul(_, args, _) => {
+                args.iter().all(|a| self.slot_pure(a))
+            }
+            Instruction::Pow(_, b, _, _) | Instruction::Assign(_, b) => self.slot_pure(b),
+            Instruction::Powf(_, b, e, _) => self.slot_pure(b) && self.slot_pure(e),
+            _ => false,
+        };
         let st = match inst {
             Instruction::Add(o, args, _) => {
                 match sum_of_two(args) {
@@ -264,12 +362,28 @@ impl Lowerer<'_> {
             other => return Err(EmitError::Branching(format!("{other:?}"))),
         };
         self.stmts.push(st);
+        self.record(pure, before);
         Ok(())
     }
 
     /// A function of one argument; the sine or cosine of an angle or of a sum of two from
     /// their `sin_cos` pairs.
     fn function(&mut self, o: &Slot, name: String, args: &[Slot]) -> Result<(), EmitError> {
+        let before = self.ops;
+        let pair_pure = |lw: &Self, i: &usize| {
+            lw.trig
+                .get(i)
+                .is_some_and(|(s, c)| lw.pure.contains(s) && lw.pure.contains(c))
+        };
+        let pure = match (args, name.as_str()) {
+            ([Slot::Param(i)], f) if is_trig(f) => pair_pure(self, i),
+            ([a], f) if is_trig(f) => match self.def.get(&key(a)) {
+                Some((i, j)) => pair_pure(self, i) && pair_pure(self, j),
+                None => self.slot_pure(a),
+            },
+            ([a], _) => self.slot_pure(a),
+            _ => false,
+        };
         let from_pairs = {
             let pair = |i: &usize| {
                 self.trig
@@ -306,6 +420,7 @@ impl Lowerer<'_> {
         if let Some(e) = from_pairs {
             let o = self.target(o)?;
             self.stmts.push(quote!(let #o = #e;));
+            self.record(pure, before);
             return Ok(());
         }
         self.ops.funcs += 1;
@@ -323,6 +438,7 @@ impl Lowerer<'_> {
         };
         let o = self.target(o)?;
         self.stmts.push(quote!(let #o = #a.#m();));
+        self.record(pure, before);
         Ok(())
     }
 }

@@ -89,6 +89,14 @@ pub struct Lowered {
     pub temps: usize,
     /// The name holding each output.
     pub outs: Vec<proc_macro2::Ident>,
+    /// The statements that depend on the parameters alone (in order), and the others: `body`
+    /// is both, interleaved as the evaluator ordered them.
+    pub prelude: TokenStream,
+    pub rest: TokenStream,
+    /// The names the prelude defines.
+    pub hoisted: Vec<proc_macro2::Ident>,
+    /// The prelude's share of `ops`.
+    pub prelude_ops: OpCount,
 }
 
 fn camel(s: &str) -> String {
