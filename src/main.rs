@@ -33,13 +33,13 @@ enum Cmd {
     Geometry {
         /// The model's name.
         model: String,
-        /// One shape: `a1=0.5,a2=-0.3` (every shape coordinate).
+        /// One shape: `NAME=V,NAME=V`, every shape coordinate of the model's [geometry].
         #[arg(long)]
         at: Option<String>,
-        /// Parameters other than their typical values: `l1=0.5,m0=2`.
+        /// Parameters other than their typical values: `NAME=V,...` (the model's names).
         #[arg(long)]
         params: Option<String>,
-        /// A grid: `a1=-2:2:201,a2=-2:2:201`; writes DIR/geometry.csv, geometry.json and figures.
+        /// A grid: `NAME=LO:HI:N,...` per shape coordinate; writes DIR/geometry.csv, geometry.json and figures.
         #[arg(long)]
         grid: Option<String>,
         #[arg(long)]
@@ -52,7 +52,7 @@ enum Cmd {
     /// gait metric of a kinematic model): writes DIR/optimum.json and DIR/convergence.svg.
     Optimize {
         file: PathBuf,
-        /// `KEY=LO:HI`, a key as `shoal sweep` takes it (`robots.0.prescribed.a1.cos.1=-0.2:0.2`); repeat.
+        /// `KEY=LO:HI`, a key as `shoal sweep` takes it (`robots.0.prescribed.COORD.cos.1=-0.2:0.2`); repeat.
         #[arg(long = "param", required = true)]
         params: Vec<String>,
         /// A sweep metric or a gait metric (net_x, net_y, net_theta, efficiency, path_length).

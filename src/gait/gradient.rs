@@ -140,12 +140,12 @@ pub fn net_gradient(
         let add = |x: &[f64], k: &[f64], a: f64| -> Vec<f64> {
             x.iter().zip(k).map(|(x, k)| x + a * k).collect()
         };
-        let k1 = f(at(2 * k), &x)?;
-        let k2 = f(at(2 * k + 1), &add(&x, &k1, h / 2.0))?;
-        let k3 = f(at(2 * k + 1), &add(&x, &k2, h / 2.0))?;
-        let k4 = f(at(2 * k + 2), &add(&x, &k3, h))?;
+        let d1 = f(at(2 * k), &x)?;
+        let d2 = f(at(2 * k + 1), &add(&x, &d1, h / 2.0))?;
+        let d3 = f(at(2 * k + 1), &add(&x, &d2, h / 2.0))?;
+        let d4 = f(at(2 * k + 2), &add(&x, &d3, h))?;
         for i in 0..dim {
-            x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+            x[i] += h / 6.0 * (d1[i] + 2.0 * d2[i] + 2.0 * d3[i] + d4[i]);
         }
     }
     let grads = (0..m)

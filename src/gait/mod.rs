@@ -216,12 +216,12 @@ fn rk4_on(xi: &[[f64; 3]], n: usize, stride: usize, h: f64) -> ([f64; 3], [f64; 
             &xi[(2 * k + 1) * stride],
             &xi[(2 * k + 2) * stride],
         );
-        let k1 = f(a, &x);
-        let k2 = f(m, &add(&x, &k1, h / 2.0));
-        let k3 = f(m, &add(&x, &k2, h / 2.0));
-        let k4 = f(b, &add(&x, &k3, h));
+        let d1 = f(a, &x);
+        let d2 = f(m, &add(&x, &d1, h / 2.0));
+        let d3 = f(m, &add(&x, &d2, h / 2.0));
+        let d4 = f(b, &add(&x, &d3, h));
         for i in 0..6 {
-            x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+            x[i] += h / 6.0 * (d1[i] + 2.0 * d2[i] + 2.0 * d3[i] + d4[i]);
         }
     }
     ([x[0], x[1], x[2]], [x[3], x[4], x[5]])

@@ -61,7 +61,7 @@ pub struct Fields {
     pub curvature: Option<[f64; 3]>,
     /// `Gamma(r)`, for a mixed system.
     pub gamma: Option<[f64; 3]>,
-    /// The coefficients of `pdot`, by name (`"alphadot*p"`), for a mixed system.
+    /// The coefficients of `pdot`, by name (`"<rate>*p"`), for a mixed system.
     pub momentum: Option<Vec<(String, f64)>>,
 }
 
@@ -316,7 +316,7 @@ impl Geometry {
 }
 
 /// The names of `pdot`'s coefficients, in the kernel's output order: `z_a*z_b` for `a <= b`
-/// over `z = (shape velocities, p)` (`alphadot*alphadot`, `alphadot*p`, `p*p`).
+/// over `z = (shape velocities, p)` (`<rate>*<rate>`, `<rate>*p`, `p*p`).
 pub fn coefficient_names(shape: &[&str]) -> Vec<String> {
     let mut z: Vec<String> = shape.iter().map(|n| format!("{n}dot")).collect();
     z.push("p".into());

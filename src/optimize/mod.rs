@@ -1,6 +1,6 @@
 //! `shoal optimize`: the best point of a scenario's keys for a metric, by argmin.
 //!
-//! The keys are any that `shoal sweep` takes (`robots.0.prescribed.a1.cos.1`, ...), each within
+//! The keys are any that `shoal sweep` takes (`robots.0.prescribed.COORD.cos.1`, ...), each within
 //! its bounds `LO:HI`; the metric is any sweep metric (the run's) or a gait metric
 //! ([`crate::gait::GAIT_METRICS`]: one cycle of the scenario's gait). Bounds are respected by
 //! construction: the solvers work on unbounded `z`, and each key is

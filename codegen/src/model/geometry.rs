@@ -226,7 +226,7 @@ fn push_kernels(
     );
     let connection_partials = push(
         "connection_partials",
-        "The connection's partial derivatives by each shape coordinate, dA_<row>_<column>_d_<coordinate> (for gradients of gait metrics).".into(),
+        "The connection's partial derivatives by each shape coordinate, `dA_<row>_<column>_d_<coordinate>` (for gradients of gait metrics).".into(),
         GeometryPart::ConnectionPartials,
     );
     GeometryKernels {
