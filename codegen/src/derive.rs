@@ -21,7 +21,7 @@ use crate::linalg::mat_det;
 pub use crate::linalg::{eval_numeric, Lcg};
 
 mod geometry;
-pub use geometry::MOMENTUM;
+pub use crate::model::MOMENTUM;
 
 use crate::model::{
     self, acceleration_name, derivative_name, velocity_name, KernelKind, KernelSpec, Model, Route,
@@ -210,7 +210,7 @@ impl ChartSubs {
 
 /// Chart substitutions, reduced equations and solved accelerations, shared by the kernels of
 /// one model (an accelerations kernel and its coupling kernel solve the same system). Each
-/// [`Model`] owns one (`Model::derivations`): memoization of pure functions of the model.
+/// [`Model`] keeps one in its memo (`Model::memo`): memoization of pure functions of the model.
 /// Chart, route, free chart velocities, bordered coordinates.
 type SolutionKey = (usize, Route, Vec<usize>, Vec<usize>);
 
@@ -238,12 +238,16 @@ impl std::fmt::Debug for Derivations {
 }
 
 fn with_cache<T>(model: &Model, f: impl FnOnce(&mut Derivations) -> T) -> T {
-    f(&mut model.derivations.borrow_mut())
+    let mut slot = model.memo.0.borrow_mut();
+    let memo = slot.get_or_insert_with(|| Box::new(Derivations::default()));
+    f(memo
+        .downcast_mut::<Derivations>()
+        .expect("only the derivation keeps a memo on the model"))
 }
 
 /// Forget the model's cached chart solutions (for timing the derivation from scratch).
 pub fn clear_cache(model: &Model) {
-    *model.derivations.borrow_mut() = Derivations::default();
+    *model.memo.0.borrow_mut() = None;
 }
 
 /// How many chart solutions the model's kernels have shared so far.

@@ -137,7 +137,7 @@ pub fn generate_str(display_path: &str, src: &str) -> Result<Generated, CodegenE
         irs.push(ir);
     }
     let (source, ops) =
-        emit::emit_model(&mut session, &model, &irs, display_path).map_err(|error| {
+        emit::emit_model(session.lowerings(), &model, &irs, display_path).map_err(|error| {
             CodegenError::Emit {
                 file: display_path.to_string(),
                 error,

@@ -4,7 +4,7 @@
 //! The stages stay pure functions of their inputs; the session only memoizes them:
 //! - the trigonometric normal form of each distinct expression ([`trig::normalize`]): a fused
 //!   kernel repeats its parts' outputs, and several kernels share outputs;
-//! - each lowered kernel ([`emit::lower_kernel`]), keyed by its expressions and argument
+//! - each lowered kernel ([`crate::emit::lower_kernel`]), keyed by its expressions and argument
 //!   names: the form choice lowers every candidate to count its operations, and the emitter
 //!   lowers the chosen one again.
 //!
@@ -16,18 +16,17 @@ use std::collections::HashMap;
 use symbolica::atom::Atom;
 
 use crate::derive::KernelIr;
-use crate::emit::{self, EmitError, Lowered};
+use crate::emit::{EmitError, Lowered, Lowerings};
 use crate::model::{Model, Namespace};
 use crate::trig;
-
-/// Expressions and argument names of a lowered kernel: all that its lowering depends on.
-type LoweringKey = (Vec<Atom>, Vec<String>);
 
 /// The generation context of one model (see the module docs).
 pub struct Session {
     namespace: Namespace,
     normal_forms: HashMap<Atom, Atom>,
-    lowered: HashMap<LoweringKey, Lowered>,
+    /// The lowering's memo (the emitter's own type; [`Session::lowerings`] lends it to
+    /// [`crate::emit::emit_model`]).
+    lowered: Lowerings,
 }
 
 impl Session {
@@ -36,7 +35,7 @@ impl Session {
         Session {
             namespace: model.namespace.clone(),
             normal_forms: HashMap::new(),
-            lowered: HashMap::new(),
+            lowered: Lowerings::default(),
         }
     }
 
@@ -55,17 +54,13 @@ impl Session {
         n
     }
 
-    /// [`emit::lower_kernel`], remembered per expressions and argument names.
+    /// [`crate::emit::lower_kernel`], remembered per expressions and argument names.
     pub fn lower(&mut self, k: &KernelIr) -> Result<Lowered, EmitError> {
-        let key: LoweringKey = (
-            k.exprs.clone(),
-            k.args.iter().map(|a| a.name.clone()).collect(),
-        );
-        if let Some(l) = self.lowered.get(&key) {
-            return Ok(l.clone());
-        }
-        let l = emit::lower_kernel(&self.namespace, k)?;
-        self.lowered.insert(key, l.clone());
-        Ok(l)
+        self.lowered.lower(&self.namespace, k)
+    }
+
+    /// The lowering's memo, for [`crate::emit::emit_model`].
+    pub fn lowerings(&mut self) -> &mut Lowerings {
+        &mut self.lowered
     }
 }

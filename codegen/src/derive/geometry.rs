@@ -9,7 +9,7 @@
 //! result independent of the group (SE(2) symmetry), and refuses a model where they do not.
 
 use super::*;
-use crate::model::{Geometry, GeometryPart};
+use crate::model::{Geometry, GeometryPart, MOMENTUM};
 
 /// The body velocity of the geometry, with what the parts read from it.
 struct BodyVelocity {
@@ -23,9 +23,6 @@ struct BodyVelocity {
     det: Atom,
     hadamard: Atom,
 }
-
-/// The momentum's name in a mixed system's geometric kernels.
-pub const MOMENTUM: &str = "p";
 
 fn geometry(model: &Model) -> &Geometry {
     model

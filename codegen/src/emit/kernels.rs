@@ -5,7 +5,7 @@ use super::*;
 
 /// Emit the Rust source of a whole model.
 pub fn emit_model(
-    session: &mut Session,
+    lowerings: &mut Lowerings,
     model: &Model,
     kernels: &[KernelIr],
     rel_path: &str,
@@ -30,10 +30,12 @@ pub fn emit_model(
 
     for (ki, k) in kernels.iter().enumerate() {
         let t_lower = std::time::Instant::now();
-        let low = session.lower(k).map_err(|e| EmitError::Kernel {
-            kernel: k.name.clone(),
-            error: Box::new(e),
-        })?;
+        let low = lowerings
+            .lower(&model.namespace, k)
+            .map_err(|e| EmitError::Kernel {
+                kernel: k.name.clone(),
+                error: Box::new(e),
+            })?;
         if crate::verbose() {
             eprintln!(
                 "{rel_path}: kernel `{}` lowered (CSE, Horner) in {:.3} s: {} operations",

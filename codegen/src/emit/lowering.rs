@@ -4,9 +4,36 @@
 use super::*;
 use std::collections::{BTreeSet, HashMap, HashSet};
 
+/// Expressions and argument names of a lowered kernel: all that its lowering depends on.
+type LoweringKey = (Vec<Atom>, Vec<String>);
+
+/// [`lower_kernel`]'s results for one model, keyed by the expressions and the argument names
+/// (all the lowering reads): the form choice lowers every candidate to count its operations,
+/// and the emitter lowers the chosen one again.
+#[derive(Default)]
+pub struct Lowerings {
+    done: HashMap<LoweringKey, Lowered>,
+}
+
+impl Lowerings {
+    /// [`lower_kernel`], remembered.
+    pub fn lower(&mut self, ns: &Namespace, k: &KernelIr) -> Result<Lowered, EmitError> {
+        let key: LoweringKey = (
+            k.exprs.clone(),
+            k.args.iter().map(|a| a.name.clone()).collect(),
+        );
+        if let Some(l) = self.done.get(&key) {
+            return Ok(l.clone());
+        }
+        let l = lower_kernel(ns, k)?;
+        self.done.insert(key, l.clone());
+        Ok(l)
+    }
+}
+
 /// Lower a kernel's expressions through symbolica's evaluator to Rust statements; the
 /// kernel's arguments are the symbols of namespace `ns`. A pure function of its inputs
-/// ([`crate::session::Session::lower`] remembers its results for one model).
+/// ([`Lowerings::lower`] remembers its results for one model).
 pub fn lower_kernel(ns: &Namespace, k: &KernelIr) -> Result<Lowered, EmitError> {
     let params: Vec<Atom> = k.args.iter().map(|a| ns.var(&a.name)).collect();
     let ev = Atom::evaluator_multiple(&k.exprs, &params)

@@ -14,7 +14,7 @@ mod lowering;
 
 pub use glue::emit_runtime;
 pub use kernels::emit_model;
-pub use lowering::lower_kernel;
+pub use lowering::{lower_kernel, Lowerings};
 
 use proc_macro2::{Literal, TokenStream};
 use quote::{format_ident, quote};
@@ -23,7 +23,6 @@ use symbolica::evaluate::{Instruction, OptimizationSettings, Slot};
 
 use crate::derive::{ArgGroup, KernelIr};
 use crate::model::{Model, Namespace};
-use crate::session::Session;
 
 /// Why code could not be emitted.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

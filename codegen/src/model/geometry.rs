@@ -6,6 +6,9 @@
 
 use super::*;
 
+/// The momentum's name in a mixed system's geometric kernels.
+pub const MOMENTUM: &str = "p";
+
 /// `[geometry]` as written.
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -109,19 +112,19 @@ pub(super) fn load_geometry(
             ),
         ));
     }
-    let pos = super::load::load_form(ld, scope, f.position.get_ref(), "geometry.frame.position")?;
+    let pos = load_form(ld, scope, f.position.get_ref(), "geometry.frame.position")?;
     let heading = ld.expr_in(scope, &f.heading, "geometry.frame.heading")?;
     only_configuration(ld, &heading, coords, &f.heading, "geometry.frame.heading")?;
     let momentum = match &g.momentum {
         None => None,
         Some(m) => {
-            if scope.kinds.contains_key(crate::derive::MOMENTUM) {
+            if scope.kinds.contains_key(MOMENTUM) {
                 return Err(ld.err(
                     m.span().start,
                     "geometry.momentum",
                     format!(
                         "the geometric kernels name the momentum `{}`, which this model already uses for something else; rename that",
-                        crate::derive::MOMENTUM
+                        MOMENTUM
                     ),
                 ));
             }

@@ -112,7 +112,7 @@ pub fn load_str(file: &str, src: &str) -> Result<Model, ModelError> {
         geometry,
         fingerprint: fingerprint(file, src),
         namespace: ld.ns.clone(),
-        derivations: Default::default(),
+        memo: Default::default(),
     };
     check_charts_span(&ld, &model, &chart_spans)?;
     Ok(model)
@@ -445,22 +445,6 @@ fn load_appellian(
     let s = ld.expr_in(scope, &app.expression, "appellian.expression")?;
     let f = load_forces(ld, scope, &app.forces, "appellian")?;
     Ok(Some((s, f)))
-}
-
-/// One row of one-form coefficients, in the order of `coordinates`, configuration-only.
-pub(super) fn load_form(
-    ld: &Loader,
-    scope: &mut Scope,
-    form: &[SExpr],
-    key: &str,
-) -> Result<Vec<Atom>, ModelError> {
-    let mut row = Vec::new();
-    for (j, c) in form.iter().enumerate() {
-        let a = ld.expr_in(scope, c, &format!("{key}[{j}]"))?;
-        only_configuration(ld, &a, scope.coordinates, c, &format!("{key}[{j}]"))?;
-        row.push(a);
-    }
-    Ok(row)
 }
 
 /// `[constraints]`: one one-form per constraint, `A(q) qdot = 0`.

@@ -416,6 +416,24 @@ pub struct KernelSpec {
     pub line: usize,
 }
 
+/// A memo kept on a [`Model`] by a later stage, of a type this layer does not know. A clone
+/// starts empty (it is a cache).
+#[derive(Default)]
+pub struct Memo(pub(crate) std::cell::RefCell<Option<Box<dyn std::any::Any>>>);
+
+impl Clone for Memo {
+    fn clone(&self) -> Self {
+        Memo::default()
+    }
+}
+
+impl fmt::Debug for Memo {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let held = self.0.borrow().is_some();
+        write!(f, "Memo({})", if held { "held" } else { "empty" })
+    }
+}
+
 /// A loaded, validated model.
 #[derive(Debug, Clone)]
 pub struct Model {
@@ -445,9 +463,9 @@ pub struct Model {
     pub fingerprint: u64,
     /// The namespace of its symbols.
     pub namespace: Namespace,
-    /// Chart solutions shared between this model's kernels (memoized derivation; see
-    /// [`crate::derive`]).
-    pub(crate) derivations: std::cell::RefCell<crate::derive::Derivations>,
+    /// What the derivation remembers between this model's kernels (chart solutions; its
+    /// type is the derivation's own, so this layer does not name it).
+    pub(crate) memo: Memo,
 }
 
 /// Names the emitted code uses for itself (function arguments and temporaries), and Rust
@@ -779,6 +797,22 @@ fn is_coordinate_form(form: &[Atom], velocity: &str, coords: &[String]) -> bool 
         .all(|(j, a)| if j == i { a.is_one() } else { a.is_zero() })
 }
 
+/// One row of one-form coefficients, in the order of `coordinates`, configuration-only.
+fn load_form(
+    ld: &Loader,
+    scope: &mut Scope,
+    form: &[SExpr],
+    key: &str,
+) -> Result<Vec<Atom>, ModelError> {
+    let mut row = Vec::new();
+    for (j, c) in form.iter().enumerate() {
+        let a = ld.expr_in(scope, c, &format!("{key}[{j}]"))?;
+        only_configuration(ld, &a, scope.coordinates, c, &format!("{key}[{j}]"))?;
+        row.push(a);
+    }
+    Ok(row)
+}
+
 /// One-form coefficients may depend on the configuration and parameters only.
 fn only_configuration(
     ld: &Loader,
@@ -840,6 +874,6 @@ mod geometry;
 mod kernels;
 mod load;
 mod runtime;
-pub use geometry::{Geometry, GeometryPart};
+pub use geometry::{Geometry, GeometryPart, MOMENTUM};
 pub use load::load_str;
 use runtime::{load_runtime, Drawing};
