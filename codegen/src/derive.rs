@@ -696,6 +696,40 @@ fn derive_momentum(
     Ok(vec![p])
 }
 
+/// The momentum `p = <dL/dqdot, F>` along the field `F` of chart velocity `field`, and its rate
+/// `pdot = <dL/dq + Q, F> + <dL/dqdot, dF/dt>`, in the chart's velocities: returns `pdot` and
+/// the field's velocity `w = (momentum - p|_{w=0}) / (dp/dw)` in terms of the momentum named
+/// `momentum` (the momentum equation and the geometry's reconstruction substitute it).
+pub(crate) fn momentum_in_chart(
+    model: &Model,
+    cs: &ChartSubs,
+    field: usize,
+    momentum: &str,
+) -> Result<(Atom, Atom), DeriveError> {
+    let l = &model.lagrangian;
+    let n = model.coordinates.len();
+    let f: Vec<&Atom> = (0..n).map(|i| &cs.s[i][field]).collect();
+    let mut pdot = Atom::num(0);
+    let mut p = Atom::num(0);
+    for (i, q) in model.coordinates.iter().enumerate() {
+        if f[i].is_zero() {
+            continue;
+        }
+        let dl_dq = l.derivative(model.sym(q)) + &model.forces[i];
+        let dl_dv = l.derivative(model.sym(&velocity_name(q)));
+        let df = model::dt(&model.namespace, f[i], &model.coordinates, &model.inputs)
+            .map_err(DeriveError::TimeDerivative)?;
+        pdot = pdot + dl_dq * f[i] + &dl_dv * df;
+        p += dl_dv * f[i];
+    }
+    let pdot = cs.sub_qdot(model, &pdot);
+    let p = cs.sub_qdot(model, &p);
+    let uf = &cs.u[field];
+    let b = p.derivative(model.sym(uf));
+    let a = subst(model, &p, uf, &Atom::num(0));
+    Ok((pdot, (model.var(momentum) - a) / b))
+}
+
 /// The `MomentumEquation` kind of [`derive_kernel`].
 #[allow(unused_variables)]
 fn derive_momentum_equation(
@@ -723,28 +757,8 @@ fn derive_momentum_equation(
         format!("momentum along the field of `{}`", cs.u[*field]),
         "",
     ));
-    let l = &model.lagrangian;
-    let n = model.coordinates.len();
-    let f: Vec<&Atom> = (0..n).map(|i| &cs.s[i][*field]).collect();
-    let mut pdot = Atom::num(0);
-    let mut p = Atom::num(0);
-    for (i, q) in model.coordinates.iter().enumerate() {
-        if f[i].is_zero() {
-            continue;
-        }
-        let dl_dq = l.derivative(model.sym(q)) + &model.forces[i];
-        let dl_dv = l.derivative(model.sym(&velocity_name(q)));
-        let df = model::dt(&model.namespace, f[i], &model.coordinates, &model.inputs)
-            .map_err(DeriveError::TimeDerivative)?;
-        pdot = pdot + dl_dq * f[i] + &dl_dv * df;
-        p += dl_dv * f[i];
-    }
-    let pdot = cs.sub_qdot(model, &pdot);
-    let p = cs.sub_qdot(model, &p);
+    let (pdot, w) = momentum_in_chart(model, &cs, *field, momentum)?;
     let uf = &cs.u[*field];
-    let b = p.derivative(model.sym(uf));
-    let a = subst(model, &p, uf, &Atom::num(0));
-    let w = (model.var(momentum) - a) / b;
     let mut ex = vec![subst(model, &pdot, uf, &w)];
     outputs.push((derivative_name(momentum), format!("rate of `{momentum}`")));
     for (i, q) in model.coordinates.iter().enumerate() {

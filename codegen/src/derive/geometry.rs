@@ -76,27 +76,8 @@ fn reconstruction(
         }
         Some((chart, field)) => {
             let cs = cached_subs(model, chart)?;
-            let l = &model.lagrangian;
-            let f: Vec<&Atom> = (0..n).map(|i| &cs.s[i][field]).collect();
-            let mut pdot = Atom::num(0);
-            let mut p = Atom::num(0);
-            for (i, q) in model.coordinates.iter().enumerate() {
-                if f[i].is_zero() {
-                    continue;
-                }
-                let dl_dq = l.derivative(model.sym(q)) + &model.forces[i];
-                let dl_dv = l.derivative(model.sym(&velocity_name(q)));
-                let df = model::dt(&model.namespace, f[i], &model.coordinates, &model.inputs)
-                    .map_err(DeriveError::TimeDerivative)?;
-                pdot = pdot + dl_dq * f[i] + &dl_dv * df;
-                p += dl_dv * f[i];
-            }
-            let pdot = cs.sub_qdot(model, &pdot);
-            let p = cs.sub_qdot(model, &p);
+            let (pdot, w) = momentum_in_chart(model, &cs, field, MOMENTUM)?;
             let uf = &cs.u[field];
-            let b = p.derivative(model.sym(uf));
-            let a = subst(model, &p, uf, &Atom::num(0));
-            let w = (model.var(MOMENTUM) - a) / b;
             let qdot = (0..n).map(|i| subst(model, &cs.qdot[i], uf, &w)).collect();
             let pdot = subst(model, &pdot, uf, &w);
             let m = chart_matrix(model, chart);
