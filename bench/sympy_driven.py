@@ -132,3 +132,20 @@ def casadi_system():
     (ax, ay), vdot, aldd_ = law(t, th_, tr[0], r, tr, ald_)
     ode = ca.vertcat(Xd_, Yd_, ax, ay, v_ * ca.cos(th_), v_ * ca.sin(th_), tr[0], ald_, aldd_, vdot)
     return ca, {"x": s, "t": t, "ode": ode}
+
+
+def heyoka_system():
+    """The same equations and law as heyoka expressions (`heyoka.make_vars`, `heyoka.time`),
+    for `heyoka.taylor_adaptive`: returns (heyoka, [(variable, rate), ...])."""
+    import heyoka as hy
+
+    fmap = [{"sin": hy.sin, "cos": hy.cos, "sqrt": hy.sqrt}, "math"]
+    g_rows = sp.lambdify(args, rows, modules=fmap)
+    g_turn = sp.lambdify(args, turn, modules=fmap)
+    s = hy.make_vars("X", "Y", "Xd", "Yd", "x", "y", "th", "al", "ald", "v")
+    Xd_, Yd_, th_, al_, ald_, v_ = s[2], s[3], s[6], s[7], s[8], s[9]
+    r = g_rows(th_, al_, ald_, v_, Xd_, Yd_)
+    tr = g_turn(th_, al_, ald_, v_, Xd_, Yd_)
+    (ax, ay), vdot, aldd_ = law(hy.time, th_, tr[0], r, tr, ald_)
+    ode = [Xd_, Yd_, ax, ay, v_ * hy.cos(th_), v_ * hy.sin(th_), tr[0], ald_, aldd_, vdot]
+    return hy, list(zip(s, ode))

@@ -13,6 +13,11 @@ for
     by the scenario's `method`; wall time from summary.json, best of WP_SHOAL_REPS = 15);
   * SymPy + SciPy `solve_ivp`, DOP853 and LSODA, on the reduced equations of
     bench/sympy_sim.py (derived once here; integration time only, best of WP_SCIPY_REPS = 3);
+  * heyoka (PyPI `heyoka`, heyoka.py), the LLVM-compiled adaptive Taylor integrator, on the
+    same reduced equations as heyoka expressions (from the same SymPy rows, lambdified onto
+    heyoka's functions), at tol = rtol (heyoka's one tolerance); the compilation (its
+    `taylor_adaptive` constructor) is excluded and printed apart; integration time only, best
+    of WP_HEYOKA_REPS = 5 (the "rhs evaluations" column holds its Taylor steps);
   * CasADi (PyPI `casadi`), the same reduced equations built as SX expressions, integrated by
     CVODES with Adams (variable order, functional iteration): as its SX virtual machine, and
     with `jit` (gcc -O3). The JIT compile time is excluded; integration time only, best of
@@ -43,7 +48,8 @@ sys.path.insert(0, os.path.dirname(__file__))
 from shoal_scenario import at_tolerance  # noqa: E402
 
 SHOAL = sys.argv[1]
-REPS = {tool: int(os.environ.get(f"WP_{tool}_REPS", d)) for tool, d in (("SHOAL", 15), ("SCIPY", 3), ("CASADI", 5))}
+REPS = {tool: int(os.environ.get(f"WP_{tool}_REPS", d))
+        for tool, d in (("SHOAL", 15), ("SCIPY", 3), ("CASADI", 5), ("HEYOKA", 5))}
 OUT = sys.argv[2]
 WHICH = sys.argv[3:] or ["school", "circle"]
 # WP_RTOLS="1e-4,1e-6": other tolerances (bench/compare quick runs two)
@@ -128,6 +134,59 @@ def casadi_school():
     return ca, {"x": s, "t": t, "ode": ca.vertcat(*out)}
 
 
+def heyoka_school():
+    """The school's equations as heyoka expressions: each robot's reduced equation solved for
+    its vdot, substituted into the platform's two momentum rows, and that 2x2 system solved by
+    Cramer's rule (the linear solve of `S.rhs` and `casadi_school`, written out)."""
+    import heyoka as hy
+    import sympy as sp
+
+    fmap = [{"sin": hy.sin, "cos": hy.cos, "sqrt": hy.sqrt}, "math"]
+    f_rows = sp.lambdify(S.args, S.rows, modules=fmap)
+    f_thd = sp.lambdify(S.args, S.qdot_u[S.thd].subs(S.P), modules=fmap)
+    n = len(S.ROBOTS)
+    s = hy.make_vars(*[f"s{i}" for i in range(4 + 4 * n)])
+    t = hy.time
+    mxx, mxy, myx, myy, bx, by = S.M, 0.0, 0.0, S.M, 0.0, 0.0
+    robots = []
+    for i, r in enumerate(S.ROBOTS):
+        th_, v_ = s[6 + 4 * i], s[7 + 4 * i]
+        ph = S.FREQ * t + r["phase"]
+        a_, ad_, add_ = S.AMP * hy.cos(ph), -S.AMP * S.FREQ * hy.sin(ph), -S.AMP * S.FREQ**2 * hy.cos(ph)
+        rv, rx, ry = f_rows(th_, a_, ad_, add_, v_, s[2], s[3])
+        # rv[0] vd + rv[1] Xdd + rv[2] Ydd = -rv[3], and the platform rows with rx, ry
+        mxx, mxy, bx = mxx + rx[1] - rx[0] * rv[1] / rv[0], mxy + rx[2] - rx[0] * rv[2] / rv[0], bx - rx[3] + rx[0] * rv[3] / rv[0]
+        myx, myy, by = myx + ry[1] - ry[0] * rv[1] / rv[0], myy + ry[2] - ry[0] * rv[2] / rv[0], by - ry[3] + ry[0] * rv[3] / rv[0]
+        robots.append((th_, v_, rv, f_thd(th_, a_, ad_, add_, v_, s[2], s[3])))
+    det = mxx * myy - mxy * myx
+    xdd, ydd = (bx * myy - mxy * by) / det, (mxx * by - myx * bx) / det
+    ode = [s[2], s[3], xdd, ydd]
+    for th_, v_, rv, thd_ in robots:
+        ode += [v_ * hy.cos(th_), v_ * hy.sin(th_), thd_, (-rv[3] - rv[1] * xdd - rv[2] * ydd) / rv[0]]
+    return hy, list(zip(s, ode))
+
+
+def heyoka_run(hy, sys_, rtol):
+    """heyoka's adaptive Taylor integrator at tolerance `rtol` (heyoka has one tolerance, relative
+    and absolute at once). Its LLVM compilation (the `taylor_adaptive` constructor) is timed
+    apart and excluded; integration time only, best of WP_HEYOKA_REPS, each from the start."""
+    t0 = time.perf_counter()
+    ta = hy.taylor_adaptive(sys_, list(S.s0), tol=rtol)
+    jit = time.perf_counter() - t0
+    best, xf, steps = None, None, None
+    for _ in range(REPS["HEYOKA"]):
+        ta.time = 0.0
+        ta.state[:] = S.s0
+        t0 = time.perf_counter()
+        res = ta.propagate_until(S.DURATION)
+        dt = time.perf_counter() - t0
+        if str(res[0]) != "taylor_outcome.time_limit":
+            raise RuntimeError(f"propagate_until ended with {res[0]}")
+        best = dt if best is None else min(best, dt)
+        xf, steps = ta.state.copy(), res[3]
+    return best, steps, (float(xf[0]), float(xf[1])), jit
+
+
 def casadi_run(ca, dae, rtol, jit):
     opts = {
         "abstol": rtol / 100,
@@ -160,10 +219,11 @@ def main():
         S = importlib.import_module(module)  # derives the reduced equations once, at import
         print(f"== {which}: {label} ({scenario}); best of {REPS['SHOAL']} (shoal), {REPS['SCIPY']} (SciPy), "
               f"{REPS['CASADI']} (CasADi) runs each")
-        one_system(stem, label, casadi_school if which == "school" else S.casadi_system)
+        one_system(stem, label, casadi_school if which == "school" else S.casadi_system,
+                   heyoka_school if which == "school" else S.heyoka_system)
 
 
-def one_system(stem, label, casadi_system):
+def one_system(stem, label, casadi_system, heyoka_system):
     ref_t, _, ref = shoal_run(1e-13, "dop853")
     chk = scipy_run(1e-13, "DOP853", reps=1)
     print(f"reference: shoal at rtol 1e-13, platform ({ref[0]:.12f}, {ref[1]:.12f}); SciPy DOP853 at 1e-13 differs by "
@@ -173,7 +233,13 @@ def one_system(stem, label, casadi_system):
     except Exception as e:  # casadi missing or failing: say so, keep the rest
         print(f"CasADi unavailable: {e}")
         ca = None
+    try:
+        hy, hsys = heyoka_system()
+    except Exception as e:  # heyoka missing or failing: say so, keep the rest
+        print(f"heyoka unavailable: {e}")
+        hy = None
     rows = {}
+    jit_seconds = {}
     for rtol in RTOLS:
         rows.setdefault("shoal DOP853", []).append((rtol,) + shoal_run(rtol, "dop853"))
         rows.setdefault("shoal Dopri5", []).append((rtol,) + shoal_run(rtol, "dopri5"))
@@ -189,6 +255,13 @@ def one_system(stem, label, casadi_system):
                     rows.setdefault("CasADi CVODES Adams" + (" JIT" if jit else " SX"), []).append((rtol,) + r)
                 except Exception as e:
                     print(f"CasADi (jit={jit}) at rtol {rtol:.0e} failed: {e}")
+        if hy is not None:
+            try:
+                *r, jit = heyoka_run(hy, hsys, rtol)
+                rows.setdefault("heyoka Taylor", []).append((rtol,) + tuple(r))
+                jit_seconds[rtol] = jit
+            except Exception as e:
+                print(f"heyoka at rtol {rtol:.0e} failed: {e}")
         print(f"rtol {rtol:.0e} done", file=sys.stderr, flush=True)
     print("| tool | rtol | time [ms] | rhs evaluations | error [m] |")
     print("|---|---|---|---|---|")
@@ -198,6 +271,9 @@ def one_system(stem, label, casadi_system):
             err = math.hypot(p[0] - ref[0], p[1] - ref[1])
             pts.setdefault(tool, []).append((dt, max(err, 1e-16)))
             print(f"| {tool} | {rtol:.0e} | {dt * 1e3:.2f} | {nfev if nfev is not None else ''} | {err:.1e} |")
+    if jit_seconds:
+        print("\nheyoka's LLVM compilation (excluded from its times above), per tolerance: "
+              + ", ".join(f"{r:.0e}: {s:.2f} s" for r, s in jit_seconds.items()))
     ratios(pts)
     os.makedirs(OUT, exist_ok=True)
     json.dump({t: v for t, v in pts.items()}, open(os.path.join(OUT, stem + ".json"), "w"), indent=1)

@@ -99,3 +99,155 @@ fn prepared_kernels_equal_the_plain_ones_bit_for_bit() {
         }
     }
 }
+
+/// Claim: the runtime glue gives the same bits with a robot's prepared parameter slice
+/// (`Model::prepare`) as with its parameters: every method the right-hand side and the heading
+/// laws call (`rates`, `coupling_into`, `coupling_batch`, `regularity`, `heading_affine`, `turn`,
+/// `heading_step`), for every generated model and mode, at random states and parameters. The
+/// prepared slice only selects `<kernel>_prepared` (checked above to be the kernel bit for bit),
+/// so no tolerance is needed: the outputs' `Debug` text (shortest round-trip decimals, so one
+/// string per bit pattern) must be equal.
+#[test]
+fn the_runtime_glue_gives_the_same_bits_with_prepared_parameters() {
+    use shoal::model::{Coupling, HeadingStep, LaneCoupling, LaneState, LANES, MAX_Q, MAX_U};
+    let mut r = Lcg(11);
+    let mut checked = 0;
+    for &m in shoal::model::all() {
+        let d = m.descriptor();
+        let (nq, nu) = (d.coordinates.len(), d.velocities.len());
+        for _ in 0..50 {
+            let params: Vec<Vec<f64>> = (0..LANES)
+                .map(|_| {
+                    d.typical()
+                        .iter()
+                        .map(|v| v * (1.0 + 0.2 * r.next()))
+                        .collect()
+                })
+                .collect();
+            let prepared: Vec<Vec<f64>> = params.iter().map(|p| m.prepare(p)).collect();
+            assert!(prepared[0].starts_with(&params[0]), "{}", d.name);
+            let (p, pp) = (&params[0][..], &prepared[0][..]);
+            let q: Vec<f64> = (0..nq).map(|_| r.next()).collect();
+            let u: Vec<f64> = (0..nu).map(|_| r.next()).collect();
+            let ud: Vec<f64> = (0..nu).map(|_| r.next()).collect();
+            let qdd: Vec<f64> = (0..nq).map(|_| r.next()).collect();
+            let (vel, acc) = ([r.next(), r.next()], [r.next(), r.next()]);
+            for mode in 0..d.modes.len() {
+                let rates = |p: &[f64]| {
+                    let (mut qd, mut udd) = ([0.0; MAX_Q], [0.0; MAX_U]);
+                    m.rates(
+                        mode,
+                        p,
+                        &q,
+                        &u,
+                        &ud,
+                        &qdd,
+                        vel,
+                        acc,
+                        &mut qd[..nq],
+                        &mut udd[..nu],
+                    );
+                    format!("{qd:?} {udd:?}")
+                };
+                assert_eq!(rates(p), rates(pp), "{} mode {mode}: rates", d.name);
+                let coupling = |p: &[f64]| {
+                    let mut c = Coupling::default();
+                    let ok = m.coupling_into(mode, p, &q, &u, &ud, &qdd, vel, &mut c);
+                    format!("{ok} {c:?}")
+                };
+                assert_eq!(
+                    coupling(p),
+                    coupling(pp),
+                    "{} mode {mode}: coupling",
+                    d.name
+                );
+                let mut s = LaneState::default();
+                for l in 0..LANES {
+                    let ql: Vec<f64> = q.iter().map(|x| x + 0.1 * l as f64).collect();
+                    s.set_lane(l, &ql, &u, &ud, &qdd);
+                }
+                let batch = |ps: [&[f64]; LANES]| {
+                    let mut c = LaneCoupling::default();
+                    let ok = m.coupling_batch(mode, ps, &s, vel, &mut c);
+                    format!("{ok} {c:?}")
+                };
+                assert_eq!(
+                    batch(std::array::from_fn(|l| &params[l][..])),
+                    batch(std::array::from_fn(|l| &prepared[l][..])),
+                    "{} mode {mode}: coupling_batch",
+                    d.name
+                );
+            }
+            assert_eq!(
+                m.regularity(p, &q).to_bits(),
+                m.regularity(pp, &q).to_bits(),
+                "{}: regularity",
+                d.name
+            );
+            assert_eq!(
+                format!("{:?}", m.heading_affine(p, &q, &u)),
+                format!("{:?}", m.heading_affine(pp, &q, &u)),
+                "{}: heading_affine",
+                d.name
+            );
+            assert_eq!(
+                format!("{:?}", m.turn(p, &q, &u)),
+                format!("{:?}", m.turn(pp, &q, &u)),
+                "{}: turn",
+                d.name
+            );
+            let step = |p: &[f64]| {
+                let mut s = HeadingStep::default();
+                let ok = m.heading_step(p, &q, &u, vel, &mut s);
+                format!("{ok} {s:?}")
+            };
+            assert_eq!(step(p), step(pp), "{}: heading_step", d.name);
+            checked += 1;
+        }
+    }
+    assert!(
+        checked >= 4 * 50,
+        "every generated runtime model was checked ({checked})"
+    );
+}
+
+/// Claim: a run refuses parameters changed after the system was built (its kernels were
+/// prepared for the old ones), and `System::prepare` / `System::set_param` prepare again.
+#[test]
+fn a_run_refuses_parameters_changed_after_preparation() {
+    use shoal::dynamics::system::{Platform, Robot};
+    use shoal::{Method, RunOptions, System, Tolerances};
+    let m = shoal::model::all()
+        .iter()
+        .copied()
+        .find(|m| m.descriptor().name == "chaplygin_sleigh")
+        .expect("the sleigh is generated");
+    let name = m.descriptor().params[0].name;
+    let mut sys = System::new(Platform::Fixed, vec![Robot::new(m).unwrap()]);
+    assert_eq!(sys.stale_params(), None);
+    sys.robots[0].params[0] *= 1.5;
+    assert_eq!(sys.stale_params(), Some(0));
+    let opts = RunOptions {
+        duration: 0.1,
+        output_interval: 0.05,
+        method: Method::Dop853,
+        tol: Tolerances::default(),
+        transient: 0.0,
+        budget: Default::default(),
+        control_period: None,
+    };
+    let err = shoal::run(&sys, None, &opts, |_| {})
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("robot 0's parameters changed") && err.contains("System::prepare"),
+        "{err}"
+    );
+    sys.prepare();
+    assert_eq!(sys.stale_params(), None);
+    assert!(shoal::run(&sys, None, &opts, |_| {}).is_ok());
+    let v = sys.robots[0].params[0] * 1.1;
+    sys.set_param(0, name, v).unwrap();
+    assert_eq!(sys.stale_params(), None);
+    assert_eq!(sys.prepared(0)[0], v);
+}

@@ -69,14 +69,23 @@ fn generated_header_and_docs() {
     // `body_frame`, `connection_partials`)
     // (and the batched forms, `<kernel>_lanes`, which share their docs: the two coupling
     // kernels' and four geometric kernels' a grid evaluates)
+    // (each batched form with parameter-only statements also has a prepared batched form,
+    // `<kernel>_prepared_lanes`: the runtime's two coupling kernels among them)
+    let prepared_lanes = src
+        .matches("_prepared_lanes<L: crate::model::LaneOps>(\n    params: &ParamsLanes<L>")
+        .count();
+    assert!(src.contains("pub fn coupling_prescribed_prepared_lanes<"));
+    assert!(src.contains("pub fn coupling_spring_prepared_lanes<"));
     let lanes = src
         .matches("_lanes<L: crate::model::LaneOps>(\n    params: &ParamsLanes<L>")
-        .count();
+        .count()
+        - prepared_lanes;
     assert_eq!(lanes, 6);
     let kernels = src
         .matches("#[allow(unused_variables, non_snake_case)]\npub fn ")
         .count()
-        - lanes;
+        - lanes
+        - prepared_lanes;
     assert_eq!(kernels, 22);
     assert_eq!(src.matches("Operation count after CSE").count(), kernels);
     // every kernel names the form it was emitted in

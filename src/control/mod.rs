@@ -97,9 +97,9 @@ fn turn_at(sys: &System, i: usize, s: &RobotState, alpha: f64, v: f64) -> Turn {
         .with_q(c.joint, alpha)
         .with_u(c.joint_velocity, 0.0)
         .with_u(c.speed, v);
-    let r = &sys.robots[i];
-    r.model
-        .turn(&r.params, st.q(), st.u())
+    sys.robots[i]
+        .model
+        .turn(sys.prepared(i), st.q(), st.u())
         .expect("scenario setup checked that the model has a turn kernel")
 }
 
@@ -130,7 +130,7 @@ impl<'a> TurnProbe<'a> {
         let r = &sys.robots[i];
         TurnProbe {
             model: r.model,
-            params: &r.params,
+            params: sys.prepared(i),
             q,
             u,
             nq,
@@ -604,7 +604,7 @@ impl HeadingController {
             ev.step.heading
         } else {
             rob.model
-                .heading_affine(&rob.params, s.q(), s.u())
+                .heading_affine(sys.prepared(i), s.q(), s.u())
                 .expect("setup checked the heading kernel")
         };
         // thetadot from the generated turn kernel (the reconstruction alone, ~30 operations),
@@ -612,7 +612,7 @@ impl HeadingController {
         let turn = if ev.fused {
             Some(ev.step.turn)
         } else {
-            rob.model.turn(&rob.params, s.q(), s.u())
+            rob.model.turn(sys.prepared(i), s.q(), s.u())
         };
         let thetadot = match turn {
             Some(tr) => tr.rate,

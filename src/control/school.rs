@@ -355,7 +355,7 @@ impl SchoolController {
         // the passive robot: thetaddot = Phi + c . a, alphaddot = g0 + g . a (generated kernels)
         let [phi, cx, cy] = rob
             .model
-            .heading_affine(&rob.params, s.q(), s.u())
+            .heading_affine(sys.prepared(ip), s.q(), s.u())
             .expect("setup checked the heading kernel");
         let cp = sys.coupling(&s, ip, vel);
         let (g0, g) = (

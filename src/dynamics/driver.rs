@@ -321,6 +321,11 @@ fn check_run(
     if sys.robots.is_empty() {
         return Err(SimError::Setup("no robots".into()));
     }
+    if let Some(i) = sys.stale_params() {
+        return Err(SimError::Setup(format!(
+            "robot {i}'s parameters changed after the system was built: call System::prepare (or set them with System::set_param) so that its kernels are prepared for them"
+        )));
+    }
     if !(opts.duration > 0.0 && opts.output_interval > 0.0) {
         return Err(SimError::Setup(
             "duration and output_interval must be positive".into(),
@@ -357,8 +362,7 @@ impl Regularity {
         let det0 = (0..sys.robots.len())
             .map(|i| {
                 let s = sys.robot_state(0.0, y0, i);
-                let r = &sys.robots[i];
-                r.model.regularity(&r.params, s.q())
+                sys.robots[i].model.regularity(sys.prepared(i), s.q())
             })
             .collect();
         Regularity { det0 }
@@ -377,7 +381,7 @@ impl Regularity {
         let mut q = [0.0; crate::model::MAX_Q];
         for (i, r) in sys.robots.iter().enumerate() {
             let n = sys.robot_q_into(t, y, i, &mut q);
-            let det = r.model.regularity(&r.params, &q[..n]);
+            let det = r.model.regularity(sys.prepared(i), &q[..n]);
             let scale = self.det0[i].abs();
             let regular = det.abs() > SINGULAR_RATIO * scale;
             if !regular || scale == 0.0 {

@@ -610,8 +610,14 @@ pub struct System {
     pub platform: Platform,
     /// The robots. Once the system is built, change only their parameters, initial values and
     /// gaits' numbers: their models, modes and prescribed and actuated coordinates are what the
-    /// system's layout and batches were built from.
+    /// system's layout and batches were built from. After changing parameters here, call
+    /// [`System::prepare`] (or use [`System::set_param`]): a run refuses parameters that
+    /// changed since they were prepared.
     pub robots: Vec<Robot>,
+    /// Each robot's prepared parameter slice ([`Model::prepare`]: its parameters, then the
+    /// parameter-only values of its model's hot kernels), computed when the system is built
+    /// and by [`System::prepare`]; the right-hand side passes it to the kernels.
+    prepared: Vec<Vec<f64>>,
     offsets: Vec<usize>,
     /// Each robot's `(coordinates, chart velocities)`, from its model (the models and modes of
     /// `robots` are fixed once the system is built).
@@ -750,8 +756,10 @@ impl System {
                 max: MAX_INPUTS,
             });
         }
+        let prepared = robots.iter().map(|r| r.model.prepare(&r.params)).collect();
         Ok(System {
             platform,
+            prepared,
             robots,
             offsets,
             sizes,
@@ -827,6 +835,41 @@ impl System {
     /// Robot `i`'s parameters.
     pub fn params(&self, i: usize) -> &[f64] {
         &self.robots[i].params
+    }
+
+    /// Robot `i`'s prepared parameter slice ([`Model::prepare`]), what the right-hand side
+    /// passes to its model's kernels.
+    #[inline(always)]
+    pub fn prepared(&self, i: usize) -> &[f64] {
+        debug_assert!(
+            self.prepared[i].starts_with(&self.robots[i].params),
+            "robot {i}'s parameters changed since System::prepare"
+        );
+        &self.prepared[i]
+    }
+
+    /// Prepare every robot's kernels again for its current parameters (after changing
+    /// `robots[i].params`).
+    pub fn prepare(&mut self) {
+        for (p, r) in self.prepared.iter_mut().zip(&self.robots) {
+            if !p.starts_with(&r.params) {
+                *p = r.model.prepare(&r.params);
+            }
+        }
+    }
+
+    /// Set robot `i`'s parameter `name` (checked against its model's range, as
+    /// [`Robot::set_param`]) and prepare its kernels again.
+    pub fn set_param(&mut self, i: usize, name: &str, value: f64) -> Result<(), SystemError> {
+        self.robots[i].set_param(name, value)?;
+        self.prepared[i] = self.robots[i].model.prepare(&self.robots[i].params);
+        Ok(())
+    }
+
+    /// The first robot whose parameters changed since they were prepared (see
+    /// [`System::prepare`]), if any.
+    pub fn stale_params(&self) -> Option<usize> {
+        (0..self.robots.len()).find(|&i| !self.prepared[i].starts_with(&self.robots[i].params))
     }
 
     /// Names of the state entries, as in `trajectory.csv`.
@@ -945,7 +988,7 @@ impl System {
             let mut ud = [0.0; MAX_U];
             r.model.rates(
                 r.mode,
-                &r.params,
+                self.prepared(i),
                 s.q(),
                 &e[..nu],
                 &[0.0; MAX_U][..nu],
@@ -1147,7 +1190,7 @@ impl System {
         let mut ud = s.ud;
         r.model.rates(
             r.mode,
-            &r.params,
+            self.prepared(i),
             s.q(),
             s.u(),
             s.ud(),
@@ -1173,7 +1216,7 @@ impl System {
             && mode.coordinates.is_empty()
             && mode.bordered.is_empty()
             && r.model.heading_step(
-                &r.params,
+                self.prepared(i),
                 ev.state.q(),
                 ev.state.u(),
                 self.platform_velocity(y),
@@ -1185,7 +1228,7 @@ impl System {
     pub fn coupling(&self, s: &RobotState, i: usize, vel: [f64; 2]) -> Coupling {
         let r = &self.robots[i];
         r.model
-            .coupling(r.mode, &r.params, s.q(), s.u(), s.ud(), s.qdd(), vel)
+            .coupling(r.mode, self.prepared(i), s.q(), s.u(), s.ud(), s.qdd(), vel)
             .expect("System::try_new checked that a coupling kernel exists")
     }
 
@@ -1255,7 +1298,7 @@ impl System {
                     ud.copy_from_slice(&s.ud[..nu]);
                     r.model.rates(
                         r.mode,
-                        &r.params,
+                        self.prepared(i),
                         s.q(),
                         s.u(),
                         s.ud(),
@@ -1436,7 +1479,7 @@ impl System {
                 let r = &self.robots[i];
                 let ok = r.model.coupling_into(
                     r.mode,
-                    &r.params,
+                    self.prepared(i),
                     state.q(),
                     state.u(),
                     state.ud(),
@@ -1474,7 +1517,7 @@ impl System {
         let r = &self.robots[i];
         let ok = r.model.coupling_batch(
             r.mode,
-            std::array::from_fn(|l| self.robots[i + l.min(k - 1)].params.as_slice()),
+            std::array::from_fn(|l| self.prepared(i + l.min(k - 1))),
             ls,
             b.vel,
             lc,
@@ -1541,9 +1584,9 @@ impl System {
         for i in 0..self.robots.len() {
             let s = self.robot_state(t, y, i);
             let r = &self.robots[i];
-            if let Some(c) = r
-                .model
-                .coupling(r.mode, &r.params, s.q(), s.u(), s.ud(), s.qdd(), vel)
+            if let Some(c) =
+                r.model
+                    .coupling(r.mode, self.prepared(i), s.q(), s.u(), s.ud(), s.qdd(), vel)
             {
                 p[0] += c.momentum[0];
                 p[1] += c.momentum[1];
@@ -1616,7 +1659,7 @@ impl System {
         for i in 0..self.robots.len() {
             let s = self.robot_state(t, y, i);
             let r = &self.robots[i];
-            let det = r.model.regularity(&r.params, s.q());
+            let det = r.model.regularity(self.prepared(i), s.q());
             let no_worse = det.abs() >= worst.1.abs();
             if !no_worse {
                 worst = (i, det);

@@ -502,6 +502,16 @@ impl Default for HeadingStep {
 /// A model the runtime can integrate, implemented by each generated module with a `[runtime]`.
 pub trait Model: Send + Sync + std::fmt::Debug {
     fn descriptor(&self) -> &'static Descriptor;
+    /// The prepared parameter slice of parameters `p` (declaration order): `p`, then the
+    /// values of the runtime's hot kernels that depend on the parameters alone (each
+    /// kernel's `<Kernel>Prepared`, computed once here). Every method below that takes `p`
+    /// accepts either the parameters or this slice, with the same results bit for bit; with
+    /// the prepared slice, the kernels skip their parameter-only work. Prepare again after a
+    /// parameter changes (a stale slice gives the old parameters' results). The default (a
+    /// model without prepared forms) is `p` itself.
+    fn prepare(&self, p: &[f64]) -> Vec<f64> {
+        p.to_vec()
+    }
     /// Call kernel number `kernel` (an index into the descriptor's `kernels`) with the
     /// parameters `p` (declaration order), its inputs `x` and outputs `out` in the order of its
     /// [`KernelInfo`]'s `inputs` and `outputs`. Panics on a wrong index or length: use

@@ -61,18 +61,112 @@ fn glue_input(
     Ok(fields)
 }
 
+/// Where the prepared values of the runtime's hot kernels sit in a prepared parameter slice
+/// (`crate::model::Model::prepare`: the parameters, then each kernel's `<Kernel>Prepared`
+/// values in this order).
+#[derive(Default)]
+struct Layout {
+    /// `(kernel, offset after the parameters, its batched form has a prepared form)`.
+    entries: Vec<(String, usize, bool)>,
+}
+
+impl Layout {
+    /// The kernels the runtime calls on every right-hand side or step (each mode's rates and
+    /// coupling, the chart's regularity, the heading law's kernels) that have a prepared form.
+    fn of(
+        rt: &crate::model::Runtime,
+        kernels: &[KernelIr],
+        prepared: &[(String, usize, bool)],
+    ) -> Layout {
+        let mut hot: Vec<usize> = Vec::new();
+        for m in &rt.modes {
+            hot.push(m.accelerations);
+            hot.extend(m.coupling);
+        }
+        hot.push(rt.regularity);
+        if let Some(c) = &rt.control {
+            hot.extend([c.heading, c.turn]);
+            hot.extend(c.step.map(|s| s.0));
+        }
+        let mut layout = Layout::default();
+        let mut off = 0;
+        for j in hot {
+            let name = &kernels[j].name;
+            if layout.entries.iter().any(|e| &e.0 == name) {
+                continue;
+            }
+            if let Some((_, n, lanes)) = prepared.iter().find(|p| &p.0 == name) {
+                layout.entries.push((name.clone(), off, *lanes));
+                off += n;
+            }
+        }
+        layout
+    }
+
+    fn get(&self, kernel: &str) -> Option<(usize, bool)> {
+        self.entries
+            .iter()
+            .find(|e| e.0 == kernel)
+            .map(|e| (e.1, e.2))
+    }
+
+    /// `Model::prepare`'s body: the parameters, then each kernel's prepared values.
+    fn prepare_body(&self) -> TokenStream {
+        let calls = self.entries.iter().map(|(k, _, _)| {
+            let pf = format_ident!("prepare_{}", k);
+            quote!(#pf(&ps).extend_into(&mut v);)
+        });
+        quote! {
+            let ps = Params::from_slice(p);
+            let mut v = Vec::with_capacity(Params::COUNT + PREPARED_LEN);
+            v.extend_from_slice(&p[..Params::COUNT]);
+            #(#calls)*
+            debug_assert_eq!(v.len(), Params::COUNT + PREPARED_LEN);
+            v
+        }
+    }
+
+    /// The number of prepared values after the parameters.
+    fn len(&self) -> TokenStream {
+        let lens = self.entries.iter().map(|(k, _, _)| {
+            let t = format_ident!("{}Prepared", camel(k));
+            quote!(+ #t::LEN)
+        });
+        quote!(0 #(#lens)*)
+    }
+}
+
+/// A call of kernel `k` from the runtime's slices. With a prepared form in `layout`, the call
+/// reads the kernel's prepared values where `p` is a prepared parameter slice (longer than the
+/// parameters), and evaluates the plain kernel otherwise: the same results, bit for bit.
 fn kernel_call(
     model: &Model,
     rt: &crate::model::Runtime,
     k: &KernelIr,
     chart_first: bool,
+    layout: &Layout,
 ) -> Result<TokenStream, EmitError> {
     let fields = glue_input(model, rt, k, chart_first)?
         .into_iter()
         .map(|(id, e)| quote!(#id: #e,));
     let in_ty = format_ident!("{}In", camel(&k.name));
     let f = format_ident!("{}", k.name);
-    Ok(quote!(#f(&Params::from_slice(p), &#in_ty { #(#fields)* })))
+    Ok(match layout.get(&k.name) {
+        None => quote!(#f(&Params::from_slice(p), &#in_ty { #(#fields)* })),
+        Some((off, _)) => {
+            let fp = format_ident!("{}_prepared", k.name);
+            let prep_ty = format_ident!("{}Prepared", camel(&k.name));
+            quote!({
+                let ps = Params::from_slice(p);
+                let input = #in_ty { #(#fields)* };
+                if p.len() > Params::COUNT {
+                    #fp(&ps, &#prep_ty::from_slice(&p[Params::COUNT + #off..]), &input)
+                } else {
+                    #f(&ps, &input)
+                }
+            })
+        }
+    })
 }
 
 fn out_field(k: &KernelIr, name: &str) -> Result<proc_macro2::Ident, EmitError> {
@@ -97,10 +191,14 @@ pub fn emit_runtime(
     kernels: &[KernelIr],
     counts: &[(String, OpCount)],
     kinds: &[&str],
+    prepared: &[(String, usize, bool)],
 ) -> Result<TokenStream, EmitError> {
     let Some(rt) = &model.runtime else {
         return Ok(quote!());
     };
+    let layout = Layout::of(rt, kernels, prepared);
+    let prepare_body = layout.prepare_body();
+    let prepared_len = layout.len();
     let params_impl = params_impl(model);
     let descriptor = descriptor(model, rt, kernels, counts, kinds);
     let call_arms = call_arms(kernels);
@@ -110,26 +208,29 @@ pub fn emit_runtime(
     let mut coupling_arms = Vec::new();
     let mut lanes_arms = Vec::new();
     for (mi, m) in rt.modes.iter().enumerate() {
-        rate_arms.push(rate_arm(model, rt, kernels, mi, m)?);
+        rate_arms.push(rate_arm(model, rt, kernels, mi, m, &layout)?);
         if let (Some(ck), Some(platform)) = (m.coupling, rt.platform) {
             let ck = &kernels[ck];
-            let (arm, lanes) = coupling_arm(model, rt, ck, mi, m, platform)?;
+            let (arm, lanes) = coupling_arm(model, rt, ck, mi, m, platform, &layout)?;
             coupling_arms.push(arm);
             if counts
                 .iter()
                 .any(|(n, o)| n == &ck.name && o.total() <= LANES_MAX_OPS)
             {
-                lanes_arms.push(lanes_arm(model, rt, ck, mi, lanes)?);
+                lanes_arms.push(lanes_arm(model, rt, ck, mi, lanes, &layout)?);
             }
         }
     }
     let (energy_body, residual_body, draw_body) = optional_bodies(model, rt, kernels)?;
-    let reg_call = kernel_call(model, rt, &kernels[rt.regularity], true)?;
-    let (heading_body, turn_body) = control_bodies(model, rt, kernels)?;
-    let step_body = step_body(model, rt, kernels)?;
+    let reg_call = kernel_call(model, rt, &kernels[rt.regularity], true, &layout)?;
+    let (heading_body, turn_body) = control_bodies(model, rt, kernels, &layout)?;
+    let step_body = step_body(model, rt, kernels, &layout)?;
     Ok(quote! {
         #params_impl
         #descriptor
+        /// The number of values [`Runtime`]'s `prepare` appends to the parameters: the
+        /// prepared values of the kernels the runtime calls on every step.
+        pub const PREPARED_LEN: usize = #prepared_len;
         /// This model, for the runtime (see `crate::model::Model`).
         #[derive(Debug, Clone, Copy, Default)]
         pub struct Runtime;
@@ -138,6 +239,7 @@ pub fn emit_runtime(
         #[allow(unused_variables)]
         impl crate::model::Model for Runtime {
             fn descriptor(&self) -> &'static crate::model::Descriptor { &DESCRIPTOR }
+            fn prepare(&self, p: &[f64]) -> Vec<f64> { #prepare_body }
             fn call_kernel(&self, kernel: usize, p: &[f64], x: &[f64], out: &mut [f64]) {
                 match kernel {
                     #(#call_arms)*
@@ -174,7 +276,7 @@ pub fn emit_runtime(
             fn energy(&self, p: &[f64], q: &[f64], qd: &[f64], vel: [f64; 2]) -> Option<(f64, f64)> { #energy_body }
             fn residuals(&self, p: &[f64], q: &[f64], qd: &[f64], out: &mut [f64]) -> bool { #residual_body }
             fn draw(&self, p: &[f64], q: &[f64], out: &mut [f64]) -> bool { #draw_body }
-            fn regularity(&self, p: &[f64], q: &[f64]) -> f64 { #reg_call.det }
+            fn regularity(&self, p: &[f64], q: &[f64]) -> f64 { (#reg_call).det }
             fn heading_affine(&self, p: &[f64], q: &[f64], u: &[f64]) -> Option<[f64; 3]> { #heading_body }
             fn turn(&self, p: &[f64], q: &[f64], u: &[f64]) -> Option<crate::model::Turn> { #turn_body }
             #[inline]
@@ -463,11 +565,12 @@ fn rate_arm(
     kernels: &[KernelIr],
     mi: usize,
     m: &crate::model::Mode,
+    layout: &Layout,
 ) -> Result<TokenStream, EmitError> {
     use crate::model::{derivative_name, velocity_name};
     let chart = &model.charts[rt.chart];
     let ak = &kernels[m.accelerations];
-    let call = kernel_call(model, rt, ak, true)?;
+    let call = kernel_call(model, rt, ak, true, layout)?;
     let mut sets = Vec::new();
     for (kk, u) in chart.velocities.iter().enumerate() {
         if m.prescribed.iter().any(|p| p.1 == kk) {
@@ -492,10 +595,11 @@ fn coupling_arm(
     mi: usize,
     m: &crate::model::Mode,
     (vel, acc): ([usize; 2], [usize; 2]),
+    layout: &Layout,
 ) -> Result<(TokenStream, Vec<TokenStream>), EmitError> {
     use crate::model::{derivative_name, velocity_name};
     let chart = &model.charts[rt.chart];
-    let call = kernel_call(model, rt, ck, true)?;
+    let call = kernel_call(model, rt, ck, true, layout)?;
     let an: Vec<&str> = acc.iter().map(|&a| model.inputs[a].name.as_str()).collect();
     let vn: Vec<&str> = vel.iter().map(|&a| model.inputs[a].name.as_str()).collect();
     let mut sets = Vec::new();
@@ -549,6 +653,7 @@ fn lanes_arm(
     ck: &KernelIr,
     mi: usize,
     lsets: Vec<TokenStream>,
+    layout: &Layout,
 ) -> Result<TokenStream, EmitError> {
     let fields = glue_input(model, rt, ck, true)?;
     // each input's lanes: a state entry's row of the batch, or a splat velocity
@@ -558,6 +663,29 @@ fn lanes_arm(
     let base = camel(&ck.name);
     let lin_ty = format_ident!("{}InLanes", base);
     let lf = format_ident!("{}_lanes", ck.name);
+    let plain = quote!(#lf::<L>(&pl, &input));
+    // robots prepared by the runtime (`Model::prepare`): the prepared batched form
+    let call = match layout.get(&ck.name) {
+        Some((off, true)) => {
+            let lpf = format_ident!("{}_prepared_lanes", ck.name);
+            let (prep_ty, lprep_ty) = (
+                format_ident!("{}Prepared", base),
+                format_ident!("{}PreparedLanes", base),
+            );
+            quote!(if p[0].len() > Params::COUNT {
+                let pre = [
+                    #prep_ty::from_slice(&p[0][Params::COUNT + #off..]),
+                    #prep_ty::from_slice(&p[1][Params::COUNT + #off..]),
+                    #prep_ty::from_slice(&p[2][Params::COUNT + #off..]),
+                    #prep_ty::from_slice(&p[3][Params::COUNT + #off..]),
+                ];
+                #lpf::<L>(&pl, &#lprep_ty::from_lanes([&pre[0], &pre[1], &pre[2], &pre[3]]), &input)
+            } else {
+                #plain
+            })
+        }
+        _ => plain,
+    };
     Ok(quote!(#mi => {
         /// This mode's batch on lane type `L`.
         #[inline(always)]
@@ -568,10 +696,9 @@ fn lanes_arm(
         {
             let ps = [Params::from_slice(p[0]), Params::from_slice(p[1]), Params::from_slice(p[2]), Params::from_slice(p[3])];
             let (q, u, ud, qdd) = (&s.q, &s.u, &s.ud, &s.qdd);
-            let o = #lf::<L>(
-                &ParamsLanes::from_lanes([&ps[0], &ps[1], &ps[2], &ps[3]]),
-                &#lin_ty { #(#lfields)* },
-            );
+            let pl = ParamsLanes::from_lanes([&ps[0], &ps[1], &ps[2], &ps[3]]);
+            let input = #lin_ty { #(#lfields)* };
+            let o = #call;
             #(#lsets)*
         }
         /// [`arm`] on [`crate::model::Wide`], compiled for AVX.
@@ -619,7 +746,7 @@ fn optional_bodies(
     let energy_body = match rt.energy {
         Some(e) => {
             let k = &kernels[e];
-            let call = kernel_call(model, rt, k, false)?;
+            let call = kernel_call(model, rt, k, false, &Layout::default())?;
             let kin = out_field(k, "kinetic")?;
             let pot = if k.outputs.iter().any(|(n, _)| n == "potential") {
                 quote!(o.potential)
@@ -633,7 +760,7 @@ fn optional_bodies(
     let residual_body = match rt.residuals {
         Some(r) => {
             let k = &kernels[r];
-            let call = kernel_call(model, rt, k, false)?;
+            let call = kernel_call(model, rt, k, false, &Layout::default())?;
             let sets = model.constraints.iter().enumerate().map(|(j, (n, _))| {
                 let f = format_ident!("{}", n);
                 quote!(out[#j] = o.#f;)
@@ -645,7 +772,7 @@ fn optional_bodies(
     let draw_body = match rt.draw {
         Some(d) => {
             let k = &kernels[d];
-            let call = kernel_call(model, rt, k, false)?;
+            let call = kernel_call(model, rt, k, false, &Layout::default())?;
             let sets = points.iter().enumerate().map(|(j, n)| {
                 let fx = format_ident!("{}_x", n);
                 let fy = format_ident!("{}_y", n);
@@ -664,11 +791,12 @@ fn control_bodies(
     model: &Model,
     rt: &crate::model::Runtime,
     kernels: &[KernelIr],
+    layout: &Layout,
 ) -> Result<(TokenStream, TokenStream), EmitError> {
     Ok(match &rt.control {
         Some(c) => {
             let hk = &kernels[c.heading];
-            let hcall = kernel_call(model, rt, hk, true)?;
+            let hcall = kernel_call(model, rt, hk, true, layout)?;
             let h: Vec<_> = hk
                 .outputs
                 .iter()
@@ -676,7 +804,7 @@ fn control_bodies(
                 .collect();
             let (h0, h1, h2) = (&h[0], &h[1], &h[2]);
             let tk = &kernels[c.turn];
-            let tcall = kernel_call(model, rt, tk, true)?;
+            let tcall = kernel_call(model, rt, tk, true, layout)?;
             let t: Vec<_> = tk
                 .outputs
                 .iter()
@@ -698,6 +826,7 @@ fn step_body(
     model: &Model,
     rt: &crate::model::Runtime,
     kernels: &[KernelIr],
+    layout: &Layout,
 ) -> Result<TokenStream, EmitError> {
     use crate::model::{derivative_name, velocity_name};
     let chart = &model.charts[rt.chart];
@@ -707,7 +836,7 @@ fn step_body(
         (Some(c), Some((_, acc))) if c.step.is_some() => {
             let (fk, rk) = c.step.expect("matched");
             let fk_ir = &kernels[fk];
-            let call = kernel_call(model, rt, fk_ir, true)?;
+            let call = kernel_call(model, rt, fk_ir, true, layout)?;
             let (rn, hn, tn) = (
                 &kernels[rk].name,
                 &kernels[c.heading].name,

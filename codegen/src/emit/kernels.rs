@@ -27,6 +27,8 @@ pub fn emit_model(
     // and the geometric kernels a grid evaluates (`shoal geometry --grid`)
     let geometry_kernels = geometry_lanes(model);
     let mut any_lanes = false;
+    // (kernel, prepared values, has a batched form) of each kernel with a prepared form
+    let mut prepared = Vec::new();
 
     for (ki, k) in kernels.iter().enumerate() {
         let t_lower = std::time::Instant::now();
@@ -53,6 +55,12 @@ pub fn emit_model(
         if lanes {
             any_lanes = true;
             items.push(lanes_item(k, &low, &pnames));
+            if low.prelude_ops.total() > 0 {
+                items.push(lanes_prepared_item(k, &low, &pnames));
+            }
+        }
+        if low.prelude_ops.total() > 0 {
+            prepared.push((k.name.clone(), low.hoisted.len(), lanes));
         }
         counts.push((k.name.clone(), low.ops));
     }
@@ -71,7 +79,7 @@ pub fn emit_model(
     });
     }
     let kinds: Vec<&str> = model.kernels.iter().map(|k| k.kind.name()).collect();
-    items.push(emit_runtime(model, kernels, &counts, &kinds)?);
+    items.push(emit_runtime(model, kernels, &counts, &kinds, &prepared)?);
     let file: syn::File =
         syn::parse2(quote!(#(#items)*)).map_err(|e| EmitError::Parse(e.to_string()))?;
     let body = prettyplease::unparse(&file);
@@ -287,6 +295,8 @@ fn prepared_item(k: &KernelIr, low: &Lowered, pnames: &[proc_macro2::Ident]) -> 
         quote!(#id: #o,)
     });
     let hoisted = &low.hoisted;
+    let n_hoisted = hoisted.len();
+    let hoisted_idx = 0..n_hoisted;
     let (prelude, rest) = (&low.prelude, &low.rest);
     let pre_ops_name = format_ident!("{}_PRELUDE_OPS", k.name.to_uppercase());
     let po = low.prelude_ops;
@@ -316,6 +326,21 @@ fn prepared_item(k: &KernelIr, low: &Lowered, pnames: &[proc_macro2::Ident]) -> 
         #[derive(Debug, Clone, Copy, PartialEq, Default)]
         #[allow(non_snake_case)]
         pub struct #prep_ty { #(pub #hoisted: f64,)* }
+        impl #prep_ty {
+            /// Number of values (the fields, in order).
+            pub const LEN: usize = #n_hoisted;
+            /// The values from the first [`Self::LEN`] entries of `s`, in field order.
+            #[inline(always)]
+            pub fn from_slice(s: &[f64]) -> Self {
+                let s = &s[..Self::LEN];
+                #prep_ty { #(#hoisted: s[#hoisted_idx],)* }
+            }
+            /// Append the values to `v`, in field order.
+            pub fn extend_into(&self, v: &mut Vec<f64>) {
+                let vals: [f64; #n_hoisted] = [#(self.#hoisted),*];
+                v.extend_from_slice(&vals);
+            }
+        }
         #[doc = #pfn_doc]
         #[inline]
         #[allow(non_snake_case, unused_variables)]
@@ -333,6 +358,63 @@ fn prepared_item(k: &KernelIr, low: &Lowered, pnames: &[proc_macro2::Ident]) -> 
             let #in_ty { #(#in_names),* } = *input;
             #rest
             #out_ty { #(#out_assign)* }
+        }
+    }
+}
+
+/// A batched kernel's prepared form: `<Kernel>PreparedLanes` (one robot's [`prepared_item`]
+/// values per lane) and `<kernel>_prepared_lanes`, the statements that read the inputs on a
+/// lane type, bit for bit `<kernel>_prepared` (and so the kernel) per lane.
+fn lanes_prepared_item(k: &KernelIr, low: &Lowered, pnames: &[proc_macro2::Ident]) -> TokenStream {
+    let base = camel(&k.name);
+    let prep_ty = format_ident!("{}Prepared", base);
+    let lprep_ty = format_ident!("{}PreparedLanes", base);
+    let (lin_ty, lout_ty) = (
+        format_ident!("{}InLanes", base),
+        format_ident!("{}OutLanes", base),
+    );
+    let lfname = format_ident!("{}_prepared_lanes", k.name);
+    let in_names: Vec<_> = k
+        .args
+        .iter()
+        .filter(|a| a.group == ArgGroup::State)
+        .map(|a| format_ident!("{}", a.name))
+        .collect();
+    let out_names: Vec<_> = k
+        .outputs
+        .iter()
+        .map(|(n, _)| format_ident!("{}", n))
+        .collect();
+    let (hoisted, rest, louts) = (&low.hoisted, &low.rest, &low.outs);
+    let sdoc = format!(" [`{prep_ty}`] of `crate::model::LANES` robots, one per lane.");
+    let fdoc = format!(
+        " [`{}_prepared`] for `crate::model::LANES` robots at once: bit for bit its results per lane.",
+        k.name
+    );
+    quote! {
+        #[doc = #sdoc]
+        #[derive(Debug, Clone, Copy, PartialEq, Default)]
+        #[allow(non_snake_case)]
+        pub struct #lprep_ty<L = crate::model::Lanes> { #(pub #hoisted: L,)* }
+        impl<L: crate::model::LaneOps> #lprep_ty<L> {
+            /// One robot's prepared values per lane.
+            #[inline(always)]
+            pub fn from_lanes(p: [&#prep_ty; crate::model::LANES]) -> Self {
+                #lprep_ty { #(#hoisted: L::new([p[0].#hoisted, p[1].#hoisted, p[2].#hoisted, p[3].#hoisted]),)* }
+            }
+        }
+        #[doc = #fdoc]
+        #[inline(always)]
+        #[allow(unused_variables, non_snake_case)]
+        pub fn #lfname<L: crate::model::LaneOps>(params: &ParamsLanes<L>, prep: &#lprep_ty<L>, input: &#lin_ty<L>) -> #lout_ty<L>
+        where
+            f64: core::ops::Add<L, Output = L> + core::ops::Sub<L, Output = L> + core::ops::Mul<L, Output = L> + core::ops::Div<L, Output = L>,
+        {
+            let ParamsLanes { #(#pnames),* } = *params;
+            let #lprep_ty { #(#hoisted),* } = *prep;
+            let #lin_ty { #(#in_names),* } = *input;
+            #rest
+            #lout_ty { #(#out_names: crate::model::IntoLanes::into_lanes(#louts),)* }
         }
     }
 }
