@@ -91,6 +91,8 @@ pub struct Adams {
     /// accepted step.
     coef: Box<Coefficients>,
     prev: Box<Coefficients>,
+    /// The `c_(j,q)` rows the coefficients' `g`s come from (see [`CTable`]).
+    table: Box<CTable>,
 }
 
 /// Root-mean-square of `v * w` (`w` the inverse weights).
@@ -232,6 +234,67 @@ struct Coefficients {
     sigma: [f64; NPHI + 1],
 }
 
+/// The table of `c_(j,q)` behind the `g` coefficients, kept across steps: row `j` (from
+/// `alpha_1 .. alpha_j`) holds `c_(j,q)` for `q = 1 ..= len[j]`. A step whose first `alpha`s
+/// are those of the rows (the step size kept for a few steps: `alpha_1 = 1` always, `alpha_2`
+/// while the step stays, ...) reuses those rows, and extends them where its order is higher,
+/// instead of running the recurrence from `c_(0,q) = 1/q` again. Each entry is the same
+/// operation on the same operands either way, so the same bits (tested).
+#[derive(Clone)]
+struct CTable {
+    rows: [[f64; NPHI + 1]; NPHI + 1],
+    len: [usize; NPHI + 1],
+    /// `alpha[j - 1]`, the `alpha_j` row `j` was computed with.
+    alpha: [f64; NPHI],
+    /// Rows `1 ..= valid` are consistent with `alpha` (those of the last computation).
+    valid: usize,
+}
+
+impl CTable {
+    fn new() -> Self {
+        let mut rows = [[0.0; NPHI + 1]; NPHI + 1];
+        rows[0] = INV;
+        let mut len = [0; NPHI + 1];
+        len[0] = NPHI + 1;
+        CTable {
+            rows,
+            len,
+            alpha: [0.0; NPHI],
+            valid: 0,
+        }
+    }
+
+    /// `g[j] = c_(j,1)`, `j = 1 ..= k`, for `alpha` (`alpha[j - 1]` = `alpha_j`): rows
+    /// `1 ..= k` brought to `k + 1 - j` entries each. Returns how many rows were kept.
+    fn g_into(&mut self, alpha: &[f64; NPHI], k: usize, g: &mut [f64; NPHI]) -> usize {
+        // rows that can stay: their alphas are this step's, bit for bit
+        let mut keep = 0;
+        while keep < self.valid.min(k) && self.alpha[keep].to_bits() == alpha[keep].to_bits() {
+            keep += 1;
+        }
+        for j in 1..=k {
+            let need = k + 1 - j;
+            let from = if j <= keep { self.len[j].min(need) } else { 0 };
+            let a = alpha[j - 1];
+            let (done, rest) = self.rows.split_at_mut(j);
+            let (above, row) = (&done[j - 1], &mut rest[0]);
+            // c_(j,q) = c_(j-1,q) - alpha_j c_(j-1,q+1)
+            for q in from..need {
+                row[q] = above[q] - a * above[q + 1];
+            }
+            if j > keep {
+                self.alpha[j - 1] = a;
+                self.len[j] = need;
+            } else {
+                self.len[j] = self.len[j].max(need);
+            }
+            g[j] = row[0];
+        }
+        self.valid = k;
+        keep
+    }
+}
+
 impl Coefficients {
     /// Fits no step (its `h` is NaN).
     const NONE: Coefficients = Coefficients {
@@ -249,12 +312,13 @@ impl Coefficients {
     #[cfg(test)]
     fn new(h: f64, k: usize, m: usize, psi_old: &[f64; NPHI]) -> Self {
         let mut c = Coefficients::NONE;
-        c.compute(h, k, m, psi_old);
+        c.compute(h, k, m, psi_old, &mut CTable::new());
         c
     }
 
-    /// Fill in the coefficients (the entries the step reads; the others keep stale values).
-    fn compute(&mut self, h: f64, k: usize, m: usize, psi_old: &[f64; NPHI]) {
+    /// Fill in the coefficients (the entries the step reads; the others keep stale values),
+    /// the `g`s through `table` (which keeps the rows a later step can reuse).
+    fn compute(&mut self, h: f64, k: usize, m: usize, psi_old: &[f64; NPHI], table: &mut CTable) {
         // (the caller's bounds, said again so that the loops below need no bounds checks)
         let k = k.clamp(1, MAX_ORDER);
         let m = m.min(k + 1);
@@ -275,17 +339,8 @@ impl Coefficients {
             c.alpha[j] = h / c.psi[j];
         }
         // g_j = c_(j,1): c_(0,q) = 1/q, c_(j,q) = c_(j-1,q) - alpha_j c_(j-1,q+1)
-        // cq[q - 1] = c_(j,q), q = 1..=k + 1 - j (+ 1 for the next j)
-        let mut cq = INV;
         c.g[0] = 1.0;
-        for j in 1..=k {
-            let a = c.alpha[j - 1];
-            let s = &mut cq[..k + 2 - j];
-            for q in 0..s.len() - 1 {
-                s[q] -= a * s[q + 1];
-            }
-            c.g[j] = cq[0];
-        }
+        let _kept = table.g_into(&c.alpha, k, &mut c.g);
         // sigma_1 = 1, sigma_(i+1) = i alpha_i sigma_i
         c.sigma[1] = 1.0;
         for i in 1..=k {
@@ -342,6 +397,7 @@ impl Adams {
             sc: z(),
             coef: Box::new(Coefficients::NONE),
             prev: Box::new(Coefficients::NONE),
+            table: Box::new(CTable::new()),
         }
     }
 
@@ -412,7 +468,7 @@ impl Adams {
             // reuses them)
             let reuse = self.prev.fits(h, k, m, &self.psi);
             if !reuse {
-                self.coef.compute(h, k, m, &self.psi);
+                self.coef.compute(h, k, m, &self.psi, &mut self.table);
             }
             let ns = if h != self.h_old {
                 1
@@ -882,6 +938,44 @@ mod tests {
             }
             assert!(checked > 50, "degree {d}: only {checked} checks");
         }
+    }
+
+    /// Claim: coefficients computed through a table kept across steps (rows reused while the
+    /// step sizes stay, extended when the order rises) are bit for bit those computed from a
+    /// fresh table, over a step sequence that keeps, halves and doubles the step and moves the
+    /// order up and down; and rows were indeed reused (the check is not vacuous).
+    #[test]
+    fn a_kept_table_gives_the_fresh_coefficients_bit_for_bit() {
+        let hs = [
+            0.1, 0.1, 0.1, 0.1, 0.1, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.1, 0.05, 0.05, 0.05,
+            0.05, 0.05, 0.05, 0.05, 0.05, 0.05, 0.05, 0.05, 0.05, 0.07, 0.07, 0.07, 0.07,
+        ];
+        let ks = [
+            1, 2, 3, 4, 5, 6, 7, 8, 8, 9, 10, 11, 7, 5, 6, 7, 9, 12, 12, 11, 12, 10, 12, 12, 3, 4,
+            6, 9, 12,
+        ];
+        let mut table = CTable::new();
+        let mut psi = [0.0; NPHI];
+        let (mut kept, mut extended) = (0, 0);
+        for (&h, &k) in hs.iter().zip(&ks) {
+            let m = (k + 1).min(NPHI);
+            let fresh = Coefficients::new(h, k, m, &psi);
+            let before = table.clone();
+            let mut c = Coefficients::NONE;
+            c.compute(h, k, m, &psi, &mut table);
+            let mut g = [0.0; NPHI];
+            let keep = before.clone().g_into(&c.alpha, k, &mut g);
+            kept += keep;
+            extended += (1..=keep).filter(|&j| before.len[j] < k + 1 - j).count();
+            for j in 0..=k {
+                assert_eq!(c.g[j].to_bits(), fresh.g[j].to_bits(), "h {h} k {k}: g_{j}");
+            }
+            psi = c.psi;
+        }
+        assert!(
+            kept > 40 && extended > 5,
+            "rows kept {kept}, extended {extended}"
+        );
     }
 
     #[test]
