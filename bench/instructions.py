@@ -26,6 +26,8 @@ source file (and line) callgrind records for it, inlined code included:
 Code inlined from std, core or alloc counts for the function it was inlined into.
 
 Per rhs = the part's instructions / the run's `rhs_evaluations`. Prints a Markdown table.
+INSTR_QUICK=1: the school with DOP853 at rtol 1e-4 only (what `bench/compare quick` runs, on the
+dev build: its numbers mean little).
 """
 import json
 import os
@@ -40,6 +42,8 @@ from shoal_scenario import at_tolerance  # noqa: E402
 SYSTEMS = [("school of two", "scenarios/paper/school_of_two.toml"), ("circle", "scenarios/paper/circle.toml")]
 METHODS = ["dop853", "adams"]
 RTOL = 1e-10
+if os.environ.get("INSTR_QUICK") == "1":  # bench/compare quick: one small run, that the harness runs
+    SYSTEMS, METHODS, RTOL = SYSTEMS[:1], METHODS[:1], 1e-4
 
 
 def runtime_line(path, cache={}):

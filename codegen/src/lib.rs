@@ -252,7 +252,15 @@ fn choose_form(
     for (label, exprs) in candidates {
         let mut cand = ir.clone();
         cand.exprs = exprs;
-        let ops = session.lower(&cand)?.ops.total();
+        let low = session.lower(&cand)?;
+        let ops = low.ops.total();
+        if verbose() {
+            eprintln!(
+                "  {}: {label}: {ops} operations, {} per call once prepared",
+                ir.name,
+                ops - low.prelude_ops.total()
+            );
+        }
         if best.as_ref().is_none_or(|(b, _)| ops < *b) {
             cand.formula
                 .push(format!("form: {label} (fewest operations)"));
