@@ -16,16 +16,18 @@ source file (and line) callgrind records for it, inlined code included:
 
   * kernel: the generated kernels (a generated model file above its `pub struct Runtime`), with
     the lane types' arithmetic (src/model/lanes.rs, trig.rs, core::arch) inlined into them;
-  * libm: sin, cos, sqrt, of the scalar kernels and of the gaits (callgrind's self cost does not
-    say which);
   * glue: the generated `impl Model` (below `pub struct Runtime`), src/model/ and
     src/dynamics/system.rs (state unpacking, coupling sums, the platform's 2x2 solve, gaits);
   * integrator: the other files of src/dynamics/ (steppers, error norms, step control, driver);
   * control: src/control/ (the circle's heading law, evaluated in its right-hand side);
   * other: the rest (process start, scenario parsing, output, allocation, std).
-Code inlined from std, core or alloc counts for the function it was inlined into.
+Code inlined from std, core or alloc counts for the function it was inlined into; a call into
+libc or libm (memcpy, malloc, sin, cos) counts, with all it costs, where it was called from.
 
 Per rhs = the part's instructions / the run's `rhs_evaluations`. Prints a Markdown table.
+The kernel/glue line of a generated file is read from the file the debug info names (the build's
+OUT_DIR) when the script runs: measure a binary right after building it, before another build
+into the same target directory rewrites that file.
 INSTR_QUICK=1: the school with DOP853 at rtol 1e-4 only (what `bench/compare quick` runs, on the
 dev build: its numbers mean little).
 """
@@ -61,11 +63,9 @@ def runtime_line(path, cache={}):
     return cache[path]
 
 
-def part(obj, path, line, fn):
+def part(path, line, fn):
     """The part an instruction belongs to, by its source file and line, or (for code inlined
     from std, core::arch and the lane types) by the function it was inlined into."""
-    if "libm" in obj:
-        return "libm"
     if "/out/" in path and path.endswith(".rs"):
         r = runtime_line(path)
         return "glue" if r is not None and line >= r else "kernel"
@@ -82,8 +82,9 @@ def part(obj, path, line, fn):
         if "src/control/" in path:
             return "control"
         return "other"
-    # std, core, alloc: the function it was inlined into says whose work it is
-    if generated or "shoal::model::" in fn or "shoal::dynamics::system::" in fn:
+    # std, core, alloc: the function it was inlined into says whose work it is (the free
+    # platform's right-hand side runs inside its per-thread scratch's `LocalKey::with`)
+    if generated or "shoal::model::" in fn or "shoal::dynamics::system::" in fn or "LocalKey<T>::with" in fn:
         return "glue"
     if "shoal::dynamics::" in fn:
         return "integrator"
@@ -92,12 +93,18 @@ def part(obj, path, line, fn):
     return "other"
 
 
+LEAF = ("libc.so", "libm.so")
+
+
 def parse(out_file):
-    """Self instructions by part, from a callgrind output file (--dump-instr=no: positions are
-    lines; name compression `(id) name`; relative positions `+n`, `-n`, `*`)."""
+    """Instructions by part, from a callgrind output file (--dump-instr=no: positions are lines;
+    name compression `(id) name`; relative positions `+n`, `-n`, `*`). Self cost where it was
+    spent, except in libc and libm (memcpy, malloc, sin, cos, ...): their calls' inclusive cost
+    counts where they were called from."""
     names = {"ob": {}, "fl": {}, "fn": {}}
-    totals = {"kernel": 0, "libm": 0, "glue": 0, "integrator": 0, "control": 0, "other": 0}
-    ob, fl, fi, fn, line, skip = "", "", None, "", 0, False
+    totals = {"kernel": 0, "glue": 0, "integrator": 0, "control": 0, "other": 0}
+    ob, fl, fi, fn, line = "", "", None, "", 0
+    call, callee_ob, callee_fn = False, None, ""
 
     def name(kind, rest):
         m = re.match(r"\((\d+)\)(?: (.*))?", rest)
@@ -107,6 +114,9 @@ def parse(out_file):
         if m.group(2) is not None:
             table[m.group(1)] = m.group(2)
         return table.get(m.group(1), "")
+
+    def leaf(o):
+        return any(x in o for x in LEAF)
 
     for raw in open(out_file):
         s = raw.rstrip("\n")
@@ -121,11 +131,17 @@ def parse(out_file):
                 line += int(pos)
             else:
                 line = int(pos)
-            if skip:  # the inclusive cost of a call: counted where it was spent
-                skip = False
+            here = part(fi if fi is not None else fl, line, fn)
+            if call:  # a call's inclusive cost: counted here only for a call into libc or libm
+                call = False
+                # (not the process's entry into libc, whose inclusive cost is the whole run)
+                into = leaf(callee_ob if callee_ob is not None else ob) and "libc_start" not in callee_fn
+                if cost and into and not leaf(ob):
+                    totals[here] += int(cost[0])
+                callee_ob = None
                 continue
-            if cost:
-                totals[part(ob, fi if fi is not None else fl, line, fn)] += int(cost[0])
+            if cost and not leaf(ob):
+                totals[here] += int(cost[0])
             continue
         key, _, rest = s.partition("=")
         if key == "ob":
@@ -138,10 +154,14 @@ def parse(out_file):
                 fi = None
         elif key == "fn":
             fn, fi = name("fn", rest), None
-        elif key in ("cob", "cfi", "cfl", "cfn"):
-            name({"cob": "ob", "cfn": "fn"}.get(key, "fl"), rest)
+        elif key == "cob":
+            callee_ob = name("ob", rest)
+        elif key == "cfn":
+            callee_fn = name("fn", rest)
+        elif key in ("cfi", "cfl"):
+            name("fl", rest)
         elif key == "calls":
-            skip = True
+            call = True
     return totals
 
 
@@ -164,13 +184,13 @@ def main():
                 print(f"{label} {method} done", file=sys.stderr, flush=True)
     print(f"Instructions per right-hand side (callgrind; `shoal run` at rtol {RTOL:g}, atol {RTOL / 100:g}, "
           "output_interval = duration; bench/instructions.py)\n", file=out)
-    print("| system | method | rhs | steps | kernel / rhs | libm / rhs | glue / rhs | integrator / rhs | "
+    print("| system | method | rhs | steps | kernel / rhs | glue / rhs | integrator / rhs | "
           "control / rhs | sum / rhs | other (whole run) |", file=out)
-    print("|---|---|---|---|---|---|---|---|---|---|---|", file=out)
+    print("|---|---|---|---|---|---|---|---|---|---|", file=out)
     for label, method, n, steps, t in rows:
-        k, m, g, i, c = (t[p] / n for p in ("kernel", "libm", "glue", "integrator", "control"))
-        print(f"| {label} | {method} | {n} | {steps} | {k:.0f} | {m:.0f} | {g:.0f} | {i:.0f} | {c:.0f} | "
-              f"{k + m + g + i + c:.0f} | "
+        k, g, i, c = (t[p] / n for p in ("kernel", "glue", "integrator", "control"))
+        print(f"| {label} | {method} | {n} | {steps} | {k:.0f} | {g:.0f} | {i:.0f} | {c:.0f} | "
+              f"{k + g + i + c:.0f} | "
               f"{t['other']:,} |", file=out)
 
 
