@@ -478,18 +478,23 @@ mod tests {
         ];
         assert!(check_finite(0.0, &finite, &finite).is_ok());
         for bad in [f64::INFINITY, f64::NEG_INFINITY, f64::NAN, -f64::NAN] {
-            for at in 0..=finite.len() {
-                let mut v = finite.to_vec();
-                v.insert(at, bad);
-                v.push(f64::NAN);
-                match check_finite(1.5, &v, &v) {
-                    Err(IntegrationError::NonFinite {
-                        t, index, value, ..
-                    }) => {
-                        assert_eq!((t, index), (1.5, at), "{bad} at {at}");
-                        assert_eq!(value.to_bits(), bad.to_bits());
+            // alone (in a block of four or in the tail after the blocks), and before a later NaN
+            for trailing in [false, true] {
+                for at in 0..=finite.len() {
+                    let mut v = finite.to_vec();
+                    v.insert(at, bad);
+                    if trailing {
+                        v.push(f64::NAN);
                     }
-                    other => panic!("{bad} at {at}: {other:?}"),
+                    match check_finite(1.5, &v, &v) {
+                        Err(IntegrationError::NonFinite {
+                            t, index, value, ..
+                        }) => {
+                            assert_eq!((t, index), (1.5, at), "{bad} at {at}");
+                            assert_eq!(value.to_bits(), bad.to_bits());
+                        }
+                        other => panic!("{bad} at {at}: {other:?}"),
+                    }
                 }
             }
         }
