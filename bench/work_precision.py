@@ -97,13 +97,29 @@ def scipy_run(rtol, method, reps=None):
     return best, nfev, (float(res.y[0, -1]), float(res.y[1, -1]))
 
 
-def casadi_school():
-    import casadi as ca
+def school_robots(lib, s, t):
+    """Each robot's reduced rows and heading rate in a symbolic library `lib` (casadi or heyoka:
+    its sin and cos), from the SymPy rows of bench/sympy_sim.py lambdified onto it, at state `s`
+    and time `t`: [(theta, v, rv, rx, ry, thetadot)]; row `rv` is the robot's reduced equation
+    `rv[0] vd + rv[1] Xdd + rv[2] Ydd + rv[3] = 0`, `rx` and `ry` its momentum rates' rows."""
     import sympy as sp
 
-    fmap = [{"sin": ca.sin, "cos": ca.cos, "sqrt": ca.sqrt}, "math"]
+    fmap = [{"sin": lib.sin, "cos": lib.cos, "sqrt": lib.sqrt}, "math"]
     f_rows = sp.lambdify(S.args, S.rows, modules=fmap)
     f_thd = sp.lambdify(S.args, S.qdot_u[S.thd].subs(S.P), modules=fmap)
+    out = []
+    for i, r in enumerate(S.ROBOTS):
+        th_, v_ = s[6 + 4 * i], s[7 + 4 * i]
+        ph = S.FREQ * t + r["phase"]
+        a_, ad_, add_ = S.AMP * lib.cos(ph), -S.AMP * S.FREQ * lib.sin(ph), -S.AMP * S.FREQ**2 * lib.cos(ph)
+        rv, rx, ry = f_rows(th_, a_, ad_, add_, v_, s[2], s[3])
+        out.append((th_, v_, rv, rx, ry, f_thd(th_, a_, ad_, add_, v_, s[2], s[3])))
+    return out
+
+
+def casadi_school():
+    import casadi as ca
+
     n = len(S.ROBOTS)
     s = ca.SX.sym("s", 4 + 4 * n)
     t = ca.SX.sym("t")
@@ -111,12 +127,8 @@ def casadi_school():
     b = ca.SX.zeros(n + 2)
     A[n, n] = S.M
     A[n + 1, n + 1] = S.M
-    kin = []
-    for i, r in enumerate(S.ROBOTS):
-        th_, v_ = s[6 + 4 * i], s[7 + 4 * i]
-        ph = S.FREQ * t + r["phase"]
-        a_, ad_, add_ = S.AMP * ca.cos(ph), -S.AMP * S.FREQ * ca.sin(ph), -S.AMP * S.FREQ**2 * ca.cos(ph)
-        rv, rx, ry = f_rows(th_, a_, ad_, add_, v_, s[2], s[3])
+    robots = school_robots(ca, s, t)
+    for i, (_, _, rv, rx, ry, _) in enumerate(robots):
         A[i, i], A[i, n], A[i, n + 1], b[i] = rv[0], rv[1], rv[2], -rv[3]
         A[n, i] += rx[0]
         A[n, n] += rx[1]
@@ -126,10 +138,9 @@ def casadi_school():
         A[n + 1, n] += ry[1]
         A[n + 1, n + 1] += ry[2]
         b[n + 1] -= ry[3]
-        kin.append((th_, v_, f_thd(th_, a_, ad_, add_, v_, s[2], s[3])))
     sol = ca.solve(A, b)
     out = [s[2], s[3], sol[n], sol[n + 1]]
-    for i, (th_, v_, thd_) in enumerate(kin):
+    for i, (th_, v_, _, _, _, thd_) in enumerate(robots):
         out += [v_ * ca.cos(th_), v_ * ca.sin(th_), thd_, sol[i]]
     return ca, {"x": s, "t": t, "ode": ca.vertcat(*out)}
 
@@ -139,29 +150,18 @@ def heyoka_school():
     its vdot, substituted into the platform's two momentum rows, and that 2x2 system solved by
     Cramer's rule (the linear solve of `S.rhs` and `casadi_school`, written out)."""
     import heyoka as hy
-    import sympy as sp
 
-    fmap = [{"sin": hy.sin, "cos": hy.cos, "sqrt": hy.sqrt}, "math"]
-    f_rows = sp.lambdify(S.args, S.rows, modules=fmap)
-    f_thd = sp.lambdify(S.args, S.qdot_u[S.thd].subs(S.P), modules=fmap)
     n = len(S.ROBOTS)
     s = hy.make_vars(*[f"s{i}" for i in range(4 + 4 * n)])
-    t = hy.time
+    robots = school_robots(hy, s, hy.time)
     mxx, mxy, myx, myy, bx, by = S.M, 0.0, 0.0, S.M, 0.0, 0.0
-    robots = []
-    for i, r in enumerate(S.ROBOTS):
-        th_, v_ = s[6 + 4 * i], s[7 + 4 * i]
-        ph = S.FREQ * t + r["phase"]
-        a_, ad_, add_ = S.AMP * hy.cos(ph), -S.AMP * S.FREQ * hy.sin(ph), -S.AMP * S.FREQ**2 * hy.cos(ph)
-        rv, rx, ry = f_rows(th_, a_, ad_, add_, v_, s[2], s[3])
-        # rv[0] vd + rv[1] Xdd + rv[2] Ydd = -rv[3], and the platform rows with rx, ry
+    for _, _, rv, rx, ry, _ in robots:
         mxx, mxy, bx = mxx + rx[1] - rx[0] * rv[1] / rv[0], mxy + rx[2] - rx[0] * rv[2] / rv[0], bx - rx[3] + rx[0] * rv[3] / rv[0]
         myx, myy, by = myx + ry[1] - ry[0] * rv[1] / rv[0], myy + ry[2] - ry[0] * rv[2] / rv[0], by - ry[3] + ry[0] * rv[3] / rv[0]
-        robots.append((th_, v_, rv, f_thd(th_, a_, ad_, add_, v_, s[2], s[3])))
     det = mxx * myy - mxy * myx
     xdd, ydd = (bx * myy - mxy * by) / det, (mxx * by - myx * bx) / det
     ode = [s[2], s[3], xdd, ydd]
-    for th_, v_, rv, thd_ in robots:
+    for th_, v_, rv, _, _, thd_ in robots:
         ode += [v_ * hy.cos(th_), v_ * hy.sin(th_), thd_, (-rv[3] - rv[1] * xdd - rv[2] * ydd) / rv[0]]
     return hy, list(zip(s, ode))
 

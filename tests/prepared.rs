@@ -6,20 +6,19 @@
 use shoal::generated::three_link as th;
 use shoal::generated::two_link as tl;
 
-struct Lcg(u64);
+mod common;
+
+/// [`common::Lcg`] in `[-1, 1)`.
+struct Lcg(common::Lcg);
 impl Lcg {
     fn next(&mut self) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((self.0 >> 11) as f64) / ((1u64 << 53) as f64) * 2.0 - 1.0
+        self.0.in_range(-1.0, 1.0)
     }
 }
 
 #[test]
 fn prepared_kernels_equal_the_plain_ones_bit_for_bit() {
-    let mut r = Lcg(5);
+    let mut r = Lcg(common::Lcg(5));
     for _ in 0..200 {
         let mut p = tl::Params::TYPICAL;
         p.m_h += r.next().abs();
@@ -110,7 +109,7 @@ fn prepared_kernels_equal_the_plain_ones_bit_for_bit() {
 #[test]
 fn the_runtime_glue_gives_the_same_bits_with_prepared_parameters() {
     use shoal::model::{Coupling, HeadingStep, LaneCoupling, LaneState, LANES, MAX_Q, MAX_U};
-    let mut r = Lcg(11);
+    let mut r = Lcg(common::Lcg(11));
     let mut checked = 0;
     for &m in shoal::model::all() {
         let d = m.descriptor();

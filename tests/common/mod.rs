@@ -198,3 +198,23 @@ pub fn two_link(
 ) -> Result<shoal::dynamics::system::Robot, shoal::dynamics::system::SystemError> {
     shoal::scenario::shorthand::robot(&tl::MODEL, position, heading, head, tail, joint)
 }
+
+/// A small deterministic generator (64-bit LCG), for tests that want the same points on every
+/// machine without a dependency's version deciding them.
+pub struct Lcg(pub u64);
+
+impl Lcg {
+    /// Uniform in `[0, 1)`.
+    pub fn next(&mut self) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((self.0 >> 11) as f64) / ((1u64 << 53) as f64)
+    }
+
+    /// Uniform in `[lo, hi)`.
+    pub fn in_range(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.next()
+    }
+}

@@ -499,19 +499,14 @@ fn call_arms(kernels: &[KernelIr]) -> Vec<TokenStream> {
         .map(|(j, k)| {
             let f = format_ident!("{}", k.name);
             let in_ty = format_ident!("{}In", camel(&k.name));
-            let fields = k
-                .args
-                .iter()
-                .filter(|a| a.group == ArgGroup::State)
+            let fields = input_idents(k)
+                .into_iter()
                 .enumerate()
-                .map(|(i, a)| {
-                    let id = format_ident!("{}", a.name);
-                    quote!(#id: x[#i],)
-                });
-            let outs = k.outputs.iter().enumerate().map(|(i, (o, _))| {
-                let id = format_ident!("{}", o);
-                quote!(out[#i] = o.#id;)
-            });
+                .map(|(i, id)| quote!(#id: x[#i],));
+            let outs = output_idents(k)
+                .into_iter()
+                .enumerate()
+                .map(|(i, id)| quote!(out[#i] = o.#id;));
             quote!(#j => { let o = #f(&Params::from_slice(p), &#in_ty { #(#fields)* }); #(#outs)* })
         })
         .collect()
@@ -535,19 +530,14 @@ fn lanes_call_arms(
             let k = &kernels[j];
             let f = format_ident!("{}_lanes", k.name);
             let in_ty = format_ident!("{}InLanes", camel(&k.name));
-            let fields = k
-                .args
-                .iter()
-                .filter(|a| a.group == ArgGroup::State)
+            let fields = input_idents(k)
+                .into_iter()
                 .enumerate()
-                .map(|(i, a)| {
-                    let id = format_ident!("{}", a.name);
-                    quote!(#id: crate::model::LaneOps::new(x[#i]),)
-                });
-            let outs = k.outputs.iter().enumerate().map(|(i, (o, _))| {
-                let id = format_ident!("{}", o);
-                quote!(out[#i] = crate::model::LaneOps::to_array(o.#id);)
-            });
+                .map(|(i, id)| quote!(#id: crate::model::LaneOps::new(x[#i]),));
+            let outs = output_idents(k)
+                .into_iter()
+                .enumerate()
+                .map(|(i, id)| quote!(out[#i] = crate::model::LaneOps::to_array(o.#id);));
             quote!(#j => {
                 let ps = Params::from_slice(p);
                 let o = #f::<crate::model::Lanes>(&ParamsLanes::from_lanes([&ps, &ps, &ps, &ps]), &#in_ty { #(#fields)* });

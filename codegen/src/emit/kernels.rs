@@ -284,12 +284,7 @@ fn prepared_item(k: &KernelIr, low: &Lowered, pnames: &[proc_macro2::Ident]) -> 
         format_ident!("prepare_{}", k.name),
         format_ident!("{}_prepared", k.name),
     );
-    let in_names: Vec<_> = k
-        .args
-        .iter()
-        .filter(|a| a.group == ArgGroup::State)
-        .map(|a| format_ident!("{}", a.name))
-        .collect();
+    let in_names = input_idents(k);
     let out_assign = k.outputs.iter().zip(&low.outs).map(|((n, _), o)| {
         let id = format_ident!("{}", n);
         quote!(#id: #o,)
@@ -374,17 +369,8 @@ fn lanes_prepared_item(k: &KernelIr, low: &Lowered, pnames: &[proc_macro2::Ident
         format_ident!("{}OutLanes", base),
     );
     let lfname = format_ident!("{}_prepared_lanes", k.name);
-    let in_names: Vec<_> = k
-        .args
-        .iter()
-        .filter(|a| a.group == ArgGroup::State)
-        .map(|a| format_ident!("{}", a.name))
-        .collect();
-    let out_names: Vec<_> = k
-        .outputs
-        .iter()
-        .map(|(n, _)| format_ident!("{}", n))
-        .collect();
+    let in_names = input_idents(k);
+    let out_names = output_idents(k);
     let (hoisted, rest, louts) = (&low.hoisted, &low.rest, &low.outs);
     let sdoc = format!(" [`{prep_ty}`] of `crate::model::LANES` robots, one per lane.");
     let fdoc = format!(
@@ -424,21 +410,12 @@ fn lanes_item(k: &KernelIr, low: &Lowered, pnames: &[proc_macro2::Ident]) -> Tok
     let base = camel(&k.name);
     let out_ty = format_ident!("{}Out", base);
     let in_ty = format_ident!("{}In", base);
-    let in_names: Vec<_> = k
-        .args
-        .iter()
-        .filter(|a| a.group == ArgGroup::State)
-        .map(|a| format_ident!("{}", a.name))
-        .collect();
+    let in_names = input_idents(k);
     let body = low.body.clone();
     let lin_ty = format_ident!("{}InLanes", base);
     let lout_ty = format_ident!("{}OutLanes", base);
     let lfname = format_ident!("{}_lanes", k.name);
-    let out_names: Vec<_> = k
-        .outputs
-        .iter()
-        .map(|(n, _)| format_ident!("{}", n))
-        .collect();
+    let out_names = output_idents(k);
     let louts = &low.outs;
     let ldoc = format!(
         " [`{}`] for `crate::model::LANES` robots at once, one per lane: the same statements on a lane type `L` (`crate::model::Lanes`, or `crate::model::Wide` inside an AVX function), bit for bit the scalar kernel's results per lane.",

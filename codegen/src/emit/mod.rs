@@ -98,6 +98,23 @@ pub struct Lowered {
     pub prelude_ops: OpCount,
 }
 
+/// A kernel's inputs other than the parameters: its `<Kernel>In` fields, in order.
+fn input_idents(k: &KernelIr) -> Vec<proc_macro2::Ident> {
+    k.args
+        .iter()
+        .filter(|a| a.group == ArgGroup::State)
+        .map(|a| format_ident!("{}", a.name))
+        .collect()
+}
+
+/// A kernel's outputs: its `<Kernel>Out` fields, in order.
+fn output_idents(k: &KernelIr) -> Vec<proc_macro2::Ident> {
+    k.outputs
+        .iter()
+        .map(|(n, _)| format_ident!("{}", n))
+        .collect()
+}
+
 fn camel(s: &str) -> String {
     s.split('_')
         .filter(|p| !p.is_empty())
