@@ -110,7 +110,7 @@ fn prepared_kernels_equal_the_plain_ones_bit_for_bit() {
 fn the_runtime_glue_gives_the_same_bits_with_prepared_parameters() {
     use shoal::model::{Coupling, HeadingStep, LaneCoupling, LaneState, LANES, MAX_Q, MAX_U};
     let mut r = Lcg(common::Lcg(11));
-    let mut checked = 0;
+    let (mut checked, mut interleaved) = (0, 0);
     for &m in shoal::model::all() {
         let d = m.descriptor();
         let (nq, nu) = (d.coordinates.len(), d.velocities.len());
@@ -176,6 +176,28 @@ fn the_runtime_glue_gives_the_same_bits_with_prepared_parameters() {
                     "{} mode {mode}: coupling_batch",
                     d.name
                 );
+                // the same lanes' slices interleaved: the same bits, or false and `c` untouched
+                for slices in [&params, &prepared] {
+                    let per_lane: [&[f64]; LANES] = std::array::from_fn(|l| &slices[l][..]);
+                    let v = shoal::model::interleave(per_lane);
+                    let mut c = LaneCoupling::default();
+                    if m.coupling_batch_interleaved(mode, &v, &s, vel, &mut c) {
+                        assert_eq!(
+                            format!("true {c:?}"),
+                            batch(per_lane),
+                            "{} mode {mode}: coupling_batch_interleaved",
+                            d.name
+                        );
+                        interleaved += 1;
+                    } else {
+                        assert_eq!(
+                            format!("{c:?}"),
+                            format!("{:?}", LaneCoupling::default()),
+                            "{} mode {mode}: a false coupling_batch_interleaved wrote",
+                            d.name
+                        );
+                    }
+                }
             }
             assert_eq!(
                 m.regularity(p, &q).to_bits(),
@@ -208,6 +230,68 @@ fn the_runtime_glue_gives_the_same_bits_with_prepared_parameters() {
         checked >= 4 * 50,
         "every generated runtime model was checked ({checked})"
     );
+    // with AVX, the two-link robot's batched coupling kernels (both modes, parameters and
+    // prepared slices) took the interleaved path
+    if shoal::model::lanes::wide() {
+        assert!(
+            interleaved >= 50 * 2 * 2,
+            "{interleaved} interleaved batches"
+        );
+    }
+}
+
+/// Claim: a parameter set on a built system (`System::set_param`, or `System::prepare` after
+/// changing `robots[i].params`) reaches the batched kernels, whose lanes read interleaved
+/// prepared slices: the right-hand side is bit for bit that of a system built with the new
+/// value, for a robot in the middle of a batch of four.
+#[test]
+fn a_parameter_set_after_building_reaches_the_batched_kernels() {
+    use shoal::dynamics::system::{Platform, Robot};
+    use shoal::System;
+    let m = shoal::model::all()
+        .iter()
+        .copied()
+        .find(|m| m.descriptor().name == "two_link")
+        .expect("the two-link robot is generated");
+    let robots = |m_h: f64| -> Vec<Robot> {
+        (0..5)
+            .map(|i| {
+                let mut r = Robot::new(m).unwrap();
+                let d = m.descriptor();
+                let f = i as f64;
+                for (k, q) in d.coordinates.iter().enumerate() {
+                    r.set_initial(q.name, 0.2 + 0.1 * f + 0.05 * k as f64)
+                        .unwrap();
+                }
+                for v in d.velocities {
+                    r.set_initial(v.name, 0.3 - 0.02 * f).unwrap();
+                }
+                if i == 2 {
+                    r.set_param("m_h", m_h).unwrap();
+                }
+                r
+            })
+            .collect()
+    };
+    let mut changed = System::new(Platform::Free { mass: 1.5 }, robots(2.0));
+    let mut edited = changed.clone();
+    let fresh = System::new(Platform::Free { mass: 1.5 }, robots(2.7));
+    changed.set_param(2, "m_h", 2.7).unwrap();
+    edited.robots[2].set_param("m_h", 2.7).unwrap();
+    edited.prepare();
+    let mut y = fresh.initial_state();
+    fresh.apply_prescribed(0.3, &mut y);
+    y[2] = 0.2;
+    y[3] = -0.1;
+    let rhs = |s: &System| {
+        let mut dy = vec![0.0; y.len()];
+        s.rhs(0.3, &y, &mut dy, [0.0; 2]);
+        format!("{dy:?}")
+    };
+    let before = System::new(Platform::Free { mass: 1.5 }, robots(2.0));
+    assert_ne!(rhs(&before), rhs(&fresh), "m_h changes the right-hand side");
+    assert_eq!(rhs(&changed), rhs(&fresh), "set_param");
+    assert_eq!(rhs(&edited), rhs(&fresh), "prepare");
 }
 
 /// Claim: a run refuses parameters changed after the system was built (its kernels were

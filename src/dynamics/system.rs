@@ -618,6 +618,10 @@ pub struct System {
     /// parameter-only values of its model's hot kernels), computed when the system is built
     /// and by [`System::prepare`]; the right-hand side passes it to the kernels.
     prepared: Vec<Vec<f64>>,
+    /// For a robot `i` that can start a batch (`like_run[i]` of 2 or more): the prepared slices
+    /// of its batch's lanes (robots `i + min(l, like_run[i] - 1)`), interleaved
+    /// ([`crate::model::interleave`]) whenever `prepared` changes; empty otherwise.
+    interleaved: Vec<Vec<f64>>,
     offsets: Vec<usize>,
     /// Each robot's `(coordinates, chart velocities)`, from its model (the models and modes of
     /// `robots` are fixed once the system is built).
@@ -757,9 +761,10 @@ impl System {
             });
         }
         let prepared = robots.iter().map(|r| r.model.prepare(&r.params)).collect();
-        Ok(System {
+        let mut sys = System {
             platform,
             prepared,
+            interleaved: Vec::new(),
             robots,
             offsets,
             sizes,
@@ -772,7 +777,21 @@ impl System {
             platform_velocity0: [0.0, 0.0],
             platform_position0: [0.0, 0.0],
             pool: ScratchPool::default(),
-        })
+        };
+        sys.interleave();
+        Ok(sys)
+    }
+
+    /// `interleaved` from `prepared` (after any change to it).
+    fn interleave(&mut self) {
+        self.interleaved = (0..self.robots.len())
+            .map(|i| match self.like_run[i] {
+                k if k >= 2 => crate::model::interleave(std::array::from_fn(|l| {
+                    &self.prepared[i + l.min(k - 1)][..]
+                })),
+                _ => Vec::new(),
+            })
+            .collect();
     }
 
     pub fn dim(&self) -> usize {
@@ -851,10 +870,15 @@ impl System {
     /// Prepare every robot's kernels again for its current parameters (after changing
     /// `robots[i].params`).
     pub fn prepare(&mut self) {
+        let mut changed = false;
         for (p, r) in self.prepared.iter_mut().zip(&self.robots) {
             if !p.starts_with(&r.params) {
                 *p = r.model.prepare(&r.params);
+                changed = true;
             }
+        }
+        if changed {
+            self.interleave();
         }
     }
 
@@ -863,6 +887,7 @@ impl System {
     pub fn set_param(&mut self, i: usize, name: &str, value: f64) -> Result<(), SystemError> {
         self.robots[i].set_param(name, value)?;
         self.prepared[i] = self.robots[i].model.prepare(&self.robots[i].params);
+        self.interleave();
         Ok(())
     }
 
@@ -1515,13 +1540,25 @@ impl System {
         let i = b.i;
         self.lane_states_into(nq, nu, b.t, b.y, i, k, b.joint, ls);
         let r = &self.robots[i];
-        let ok = r.model.coupling_batch(
-            r.mode,
-            std::array::from_fn(|l| self.prepared(i + l.min(k - 1))),
-            ls,
-            b.vel,
-            lc,
+        // the batch's interleaved prepared slices where this batch is the one they were made
+        // for (a parallel chunk's end can cut it short), else each lane's slice
+        let interleaved = &self.interleaved[i];
+        debug_assert!(
+            (i..i + k).all(|j| self.prepared[j].starts_with(&self.robots[j].params)),
+            "robots {i}..{}: parameters changed since System::prepare",
+            i + k
         );
+        let ok = (k == self.like_run[i]
+            && !interleaved.is_empty()
+            && r.model
+                .coupling_batch_interleaved(r.mode, interleaved, ls, b.vel, lc))
+            || r.model.coupling_batch(
+                r.mode,
+                std::array::from_fn(|l| self.prepared(i + l.min(k - 1))),
+                ls,
+                b.vel,
+                lc,
+            );
         debug_assert!(ok, "System::try_new checked that a coupling kernel exists");
         let c = &*lc;
         for l in 0..k {

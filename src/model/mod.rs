@@ -435,6 +435,28 @@ impl LaneCoupling {
     }
 }
 
+/// Where a batched kernel reads its lanes' parameters (or prepared slices, [`Model::prepare`]):
+/// each lane's own slice, or the lanes' slices interleaved once ([`interleave`]), which the
+/// kernel reads one load per value instead of gathering them from four slices on every call.
+#[derive(Debug, Clone, Copy)]
+pub enum BatchParams<'a> {
+    /// Lane `l`'s parameters or prepared slice.
+    PerLane([&'a [f64]; LANES]),
+    /// [`interleave`] of the lanes' slices.
+    Interleaved(&'a [f64]),
+}
+
+/// The slices `p` (one per lane, all of one length) interleaved: entry `j` of lane `l`'s slice
+/// at `LANES * j + l`, what [`Model::coupling_batch_interleaved`] takes.
+pub fn interleave(p: [&[f64]; LANES]) -> Vec<f64> {
+    let n = p[0].len();
+    assert!(
+        p.iter().all(|s| s.len() == n),
+        "interleave: the lanes' slices differ in length"
+    );
+    (0..n * LANES).map(|i| p[i % LANES][i / LANES]).collect()
+}
+
 /// [`Model::coupling_batch`] through the scalar kernel, lane by lane: the fallback of a model
 /// without a batched kernel for the mode (and, on x86_64, of a processor without AVX).
 pub fn coupling_batch_scalar<M: Model + ?Sized>(
@@ -592,6 +614,22 @@ pub trait Model: Send + Sync + std::fmt::Debug {
         c: &mut LaneCoupling,
     ) -> bool {
         coupling_batch_scalar(self, mode, p, s, vel, c)
+    }
+    /// [`Model::coupling_batch`] with the lanes' parameter (or prepared) slices interleaved by
+    /// [`interleave`]: bit for bit the same results, without regathering the parameters on
+    /// every call. False (and `c` untouched) where the mode has no batched coupling kernel or
+    /// the processor lacks the lanes it is compiled for: the caller then uses
+    /// [`Model::coupling_batch`]. The default is false.
+    fn coupling_batch_interleaved(
+        &self,
+        mode: usize,
+        p: &[f64],
+        s: &LaneState,
+        vel: [f64; 2],
+        c: &mut LaneCoupling,
+    ) -> bool {
+        let _ = (mode, p, s, vel, c);
+        false
     }
     /// [`Model::coupling_batch`] on one robot's slices per lane (`p[l]`, `q[l]`, ...) into one
     /// [`Coupling`] per lane.

@@ -206,7 +206,8 @@ pub fn emit_runtime(
     // rates and coupling, per mode
     let mut rate_arms = Vec::new();
     let mut coupling_arms = Vec::new();
-    let mut lanes_arms = Vec::new();
+    let (mut batch_items, mut batch_arms, mut interleaved_arms) =
+        (Vec::new(), Vec::new(), Vec::new());
     for (mi, m) in rt.modes.iter().enumerate() {
         rate_arms.push(rate_arm(model, rt, kernels, mi, m, &layout)?);
         if let (Some(ck), Some(platform)) = (m.coupling, rt.platform) {
@@ -217,7 +218,10 @@ pub fn emit_runtime(
                 .iter()
                 .any(|(n, o)| n == &ck.name && o.total() <= LANES_MAX_OPS)
             {
-                lanes_arms.push(lanes_arm(model, rt, ck, mi, lanes, &layout)?);
+                let arm = lanes_arm(model, rt, ck, mi, lanes, &layout)?;
+                batch_items.push(arm.items);
+                batch_arms.push(arm.batch);
+                interleaved_arms.push(arm.interleaved);
             }
         }
     }
@@ -234,6 +238,7 @@ pub fn emit_runtime(
         /// This model, for the runtime (see `crate::model::Model`).
         #[derive(Debug, Clone, Copy, Default)]
         pub struct Runtime;
+        #(#batch_items)*
         /// The instance the runtime's registry holds.
         pub static MODEL: Runtime = Runtime;
         #[allow(unused_variables)]
@@ -269,8 +274,15 @@ pub fn emit_runtime(
             #[allow(unused_variables)]
             fn coupling_batch(&self, mode: usize, p: [&[f64]; crate::model::LANES], s: &crate::model::LaneState, vel: [f64; 2], c: &mut crate::model::LaneCoupling) -> bool {
                 match mode {
-                    #(#lanes_arms)*
+                    #(#batch_arms)*
                     _ => crate::model::coupling_batch_scalar(self, mode, p, s, vel, c),
+                }
+            }
+            #[allow(unused_variables)]
+            fn coupling_batch_interleaved(&self, mode: usize, p: &[f64], s: &crate::model::LaneState, vel: [f64; 2], c: &mut crate::model::LaneCoupling) -> bool {
+                match mode {
+                    #(#interleaved_arms)*
+                    _ => false,
                 }
             }
             fn energy(&self, p: &[f64], q: &[f64], qd: &[f64], vel: [f64; 2]) -> Option<(f64, f64)> { #energy_body }
@@ -635,8 +647,18 @@ fn coupling_arm(
     ))
 }
 
-/// `coupling_batch`'s arm for mode `mi`: the batched coupling kernel on AVX lanes where the
-/// processor has them, else each robot through the scalar kernel.
+/// A mode's batched coupling: its functions (`batch_<mi>` on a lane type, `batch_<mi>_wide` and
+/// `batch_<mi>_wide_interleaved` compiled for AVX) and its arms of `coupling_batch` (the lanes'
+/// own slices: AVX where the processor has it, else each robot through the scalar kernel) and
+/// of `coupling_batch_interleaved` (the lanes' slices interleaved once by the runtime: AVX, or
+/// false for the caller to fall back).
+struct LanesArm {
+    items: TokenStream,
+    batch: TokenStream,
+    interleaved: TokenStream,
+}
+
+/// [`LanesArm`] of mode `mi`, whose coupling kernel is `ck`.
 fn lanes_arm(
     model: &Model,
     rt: &crate::model::Runtime,
@@ -644,7 +666,7 @@ fn lanes_arm(
     mi: usize,
     lsets: Vec<TokenStream>,
     layout: &Layout,
-) -> Result<TokenStream, EmitError> {
+) -> Result<LanesArm, EmitError> {
     let fields = glue_input(model, rt, ck, true)?;
     // each input's lanes: a state entry's row of the batch, or a splat velocity
     let lfields = fields
@@ -662,41 +684,64 @@ fn lanes_arm(
                 format_ident!("{}Prepared", base),
                 format_ident!("{}PreparedLanes", base),
             );
-            quote!(if p[0].len() > Params::COUNT {
-                let pre = [
-                    #prep_ty::from_slice(&p[0][Params::COUNT + #off..]),
-                    #prep_ty::from_slice(&p[1][Params::COUNT + #off..]),
-                    #prep_ty::from_slice(&p[2][Params::COUNT + #off..]),
-                    #prep_ty::from_slice(&p[3][Params::COUNT + #off..]),
-                ];
-                #lpf::<L>(&pl, &#lprep_ty::from_lanes([&pre[0], &pre[1], &pre[2], &pre[3]]), &input)
-            } else {
-                #plain
+            quote!(match p {
+                crate::model::BatchParams::PerLane(p) if p[0].len() > Params::COUNT => {
+                    let pre = [
+                        #prep_ty::from_slice(&p[0][Params::COUNT + #off..]),
+                        #prep_ty::from_slice(&p[1][Params::COUNT + #off..]),
+                        #prep_ty::from_slice(&p[2][Params::COUNT + #off..]),
+                        #prep_ty::from_slice(&p[3][Params::COUNT + #off..]),
+                    ];
+                    #lpf::<L>(&pl, &#lprep_ty::from_lanes([&pre[0], &pre[1], &pre[2], &pre[3]]), &input)
+                }
+                crate::model::BatchParams::Interleaved(v) if v.len() > crate::model::LANES * Params::COUNT => {
+                    #lpf::<L>(&pl, &#lprep_ty::from_interleaved(&v[crate::model::LANES * (Params::COUNT + #off)..]), &input)
+                }
+                _ => #plain,
             })
         }
         _ => plain,
     };
-    Ok(quote!(#mi => {
-        /// This mode's batch on lane type `L`.
+    let f = format_ident!("batch_{}", mi);
+    let fw = format_ident!("batch_{}_wide", mi);
+    let fwi = format_ident!("batch_{}_wide_interleaved", mi);
+    let doc = format!(
+        " Mode {mi}'s batched coupling ([`crate::model::Model::coupling_batch`]) on lane type `L`."
+    );
+    let items = quote! {
+        #[doc = #doc]
         #[inline(always)]
         #[allow(unused_variables)]
-        fn arm<L: crate::model::LaneOps>(p: [&[f64]; crate::model::LANES], s: &crate::model::LaneState, vel: [f64; 2], c: &mut crate::model::LaneCoupling)
+        fn #f<L: crate::model::LaneOps>(p: crate::model::BatchParams<'_>, s: &crate::model::LaneState, vel: [f64; 2], c: &mut crate::model::LaneCoupling)
         where
             f64: core::ops::Add<L, Output = L> + core::ops::Sub<L, Output = L> + core::ops::Mul<L, Output = L> + core::ops::Div<L, Output = L>,
         {
-            let ps = [Params::from_slice(p[0]), Params::from_slice(p[1]), Params::from_slice(p[2]), Params::from_slice(p[3])];
             let (q, u, ud, qdd) = (&s.q, &s.u, &s.ud, &s.qdd);
-            let pl = ParamsLanes::from_lanes([&ps[0], &ps[1], &ps[2], &ps[3]]);
+            let pl = match p {
+                crate::model::BatchParams::PerLane(p) => {
+                    let ps = [Params::from_slice(p[0]), Params::from_slice(p[1]), Params::from_slice(p[2]), Params::from_slice(p[3])];
+                    ParamsLanes::from_lanes([&ps[0], &ps[1], &ps[2], &ps[3]])
+                }
+                crate::model::BatchParams::Interleaved(v) => ParamsLanes::from_interleaved(v),
+            };
             let input = #lin_ty { #(#lfields)* };
             let o = #call;
             #(#lsets)*
         }
-        /// [`arm`] on [`crate::model::Wide`], compiled for AVX.
+        /// [`#f`] on [`crate::model::Wide`] with each lane's slice, compiled for AVX.
         #[cfg(target_arch = "x86_64")]
         #[target_feature(enable = "avx")]
-        fn arm_wide(p: [&[f64]; crate::model::LANES], s: &crate::model::LaneState, vel: [f64; 2], c: &mut crate::model::LaneCoupling) {
-            arm::<crate::model::Wide>(p, s, vel, c)
+        fn #fw(p: [&[f64]; crate::model::LANES], s: &crate::model::LaneState, vel: [f64; 2], c: &mut crate::model::LaneCoupling) {
+            #f::<crate::model::Wide>(crate::model::BatchParams::PerLane(p), s, vel, c)
         }
+        /// [`#f`] on [`crate::model::Wide`] with the lanes' slices interleaved, compiled for AVX.
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx")]
+        fn #fwi(v: &[f64], s: &crate::model::LaneState, vel: [f64; 2], c: &mut crate::model::LaneCoupling) {
+            #f::<crate::model::Wide>(crate::model::BatchParams::Interleaved(v), s, vel, c)
+        }
+    };
+    let batch = quote!(#mi => {
         // x86_64: AVX where the processor has it, else each robot through the
         // scalar kernel (one batched form to compile, not two); elsewhere the
         // portable lanes
@@ -704,17 +749,38 @@ fn lanes_arm(
         {
             if crate::model::lanes::wide() {
                 // SAFETY: `wide()` is true only where the processor has AVX
-                unsafe { arm_wide(p, s, vel, c) };
+                unsafe { #fw(p, s, vel, c) };
                 return true;
             }
             crate::model::coupling_batch_scalar(self, mode, p, s, vel, c)
         }
         #[cfg(not(target_arch = "x86_64"))]
         {
-            arm::<crate::model::Lanes>(p, s, vel, c);
+            #f::<crate::model::Lanes>(crate::model::BatchParams::PerLane(p), s, vel, c);
             true
         }
-    }))
+    });
+    let interleaved = quote!(#mi => {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if crate::model::lanes::wide() {
+                // SAFETY: `wide()` is true only where the processor has AVX
+                unsafe { #fwi(p, s, vel, c) };
+                return true;
+            }
+            false
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            #f::<crate::model::Lanes>(crate::model::BatchParams::Interleaved(p), s, vel, c);
+            true
+        }
+    });
+    Ok(LanesArm {
+        items,
+        batch,
+        interleaved,
+    })
 }
 
 /// The bodies of `energy`, `residuals` and `draw` (each `None`/`false` where the model has

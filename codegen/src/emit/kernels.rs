@@ -65,6 +65,13 @@ pub fn emit_model(
         counts.push((k.name.clone(), low.ops));
     }
     if any_lanes {
+        // the slice order of the parameters (`Params::from_slice`), for the interleaved form
+        let slice_names: Vec<_> = model
+            .param_order
+            .iter()
+            .map(|&i| format_ident!("{}", model.parameters[i].name))
+            .collect();
+        let params_interleaved = from_interleaved(&slice_names, "parameters");
         items.push(quote! {
         /// [`Params`] of `crate::model::LANES` robots, one per lane.
         #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -75,6 +82,7 @@ pub fn emit_model(
             pub fn from_lanes(p: [&Params; crate::model::LANES]) -> Self {
                 ParamsLanes { #(#pnames: L::new([p[0].#pnames, p[1].#pnames, p[2].#pnames, p[3].#pnames]),)* }
             }
+            #params_interleaved
         }
     });
     }
@@ -372,6 +380,7 @@ fn lanes_prepared_item(k: &KernelIr, low: &Lowered, pnames: &[proc_macro2::Ident
     let in_names = input_idents(k);
     let out_names = output_idents(k);
     let (hoisted, rest, louts) = (&low.hoisted, &low.rest, &low.outs);
+    let prep_interleaved = from_interleaved(hoisted, "prepared values");
     let sdoc = format!(" [`{prep_ty}`] of `crate::model::LANES` robots, one per lane.");
     let fdoc = format!(
         " [`{}_prepared`] for `crate::model::LANES` robots at once: bit for bit its results per lane.",
@@ -388,6 +397,7 @@ fn lanes_prepared_item(k: &KernelIr, low: &Lowered, pnames: &[proc_macro2::Ident
             pub fn from_lanes(p: [&#prep_ty; crate::model::LANES]) -> Self {
                 #lprep_ty { #(#hoisted: L::new([p[0].#hoisted, p[1].#hoisted, p[2].#hoisted, p[3].#hoisted]),)* }
             }
+            #prep_interleaved
         }
         #[doc = #fdoc]
         #[inline(always)]
@@ -455,6 +465,30 @@ fn lanes_item(k: &KernelIr, low: &Lowered, pnames: &[proc_macro2::Ident]) -> Tok
             let #lin_ty { #(#in_names),* } = *input;
             #body
             #lout_ty { #(#out_names: crate::model::IntoLanes::into_lanes(#louts),)* }
+        }
+    }
+}
+
+/// `from_interleaved` of a lanes struct whose fields are `fields`, in slice order: field `j` of
+/// lane `l` is `v[LANES * j + l]` (the layout of `crate::model::interleave`), one load per field.
+fn from_interleaved(fields: &[proc_macro2::Ident], what: &str) -> TokenStream {
+    const LANES: usize = 4;
+    let total = proc_macro2::Literal::usize_unsuffixed(fields.len() * LANES);
+    let reads = fields.iter().enumerate().map(|(j, f)| {
+        let i: Vec<_> = (0..LANES)
+            .map(|l| proc_macro2::Literal::usize_unsuffixed(LANES * j + l))
+            .collect();
+        quote!(#f: L::new([#(v[#i]),*]),)
+    });
+    let doc = format!(
+        " The {what} of `crate::model::LANES` robots from their interleaved slices (`crate::model::interleave`): value `j` of lane `l` is `v[LANES * j + l]`."
+    );
+    quote! {
+        #[doc = #doc]
+        #[inline(always)]
+        pub fn from_interleaved(v: &[f64]) -> Self {
+            let v: &[f64; #total] = v[..#total].try_into().expect("interleaved values");
+            Self { #(#reads)* }
         }
     }
 }
