@@ -147,19 +147,34 @@ pub(crate) fn stage_sum(
     blocks(out, base, k, row, h)
 }
 
+/// `Err(NonFinite)` naming the first entry of `v` (a right-hand side at `t`, from `state`)
+/// that is infinite or NaN. Inlined into each stage: the search for the entry, and the error,
+/// only when one is there.
+#[inline(always)]
 pub(crate) fn check_finite(t: f64, v: &[f64], state: &[f64]) -> Result<(), IntegrationError> {
-    // an infinity or NaN has every exponent bit set, and only then does adding one unit of the
-    // exponent to its exponent bits carry into bit 63: one OR over the entries (branch-free
-    // integer operations, so it vectorizes), the search for the index only when one is there
-    const EXP: u64 = 0x7ff0_0000_0000_0000;
-    const ONE: u64 = 1 << 52;
-    if v.iter()
-        .fold(0u64, |acc, x| acc | ((x.to_bits() & EXP) + ONE))
-        >> 63
-        == 0
-    {
+    // `x - x` is +0 for every finite x (subnormals and -0 included) and NaN for an infinity or
+    // a NaN, and a sum of +0s is +0 while a NaN stays: four running sums of `x - x` (vector
+    // lanes)
+    let mut acc = [0.0f64; 4];
+    let mut blocks = v.chunks_exact(4);
+    for b in &mut blocks {
+        for (a, x) in acc.iter_mut().zip(b) {
+            *a += x - x;
+        }
+    }
+    for (a, x) in acc.iter_mut().zip(blocks.remainder()) {
+        *a += x - x;
+    }
+    if (acc[0] + acc[1]) + (acc[2] + acc[3]) == 0.0 {
         return Ok(());
     }
+    first_non_finite(t, v, state)
+}
+
+/// [`check_finite`]'s search, once an entry is known not to be finite.
+#[cold]
+#[inline(never)]
+fn first_non_finite(t: f64, v: &[f64], state: &[f64]) -> Result<(), IntegrationError> {
     if let Some((index, &value)) = v.iter().enumerate().find(|(_, x)| !x.is_finite()) {
         return Err(IntegrationError::NonFinite {
             t,

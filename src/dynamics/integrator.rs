@@ -476,7 +476,18 @@ mod tests {
             5e-324,
             -5e-324,
         ];
-        assert!(check_finite(0.0, &finite, &finite).is_ok());
+        // with and without AVX
+        for wide in [false, true] {
+            if crate::model::lanes::set_wide(wide) != wide {
+                continue;
+            }
+            check_finite_cases(&finite);
+        }
+        crate::model::lanes::set_wide(true);
+    }
+
+    fn check_finite_cases(finite: &[f64]) {
+        assert!(check_finite(0.0, finite, finite).is_ok());
         for bad in [f64::INFINITY, f64::NEG_INFINITY, f64::NAN, -f64::NAN] {
             // alone (in a block of four or in the tail after the blocks), and before a later NaN
             for trailing in [false, true] {

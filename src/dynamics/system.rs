@@ -1591,7 +1591,19 @@ impl System {
     fn free_second_pass(piece: &mut [f64], slopes: &[[f64; 2]], acc: [f64; 2]) {
         #[inline(always)]
         fn pass(piece: &mut [f64], slopes: &[[f64; 2]], acc: [f64; 2]) {
-            for (v, sl) in piece.iter_mut().zip(slopes) {
+            let slopes = &slopes[..piece.len()];
+            // four entries at a time with the slopes' two columns apart (so that AVX takes
+            // them four to an instruction), then the rest; each entry's operations as one
+            let mut vs = piece.chunks_exact_mut(4);
+            let mut ss = slopes.chunks_exact(4);
+            for (v, sl) in (&mut vs).zip(&mut ss) {
+                let sx: [f64; 4] = std::array::from_fn(|l| sl[l][0]);
+                let sy: [f64; 4] = std::array::from_fn(|l| sl[l][1]);
+                for l in 0..4 {
+                    v[l] += sx[l] * acc[0] + sy[l] * acc[1];
+                }
+            }
+            for (v, sl) in vs.into_remainder().iter_mut().zip(ss.remainder()) {
                 *v += sl[0] * acc[0] + sl[1] * acc[1];
             }
         }
@@ -1805,5 +1817,47 @@ mod tests {
                 "{got} vs {rate}"
             );
         }
+    }
+
+    /// The second pass of the free platform, four entries at a time with the rest after them,
+    /// with and without AVX: each entry is `v + (sx ax + sy ay)`, the scalar formula, bit for
+    /// bit, for every length up to three blocks and a remainder (signed zeros included).
+    #[test]
+    fn the_second_pass_is_the_scalar_formula_bit_for_bit() {
+        let acc = [0.37, -1.9];
+        for wide in [false, true] {
+            if crate::model::lanes::set_wide(wide) != wide {
+                continue;
+            }
+            for n in 0..=15 {
+                let v0: Vec<f64> = (0..n)
+                    .map(|i| {
+                        if i % 5 == 0 {
+                            -0.0
+                        } else {
+                            0.1 * i as f64 - 0.7
+                        }
+                    })
+                    .collect();
+                let slopes: Vec<[f64; 2]> = (0..n)
+                    .map(|i| match i % 3 {
+                        0 => [0.0, 0.0],
+                        1 => [1.3 / (i as f64), -0.2],
+                        _ => [-0.04 * i as f64, 2.5],
+                    })
+                    .collect();
+                let mut got = v0.clone();
+                System::free_second_pass(&mut got, &slopes, acc);
+                for i in 0..n {
+                    let want = v0[i] + (slopes[i][0] * acc[0] + slopes[i][1] * acc[1]);
+                    assert_eq!(
+                        got[i].to_bits(),
+                        want.to_bits(),
+                        "n = {n}, entry {i}, wide {wide}"
+                    );
+                }
+            }
+        }
+        crate::model::lanes::set_wide(true);
     }
 }
