@@ -151,6 +151,7 @@ pub(crate) fn stage_sum(
 /// that is infinite or NaN. Inlined into each stage: the search for the entry, and the error,
 /// only when one is there.
 #[inline(always)]
+#[allow(clippy::eq_op)] // `x - x` on purpose: 0 or NaN
 pub(crate) fn check_finite(t: f64, v: &[f64], state: &[f64]) -> Result<(), IntegrationError> {
     // `x - x` is +0 for every finite x (subnormals and -0 included) and NaN for an infinity or
     // a NaN, and a sum of +0s is +0 while a NaN stays: four running sums of `x - x` (vector
