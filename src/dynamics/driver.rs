@@ -17,7 +17,7 @@ use crate::control::Controller;
 use crate::dynamics::integrator::{IntegrationError, Integrator, Method, Tolerances};
 pub use crate::dynamics::result::{Diagnostics, RunResult, Sample, Stopped};
 use crate::dynamics::sampling::{DiagnosticsAcc, Hold};
-use crate::dynamics::system::{Platform, StepEval, System};
+use crate::dynamics::system::{Platform, RhsScratch, StepEval, System};
 
 /// Run settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -218,6 +218,8 @@ pub fn run_with(
     // the controller's evaluation of its robot, reused by the right-hand side at the same t and
     // y (written by each evaluation before it is read, so one for the whole run)
     let mut ev = StepEval::default();
+    // the free platform's working storage, the run's own
+    let mut scratch = RhsScratch::default();
     loop {
         stopped = outputs.emit(
             sys,
@@ -240,16 +242,18 @@ pub fn run_with(
         let hold_cmd = hold.command();
         let mut rhs =
             |t: f64, y: &[f64], dy: &mut [f64]| -> Result<(), crate::dynamics::common::RhsError> {
+                let s = Some(&mut scratch);
                 match ctrl {
                     Some(_) if hold_cmd.is_some() => {
                         let c = hold_cmd.expect("checked");
-                        sys.rhs_with_step(t, y, dy, c.accel, &c.joint[..n_inputs], None)
+                        sys.rhs_with_scratch(t, y, dy, c.accel, &c.joint[..n_inputs], None, s)
                     }
                     Some(c) => {
                         let c = c.command_with(t, sys, y, &mut ev);
-                        sys.rhs_with_step(t, y, dy, c.accel, &c.joint[..n_inputs], Some(&ev))
+                        let (j, e) = (&c.joint[..n_inputs], Some(&ev));
+                        sys.rhs_with_scratch(t, y, dy, c.accel, j, e, s)
                     }
-                    None => sys.rhs(t, y, dy, [0.0; 2]),
+                    None => sys.rhs_with_scratch(t, y, dy, [0.0; 2], &[], None, s),
                 };
                 Ok(())
             };

@@ -35,6 +35,23 @@ struct FreeScratch {
     lane_coupling: LaneCoupling,
 }
 
+/// A caller's working storage for [`System::rhs_with_scratch`] on a free platform, kept between
+/// calls (an integrator's run holds one) instead of in a per-thread slot: a right-hand side
+/// neither allocates nor clears it, and does not look it up. Any system's calls may share one.
+pub struct RhsScratch(Box<FreeScratch>);
+
+impl Default for RhsScratch {
+    fn default() -> Self {
+        RhsScratch(FreeScratch::new())
+    }
+}
+
+impl std::fmt::Debug for RhsScratch {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("RhsScratch")
+    }
+}
+
 /// The parallel right-hand side's scratch, one per chunk, kept between calls so that no call
 /// allocates or clears its slopes (a clone starts empty).
 #[derive(Default)]
@@ -1288,6 +1305,22 @@ impl System {
         joint: &[f64],
         step: Option<&StepEval>,
     ) -> PlatformMotion {
+        self.rhs_with_scratch(t, y, dy, control, joint, step, None)
+    }
+
+    /// [`System::rhs_with_step`] with the caller's `scratch` for a free platform's robots
+    /// (`None`: a per-thread one); the same results bit for bit.
+    #[allow(clippy::too_many_arguments)]
+    pub fn rhs_with_scratch(
+        &self,
+        t: f64,
+        y: &[f64],
+        dy: &mut [f64],
+        control: [f64; 2],
+        joint: &[f64],
+        step: Option<&StepEval>,
+        scratch: Option<&mut RhsScratch>,
+    ) -> PlatformMotion {
         let vel = [y[2], y[3]];
         dy[0] = vel[0];
         dy[1] = vel[1];
@@ -1351,14 +1384,20 @@ impl System {
                 };
                 let body = &mut dy[PLATFORM_DOF..];
                 if n < self.parallel_min {
-                    // one chunk, the scratch kept per thread between calls: no allocation
-                    SCRATCH.with_borrow_mut(|scratch| {
-                        let scratch = scratch.get_or_insert_with(FreeScratch::new);
+                    // one chunk, the scratch the caller's or kept per thread between calls: no
+                    // allocation
+                    let mut one = |scratch: &mut FreeScratch| {
                         let (g, f) = self.free_first_pass(t, y, joint, vel, 0..n, body, scratch);
                         let acc = solve([[mass + g[0][0], g[0][1]], [g[1][0], mass + g[1][1]]], f);
                         System::free_second_pass(body, &scratch.slopes, acc);
                         acc
-                    })
+                    };
+                    match scratch {
+                        Some(s) => one(&mut s.0),
+                        None => {
+                            SCRATCH.with_borrow_mut(|s| one(s.get_or_insert_with(FreeScratch::new)))
+                        }
+                    }
                 } else {
                     use rayon::prelude::*;
                     // chunks of robots with their disjoint pieces of dy
@@ -1859,5 +1898,45 @@ mod tests {
             }
         }
         crate::model::lanes::set_wide(true);
+    }
+
+    /// A caller's scratch gives the per-thread scratch's right-hand side bit for bit, shared by
+    /// systems of different sizes (its buffers only grow, and every entry read is written
+    /// first in the same call).
+    #[test]
+    fn a_callers_scratch_gives_the_same_right_hand_side() {
+        let two_link = crate::model::find("two_link").expect("the two-link robot is generated");
+        let school = |n: usize| {
+            let robots = (0..n)
+                .map(|i| {
+                    let mut r = Robot::new(two_link).unwrap();
+                    r.set_initial("theta", 0.3 * i as f64).unwrap();
+                    r.set_initial("alpha", 0.2 - 0.1 * i as f64).unwrap();
+                    r.prescribe("alpha", gait(0.4 * i as f64)).unwrap();
+                    r
+                })
+                .collect();
+            System::try_new(Platform::Free { mass: 2.0 }, robots).unwrap()
+        };
+        let mut scratch = RhsScratch::default();
+        for n in [5, 2, 7] {
+            let sys = school(n);
+            let mut y = sys.initial_state();
+            sys.apply_prescribed(0.6, &mut y);
+            y[2] = 0.15;
+            y[3] = -0.05;
+            let (mut a, mut b) = (vec![0.0; y.len()], vec![0.0; y.len()]);
+            let ma = sys.rhs_with_step(0.6, &y, &mut a, [0.0; 2], &[], None);
+            let mb = sys.rhs_with_scratch(0.6, &y, &mut b, [0.0; 2], &[], None, Some(&mut scratch));
+            assert_eq!(
+                format!("{a:?} {ma:?}"),
+                format!("{b:?} {mb:?}"),
+                "{n} robots"
+            );
+            assert!(
+                a.iter().skip(4).any(|v| *v != 0.0),
+                "{n} robots: a moving school"
+            );
+        }
     }
 }
