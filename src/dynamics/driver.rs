@@ -118,6 +118,23 @@ pub const MAX_ROWS: usize = 10_000_000;
 /// A chart whose determinant falls below this fraction of its value at t = 0 is singular.
 pub const SINGULAR_RATIO: f64 = 1e-8;
 
+/// The stop of a run whose robot left a platform of `size` at the integrator's state.
+fn left_platform(
+    sys: &System,
+    integ: &Integrator,
+    size: [f64; 2],
+    names: &[String],
+) -> Option<Stopped> {
+    let message = off_platform(sys, integ.t(), integ.y(), size)?;
+    Some(stopped_at(
+        "platform_size",
+        message,
+        integ.t(),
+        names,
+        integ.y(),
+    ))
+}
+
 /// Why a robot is not on a platform of `size` (`[width, depth]`, centred on the origin of the
 /// robots' coordinates): the first drawn point outside it.
 fn off_platform(sys: &System, t: f64, y: &[f64], size: [f64; 2]) -> Option<String> {
@@ -267,17 +284,9 @@ pub fn run_with(
             integ.prepare_dense(&mut rhs).map_err(to_err)?;
         }
         regularity.check(sys, &names, integ.t(), integ.y())?;
-        if let Some(size) = platform_size {
-            if let Some(message) = off_platform(sys, integ.t(), integ.y(), size) {
-                stopped = Some(stopped_at(
-                    "platform_size",
-                    message,
-                    integ.t(),
-                    &names,
-                    integ.y(),
-                ));
-                break;
-            }
+        if let Some(s) = platform_size.and_then(|size| left_platform(sys, &integ, size, &names)) {
+            stopped = Some(s);
+            break;
         }
         if progress(integ.t()).is_break() {
             return Err(SimError::Interrupted { t: integ.t() });

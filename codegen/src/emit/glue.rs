@@ -647,6 +647,41 @@ fn coupling_arm(
     ))
 }
 
+/// The batched coupling kernel's call in `batch_<mode>`: its prepared batched form for
+/// robots prepared by the runtime (`Model::prepare`, per lane or interleaved), else its plain
+/// batched form.
+fn lanes_call(ck: &KernelIr, layout: &Layout) -> TokenStream {
+    let base = camel(&ck.name);
+    let lf = format_ident!("{}_lanes", ck.name);
+    let plain = quote!(#lf::<L>(&pl, &input));
+    // robots prepared by the runtime (`Model::prepare`): the prepared batched form
+    match layout.get(&ck.name) {
+        Some((off, true)) => {
+            let lpf = format_ident!("{}_prepared_lanes", ck.name);
+            let (prep_ty, lprep_ty) = (
+                format_ident!("{}Prepared", base),
+                format_ident!("{}PreparedLanes", base),
+            );
+            quote!(match p {
+                crate::model::BatchParams::PerLane(p) if p[0].len() > Params::COUNT => {
+                    let pre = [
+                        #prep_ty::from_slice(&p[0][Params::COUNT + #off..]),
+                        #prep_ty::from_slice(&p[1][Params::COUNT + #off..]),
+                        #prep_ty::from_slice(&p[2][Params::COUNT + #off..]),
+                        #prep_ty::from_slice(&p[3][Params::COUNT + #off..]),
+                    ];
+                    #lpf::<L>(&pl, &#lprep_ty::from_lanes([&pre[0], &pre[1], &pre[2], &pre[3]]), &input)
+                }
+                crate::model::BatchParams::Interleaved(v) if v.len() > crate::model::LANES * Params::COUNT => {
+                    #lpf::<L>(&pl, &#lprep_ty::from_interleaved(&v[crate::model::LANES * (Params::COUNT + #off)..]), &input)
+                }
+                _ => #plain,
+            })
+        }
+        _ => plain,
+    }
+}
+
 /// A mode's batched coupling: its functions (`batch_<mi>` on a lane type, `batch_<mi>_wide` and
 /// `batch_<mi>_wide_interleaved` compiled for AVX) and its arms of `coupling_batch` (the lanes'
 /// own slices: AVX where the processor has it, else each robot through the scalar kernel) and
@@ -674,34 +709,7 @@ fn lanes_arm(
         .map(|(id, e)| quote!(#id: crate::model::IntoLanes::into_lanes(#e),));
     let base = camel(&ck.name);
     let lin_ty = format_ident!("{}InLanes", base);
-    let lf = format_ident!("{}_lanes", ck.name);
-    let plain = quote!(#lf::<L>(&pl, &input));
-    // robots prepared by the runtime (`Model::prepare`): the prepared batched form
-    let call = match layout.get(&ck.name) {
-        Some((off, true)) => {
-            let lpf = format_ident!("{}_prepared_lanes", ck.name);
-            let (prep_ty, lprep_ty) = (
-                format_ident!("{}Prepared", base),
-                format_ident!("{}PreparedLanes", base),
-            );
-            quote!(match p {
-                crate::model::BatchParams::PerLane(p) if p[0].len() > Params::COUNT => {
-                    let pre = [
-                        #prep_ty::from_slice(&p[0][Params::COUNT + #off..]),
-                        #prep_ty::from_slice(&p[1][Params::COUNT + #off..]),
-                        #prep_ty::from_slice(&p[2][Params::COUNT + #off..]),
-                        #prep_ty::from_slice(&p[3][Params::COUNT + #off..]),
-                    ];
-                    #lpf::<L>(&pl, &#lprep_ty::from_lanes([&pre[0], &pre[1], &pre[2], &pre[3]]), &input)
-                }
-                crate::model::BatchParams::Interleaved(v) if v.len() > crate::model::LANES * Params::COUNT => {
-                    #lpf::<L>(&pl, &#lprep_ty::from_interleaved(&v[crate::model::LANES * (Params::COUNT + #off)..]), &input)
-                }
-                _ => #plain,
-            })
-        }
-        _ => plain,
-    };
+    let call = lanes_call(ck, layout);
     let f = format_ident!("batch_{}", mi);
     let fw = format_ident!("batch_{}_wide", mi);
     let fwi = format_ident!("batch_{}_wide_interleaved", mi);
