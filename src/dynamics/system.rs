@@ -81,6 +81,33 @@ impl FreeScratch {
     }
 }
 
+/// [`System`]'s `batch_len` from `like_run` (for each robot, how many robots from it on, at most
+/// `LANES`, have its model, mode and number of gaits): a walk from robot 0 that takes each run
+/// of 2 or more as one batch and steps over the others one at a time.
+fn batch_lengths(like_run: &[usize]) -> Vec<usize> {
+    let mut len = vec![1; like_run.len()];
+    let mut i = 0;
+    while i < like_run.len() {
+        let k = like_run[i].max(1);
+        for (j, l) in len[i..i + k].iter_mut().enumerate() {
+            *l = k - j;
+        }
+        i += k;
+    }
+    len
+}
+
+/// Which robots start a batch of the walk `batch_len` describes.
+fn batch_starts(batch_len: &[usize]) -> Vec<bool> {
+    let mut start = vec![false; batch_len.len()];
+    let mut i = 0;
+    while i < batch_len.len() {
+        start[i] = true;
+        i += batch_len[i];
+    }
+    start
+}
+
 /// What every batch of one first pass shares ([`System::batch_pass`]).
 struct Batch<'a> {
     t: f64,
@@ -635,17 +662,21 @@ pub struct System {
     /// parameter-only values of its model's hot kernels), computed when the system is built
     /// and by [`System::prepare`]; the right-hand side passes it to the kernels.
     prepared: Vec<Vec<f64>>,
-    /// For a robot `i` that can start a batch (`like_run[i]` of 2 or more): the prepared slices
-    /// of its batch's lanes (robots `i + min(l, like_run[i] - 1)`), interleaved
-    /// ([`crate::model::interleave`]) whenever `prepared` changes; empty otherwise.
+    /// For a robot `i` that starts a batch of 2 or more (`batch_len`): the prepared slices of
+    /// its batch's lanes (robots `i + min(l, batch_len[i] - 1)`), interleaved
+    /// ([`crate::model::interleave`]) whenever `prepared` changes; empty for the other robots.
     interleaved: Vec<Vec<f64>>,
     offsets: Vec<usize>,
     /// Each robot's `(coordinates, chart velocities)`, from its model (the models and modes of
     /// `robots` are fixed once the system is built).
     sizes: Vec<(usize, usize)>,
-    /// How many robots from `i` on (at most `LANES`) have robot `i`'s model, mode and number of
-    /// gaits: a batch for the batched coupling kernels if 2 or more.
-    like_run: Vec<usize>,
+    /// The batches for the batched coupling kernels, of a walk over all robots from robot 0:
+    /// each batch the robots from its first on (at most `LANES`) that have its model, mode and
+    /// number of gaits, if 2 or more. For robot `i`, how many robots from `i` to the end of its
+    /// batch (1 for a robot outside any). A pass over robots `a..b` (a parallel chunk) batches
+    /// them along the same walk, so that its batches start where the interleaved slices were
+    /// made.
+    batch_len: Vec<usize>,
     dim: usize,
     /// The joint inputs: `(robot, chart velocity)` of every actuated coordinate, robot by robot.
     inputs: Vec<(usize, usize)>,
@@ -749,7 +780,7 @@ impl System {
                 (d.coordinates.len(), d.velocities.len())
             })
             .collect();
-        let like_run = (0..robots.len())
+        let like_run: Vec<usize> = (0..robots.len())
             .map(|i| {
                 let a = &robots[i];
                 robots[i..(i + LANES).min(robots.len())]
@@ -785,7 +816,7 @@ impl System {
             robots,
             offsets,
             sizes,
-            like_run,
+            batch_len: batch_lengths(&like_run),
             dim: o,
             inputs,
             input_coordinates,
@@ -801,9 +832,10 @@ impl System {
 
     /// `interleaved` from `prepared` (after any change to it).
     fn interleave(&mut self) {
+        let starts = batch_starts(&self.batch_len);
         self.interleaved = (0..self.robots.len())
-            .map(|i| match self.like_run[i] {
-                k if k >= 2 => crate::model::interleave(std::array::from_fn(|l| {
+            .map(|i| match self.batch_len[i] {
+                k if k >= 2 && starts[i] => crate::model::interleave(std::array::from_fn(|l| {
                     &self.prepared[i + l.min(k - 1)][..]
                 })),
                 _ => Vec::new(),
@@ -1123,7 +1155,7 @@ impl System {
     }
 
     /// [`System::robot_state_into`] for the batch of robots `i .. i + k` (2 to `LANES`, each
-    /// with the model, mode and gaits of robot `i`, as `like_run` says) into the lanes of `s`,
+    /// with the model, mode and gaits of robot `i`, as `batch_len` says) into the lanes of `s`,
     /// the last robot repeated in lanes beyond `k` (their results are not used); their gaits'
     /// sines and cosines taken at once ([`Gait::rows_at`]): lane by lane the same states.
     #[inline(always)]
@@ -1506,7 +1538,7 @@ impl System {
             // 2 to LANES robots of one model in one mode: one batched kernel call (with fewer
             // than LANES, the last robot fills the other lanes, whose results are dropped: the
             // batched kernel costs less than two scalar ones)
-            let k = self.like_run[i].min(range.end - i);
+            let k = self.batch_len[i].min(range.end - i);
             if self.lanes && k >= 2 && crate::model::lanes::batched() {
                 let (nq, nu) = self.sizes[i];
                 let batch = Batch {
@@ -1587,7 +1619,7 @@ impl System {
             "robots {i}..{}: parameters changed since System::prepare",
             i + k
         );
-        let ok = (k == self.like_run[i]
+        let ok = (k == self.batch_len[i]
             && !interleaved.is_empty()
             && r.model
                 .coupling_batch_interleaved(r.mode, interleaved, ls, b.vel, lc))
@@ -1938,5 +1970,21 @@ mod tests {
                 "{n} robots: a moving school"
             );
         }
+    }
+
+    /// The walk over robots takes each run of like robots as one batch (a run is at most
+    /// `LANES` long and restarts after it) and steps over single robots; `batch_len` counts to
+    /// the end of each batch, and only batches' first robots are starts.
+    #[test]
+    fn batches_follow_one_walk_from_robot_zero() {
+        // like_run of: four like robots, two like ones, one alone, three like ones
+        let like_run = [4, 3, 2, 1, 2, 1, 1, 3, 2, 1];
+        let len = batch_lengths(&like_run);
+        assert_eq!(len, [4, 3, 2, 1, 2, 1, 1, 3, 2, 1]);
+        let starts: Vec<usize> = (0..len.len()).filter(|&i| batch_starts(&len)[i]).collect();
+        assert_eq!(starts, [0, 4, 6, 7]);
+        // a run longer than LANES is cut where like_run says
+        assert_eq!(batch_lengths(&[4, 4, 3, 2, 1]), [4, 3, 2, 1, 1]);
+        assert_eq!(batch_lengths(&[]), Vec::<usize>::new());
     }
 }
