@@ -615,11 +615,13 @@ pub trait Model: Send + Sync + std::fmt::Debug {
     ) -> bool {
         coupling_batch_scalar(self, mode, p, s, vel, c)
     }
-    /// [`Model::coupling_batch`] with the lanes' parameter (or prepared) slices interleaved by
-    /// [`interleave`]: bit for bit the same results, without regathering the parameters on
-    /// every call. False (and `c` untouched) where the mode has no batched coupling kernel or
-    /// the processor lacks the lanes it is compiled for: the caller then uses
-    /// [`Model::coupling_batch`]. The default is false.
+    /// [`Model::coupling_batch`] with the lanes' slices interleaved by [`interleave`]: `p` is
+    /// either the lanes' parameters or their whole prepared slices ([`Model::prepare`]),
+    /// interleaved; bit for bit the same results, without regathering them on every call.
+    /// False (and `c` untouched) where the mode has no batched coupling kernel or the processor
+    /// lacks the lanes it is compiled for: the caller then uses [`Model::coupling_batch`]. The
+    /// default is false. Panics if `p` is shorter than `LANES` parameter sets, or longer than
+    /// that but too short for the prepared values the mode's kernel reads.
     fn coupling_batch_interleaved(
         &self,
         mode: usize,
