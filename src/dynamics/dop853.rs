@@ -307,6 +307,7 @@ impl Dop853 {
         self.fsal_valid = false;
     }
 
+    #[inline(always)]
     fn rhs<R: Rhs>(&mut self, f: &mut R, t: f64, which: usize) -> Result<(), IntegrationError> {
         self.stats.rhs_evaluations += 1;
         f.eval(t, &self.ytmp, &mut self.k[which])
