@@ -248,11 +248,7 @@ fn the_runtime_glue_gives_the_same_bits_with_prepared_parameters() {
 fn a_parameter_set_after_building_reaches_the_batched_kernels() {
     use shoal::dynamics::system::{Platform, Robot};
     use shoal::System;
-    let m = shoal::model::all()
-        .iter()
-        .copied()
-        .find(|m| m.descriptor().name == "two_link")
-        .expect("the two-link robot is generated");
+    let m = shoal::model::find("two_link").expect("the two-link robot is generated");
     let robots = |m_h: f64| -> Vec<Robot> {
         (0..5)
             .map(|i| {
@@ -300,11 +296,7 @@ fn a_parameter_set_after_building_reaches_the_batched_kernels() {
 fn a_run_refuses_parameters_changed_after_preparation() {
     use shoal::dynamics::system::{Platform, Robot};
     use shoal::{Method, RunOptions, System, Tolerances};
-    let m = shoal::model::all()
-        .iter()
-        .copied()
-        .find(|m| m.descriptor().name == "chaplygin_sleigh")
-        .expect("the sleigh is generated");
+    let m = shoal::model::find("chaplygin_sleigh").expect("the sleigh is generated");
     let name = m.descriptor().params[0].name;
     let mut sys = System::new(Platform::Fixed, vec![Robot::new(m).unwrap()]);
     assert_eq!(sys.stale_params(), None);

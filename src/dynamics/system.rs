@@ -834,13 +834,18 @@ impl System {
     fn interleave(&mut self) {
         let starts = batch_starts(&self.batch_len);
         self.interleaved = (0..self.robots.len())
-            .map(|i| match self.batch_len[i] {
-                k if k >= 2 && starts[i] => crate::model::interleave(std::array::from_fn(|l| {
-                    &self.prepared[i + l.min(k - 1)][..]
-                })),
-                _ => Vec::new(),
-            })
+            .map(|i| self.interleaved_at(i, starts[i]))
             .collect();
+    }
+
+    /// Robot `i`'s entry of `interleaved` (`start`: whether a batch starts there).
+    fn interleaved_at(&self, i: usize, start: bool) -> Vec<f64> {
+        match self.batch_len[i] {
+            k if k >= 2 && start => crate::model::interleave(std::array::from_fn(|l| {
+                &self.prepared[i + l.min(k - 1)][..]
+            })),
+            _ => Vec::new(),
+        }
     }
 
     pub fn dim(&self) -> usize {
@@ -936,7 +941,10 @@ impl System {
     pub fn set_param(&mut self, i: usize, name: &str, value: f64) -> Result<(), SystemError> {
         self.robots[i].set_param(name, value)?;
         self.prepared[i] = self.robots[i].model.prepare(&self.robots[i].params);
-        self.interleave();
+        // the batch robot i belongs to: interleaved again from its first robot
+        let starts = batch_starts(&self.batch_len);
+        let s = (0..=i).rev().find(|&j| starts[j]).unwrap_or(0);
+        self.interleaved[s] = self.interleaved_at(s, true);
         Ok(())
     }
 
